@@ -1,0 +1,62 @@
+//! `fluentpick`: the command line. `main` only parses and wires; each subcommand lives in its
+//! own module with a `run(args) -> anyhow::Result<()>`.
+
+use clap::{Parser, Subcommand};
+
+mod bench_bus;
+mod bench_policy;
+mod gp_cmd;
+mod log_cmd;
+
+#[derive(Debug, Parser)]
+#[command(name = "fluentpick", version, about = "Teach a robot arm fluent pick-and-place at non-zero velocity")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Read, record and replay LCM log files.
+    #[command(subcommand)]
+    Log(log_cmd::LogCommand),
+    /// Gaussian-process tools (for inspecting data and checking against other GP libraries).
+    #[command(subcommand)]
+    Gp(gp_cmd::GpCommand),
+    /// Benchmarks.
+    #[command(subcommand)]
+    Bench(BenchCommand),
+}
+
+#[derive(Debug, Subcommand)]
+enum BenchCommand {
+    /// Bus throughput and latency on memq and udpm.
+    Bus(bench_bus::BenchBusArgs),
+    /// Policy control-step and fit cost.
+    Policy(bench_policy::BenchPolicyArgs),
+}
+
+fn main() -> std::process::ExitCode {
+    init_tracing();
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Log(cmd) => log_cmd::run(cmd),
+        Command::Gp(cmd) => gp_cmd::run(cmd),
+        Command::Bench(BenchCommand::Bus(args)) => bench_bus::run(args),
+        Command::Bench(BenchCommand::Policy(args)) => bench_policy::run(args),
+    };
+    match result {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(err) => {
+            eprintln!("fluentpick: {err:#}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}
+
+/// Logs go to stderr, filtered by `RUST_LOG` (default `info`), so stdout stays machine-readable.
+fn init_tracing() {
+    use tracing_subscriber::EnvFilter;
+    let filter = EnvFilter::try_from_default_env().unwrap_or_else(|_| EnvFilter::new("info"));
+    tracing_subscriber::fmt().with_env_filter(filter).with_writer(std::io::stderr).init();
+}

@@ -1,0 +1,190 @@
+//! The LCM marshalling format: big-endian primitives, strings with a length that counts the NUL,
+//! arrays without counts, nested structs inline, an 8-byte fingerprint first.
+//!
+//! Generated message types (crate `fluentpick-msgs`) implement [`Message`] on top of the
+//! primitive helpers here. Decoding never panics: every read is bounds-checked.
+
+use thiserror::Error;
+
+/// Why bytes could not be decoded into a message.
+#[derive(Debug, Clone, PartialEq, Eq, Error)]
+pub enum DecodeError {
+    #[error("message truncated: needed {needed} bytes at offset {offset}, {available} left")]
+    Truncated { offset: usize, needed: usize, available: usize },
+    #[error("fingerprint mismatch: expected {expected:#018x}, got {got:#018x}")]
+    Fingerprint { expected: u64, got: u64 },
+    #[error("invalid string at offset {offset}: {why}")]
+    InvalidString { offset: usize, why: &'static str },
+    #[error("invalid array length {len} for `{field}`")]
+    InvalidLength { field: &'static str, len: i64 },
+}
+
+/// Why a message could not be encoded.
+#[derive(Debug, Clone, PartialEq, Eq, Error)]
+pub enum EncodeError {
+    #[error("`{field}` has {actual} elements but its length member says {declared}")]
+    LengthMismatch { field: &'static str, declared: i64, actual: usize },
+    #[error("string `{field}` contains a NUL byte")]
+    NulInString { field: &'static str },
+    #[error("`{field}` is too long to encode ({len} bytes)")]
+    TooLong { field: &'static str, len: usize },
+}
+
+/// A type with an LCM encoding: generated from a `.lcm` file.
+pub trait Message: Sized {
+    /// The fingerprint written at the start of every encoded message (lcm-gen's hash).
+    const FINGERPRINT: u64;
+    /// Fully qualified LCM name, e.g. `fluentpick.franka_state_t`.
+    const TYPE_NAME: &'static str;
+
+    /// Appends the members (no fingerprint) to `buf`.
+    fn encode_body(&self, buf: &mut Vec<u8>) -> Result<(), EncodeError>;
+    /// Reads the members (no fingerprint) from `r`.
+    fn decode_body(r: &mut Reader<'_>) -> Result<Self, DecodeError>;
+    /// Every member by its `.lcm` name, for `log dump --json` and tools.
+    fn to_json(&self) -> serde_json::Value;
+
+    /// Fingerprint followed by the members.
+    fn encode(&self) -> Result<Vec<u8>, EncodeError> {
+        let mut buf = Vec::with_capacity(64);
+        buf.extend_from_slice(&Self::FINGERPRINT.to_be_bytes());
+        self.encode_body(&mut buf)?;
+        Ok(buf)
+    }
+
+    /// Checks the fingerprint, then decodes the members. Trailing bytes are ignored, as in LCM.
+    fn decode(bytes: &[u8]) -> Result<Self, DecodeError> {
+        let mut r = Reader::new(bytes);
+        let got = r.u64()?;
+        if got != Self::FINGERPRINT {
+            return Err(DecodeError::Fingerprint { expected: Self::FINGERPRINT, got });
+        }
+        Self::decode_body(&mut r)
+    }
+}
+
+/// A bounds-checked big-endian cursor over an encoded message.
+#[derive(Debug, Clone)]
+pub struct Reader<'a> {
+    bytes: &'a [u8],
+    offset: usize,
+}
+
+macro_rules! read_be {
+    ($($name:ident: $t:ty),* $(,)?) => {$(
+        #[doc = concat!("Reads one big-endian `", stringify!($t), "`.")]
+        pub fn $name(&mut self) -> Result<$t, DecodeError> {
+            let raw = self.take(std::mem::size_of::<$t>())?;
+            let mut arr = [0u8; std::mem::size_of::<$t>()];
+            arr.copy_from_slice(raw);
+            Ok(<$t>::from_be_bytes(arr))
+        }
+    )*};
+}
+
+impl<'a> Reader<'a> {
+    pub fn new(bytes: &'a [u8]) -> Self {
+        Self { bytes, offset: 0 }
+    }
+
+    /// Bytes consumed so far.
+    pub fn offset(&self) -> usize {
+        self.offset
+    }
+
+    /// Bytes not yet consumed.
+    pub fn remaining(&self) -> usize {
+        self.bytes.len() - self.offset
+    }
+
+    /// Takes the next `n` bytes.
+    pub fn take(&mut self, n: usize) -> Result<&'a [u8], DecodeError> {
+        if n > self.remaining() {
+            return Err(DecodeError::Truncated {
+                offset: self.offset,
+                needed: n,
+                available: self.remaining(),
+            });
+        }
+        let out = &self.bytes[self.offset..self.offset + n];
+        self.offset += n;
+        Ok(out)
+    }
+
+    read_be!(u8: u8, i8: i8, i16: i16, i32: i32, i64: i64, u64: u64, f32: f32, f64: f64);
+
+    /// LCM `boolean`: one byte, non-zero is true.
+    pub fn boolean(&mut self) -> Result<bool, DecodeError> {
+        Ok(self.u8()? != 0)
+    }
+
+    /// LCM `byte`.
+    pub fn byte(&mut self) -> Result<u8, DecodeError> {
+        self.u8()
+    }
+
+    /// LCM `string`: i32 length including the NUL, the bytes, the NUL. Invalid UTF-8 is
+    /// replaced rather than rejected, as other LCM implementations pass bytes through.
+    pub fn string(&mut self) -> Result<String, DecodeError> {
+        let at = self.offset;
+        let len = self.i32()?;
+        if len < 1 {
+            return Err(DecodeError::InvalidString { offset: at, why: "length below 1" });
+        }
+        let raw = self.take(len as usize)?;
+        let (body, nul) = raw.split_at(raw.len() - 1);
+        if nul[0] != 0 {
+            return Err(DecodeError::InvalidString { offset: at, why: "missing NUL terminator" });
+        }
+        Ok(String::from_utf8_lossy(body).into_owned())
+    }
+
+    /// A length member used as an array dimension: must be non-negative and, since every element
+    /// takes at least one byte, no larger than what is left (so a hostile count cannot allocate).
+    pub fn array_len(&self, field: &'static str, len: i64) -> Result<usize, DecodeError> {
+        if len < 0 || len as u64 > self.remaining() as u64 {
+            return Err(DecodeError::InvalidLength { field, len });
+        }
+        Ok(len as usize)
+    }
+}
+
+/// Appending big-endian primitives; the encoding half of [`Reader`].
+pub mod put {
+    use super::EncodeError;
+
+    pub fn u8(buf: &mut Vec<u8>, v: u8) {
+        buf.push(v);
+    }
+    pub fn i8(buf: &mut Vec<u8>, v: i8) {
+        buf.extend_from_slice(&v.to_be_bytes());
+    }
+    pub fn i16(buf: &mut Vec<u8>, v: i16) {
+        buf.extend_from_slice(&v.to_be_bytes());
+    }
+    pub fn i32(buf: &mut Vec<u8>, v: i32) {
+        buf.extend_from_slice(&v.to_be_bytes());
+    }
+    pub fn i64(buf: &mut Vec<u8>, v: i64) {
+        buf.extend_from_slice(&v.to_be_bytes());
+    }
+    pub fn f32(buf: &mut Vec<u8>, v: f32) {
+        buf.extend_from_slice(&v.to_be_bytes());
+    }
+    pub fn f64(buf: &mut Vec<u8>, v: f64) {
+        buf.extend_from_slice(&v.to_be_bytes());
+    }
+    pub fn boolean(buf: &mut Vec<u8>, v: bool) {
+        buf.push(u8::from(v));
+    }
+    pub fn string(buf: &mut Vec<u8>, field: &'static str, v: &str) -> Result<(), EncodeError> {
+        if v.as_bytes().contains(&0) {
+            return Err(EncodeError::NulInString { field });
+        }
+        let len = i32::try_from(v.len() + 1).map_err(|_| EncodeError::TooLong { field, len: v.len() })?;
+        i32(buf, len);
+        buf.extend_from_slice(v.as_bytes());
+        buf.push(0);
+        Ok(())
+    }
+}

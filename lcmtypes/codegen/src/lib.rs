@@ -1,0 +1,1 @@
+//! LCM type-definition parser and Rust generator.

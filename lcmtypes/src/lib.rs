@@ -1,0 +1,1 @@
+//! fluentpick message types (generated).
