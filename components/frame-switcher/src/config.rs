@@ -1,0 +1,259 @@
+//! The switcher's TOML configuration. `Config::default()` equals `config/frame-switcher.toml`.
+
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// The shipped configuration file, byte for byte.
+pub const DEFAULT_CONFIG_TOML: &str = include_str!("../../../config/frame-switcher.toml");
+
+/// Why a configuration could not be loaded. The message names the file and the key.
+#[derive(Debug, thiserror::Error)]
+pub enum ConfigError {
+    #[error("{path}: {source}")]
+    Read {
+        path: String,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("{path}: {message}")]
+    Parse { path: String, message: String },
+    #[error("{path}: `{key}`: {message}")]
+    Invalid {
+        path: String,
+        key: &'static str,
+        message: String,
+    },
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Mode {
+    /// Object frame until grasped, then the goal frame.
+    ObjectGoal,
+    /// Always the robot base frame.
+    World,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Config {
+    pub mode: Mode,
+    pub grasp_debounce_s: f64,
+    pub release_debounce_s: f64,
+    pub publish_rate_hz: f64,
+    pub poses_from_bus: bool,
+    pub confidence: ConfidenceConfig,
+    pub object: PoseConfig,
+    pub goal: PoseConfig,
+    pub channels: Channels,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ConfidenceConfig {
+    pub max_normalised_variance: f64,
+    pub answer_timeout_s: f64,
+    pub arrest_when_unknown: bool,
+}
+
+/// A pose in the robot base frame; orientation (w, x, y, z).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PoseConfig {
+    pub position: [f64; 3],
+    #[serde(default = "identity")]
+    pub orientation: [f64; 4],
+}
+
+fn identity() -> [f64; 4] {
+    [1.0, 0.0, 0.0, 0.0]
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Channels {
+    pub gripper_state: String,
+    pub franka_state: String,
+    pub object_frame: String,
+    pub goal_frame: String,
+    pub muds_status: String,
+    pub teleop: String,
+    pub active_frame: String,
+}
+
+impl Default for Config {
+    fn default() -> Self {
+        Self {
+            mode: Mode::ObjectGoal,
+            grasp_debounce_s: 0.05,
+            release_debounce_s: 0.1,
+            publish_rate_hz: 10.0,
+            poses_from_bus: true,
+            confidence: ConfidenceConfig::default(),
+            object: PoseConfig {
+                position: [0.5, 0.0, 0.05],
+                orientation: identity(),
+            },
+            goal: PoseConfig {
+                position: [0.5, 0.3, 0.05],
+                orientation: identity(),
+            },
+            channels: Channels::default(),
+        }
+    }
+}
+
+impl Default for ConfidenceConfig {
+    fn default() -> Self {
+        Self {
+            max_normalised_variance: 0.9,
+            answer_timeout_s: 0.5,
+            arrest_when_unknown: false,
+        }
+    }
+}
+
+impl Default for PoseConfig {
+    fn default() -> Self {
+        Self {
+            position: [0.0; 3],
+            orientation: identity(),
+        }
+    }
+}
+
+impl Default for Channels {
+    fn default() -> Self {
+        Self {
+            gripper_state: "FRANKA_GRIPPER_STATE".into(),
+            franka_state: "FRANKA_STATE".into(),
+            object_frame: "OBJECT_FRAME".into(),
+            goal_frame: "GOAL_FRAME".into(),
+            muds_status: "MUDS_STATUS".into(),
+            teleop: "TELEOP".into(),
+            active_frame: "ACTIVE_FRAME".into(),
+        }
+    }
+}
+
+impl Config {
+    /// Parse and validate; `origin` names the source in errors (a path, or "<default>").
+    pub fn from_toml_str(text: &str, origin: &str) -> Result<Self, ConfigError> {
+        let cfg: Config = toml::from_str(text).map_err(|e| ConfigError::Parse {
+            path: origin.to_string(),
+            message: e.to_string(),
+        })?;
+        cfg.validate(origin)?;
+        Ok(cfg)
+    }
+
+    pub fn load(path: &Path) -> Result<Self, ConfigError> {
+        let origin = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Read {
+            path: origin.clone(),
+            source,
+        })?;
+        Self::from_toml_str(&text, &origin)
+    }
+
+    pub fn validate(&self, origin: &str) -> Result<(), ConfigError> {
+        let bad = |key: &'static str, message: String| ConfigError::Invalid {
+            path: origin.to_string(),
+            key,
+            message,
+        };
+        for (key, v) in [
+            ("grasp_debounce_s", self.grasp_debounce_s),
+            ("release_debounce_s", self.release_debounce_s),
+            (
+                "confidence.answer_timeout_s",
+                self.confidence.answer_timeout_s,
+            ),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(bad(key, format!("{v} must be finite and >= 0")));
+            }
+        }
+        if !(self.publish_rate_hz.is_finite() && self.publish_rate_hz > 0.0) {
+            return Err(bad(
+                "publish_rate_hz",
+                format!("{} must be > 0", self.publish_rate_hz),
+            ));
+        }
+        let nv = self.confidence.max_normalised_variance;
+        if !(nv > 0.0 && nv <= 1.0) {
+            return Err(bad(
+                "confidence.max_normalised_variance",
+                format!("{nv} must be in (0, 1]"),
+            ));
+        }
+        for (key, pose) in [("object", &self.object), ("goal", &self.goal)] {
+            let finite = pose
+                .position
+                .iter()
+                .chain(&pose.orientation)
+                .all(|v| v.is_finite());
+            let norm = pose.orientation.iter().map(|v| v * v).sum::<f64>().sqrt();
+            if !finite || (norm - 1.0).abs() > 1e-3 {
+                let key = if key == "object" {
+                    "object.orientation"
+                } else {
+                    "goal.orientation"
+                };
+                return Err(bad(
+                    key,
+                    format!("must be a finite unit quaternion (w, x, y, z), norm {norm}"),
+                ));
+            }
+        }
+        let ch = &self.channels;
+        for (key, v) in [
+            ("channels.gripper_state", &ch.gripper_state),
+            ("channels.franka_state", &ch.franka_state),
+            ("channels.object_frame", &ch.object_frame),
+            ("channels.goal_frame", &ch.goal_frame),
+            ("channels.muds_status", &ch.muds_status),
+            ("channels.teleop", &ch.teleop),
+            ("channels.active_frame", &ch.active_frame),
+        ] {
+            if v.is_empty() || v.len() > 63 {
+                return Err(bad(key, format!("channel name {v:?} must be 1..=63 bytes")));
+            }
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn default_equals_shipped_file() {
+        let shipped = Config::from_toml_str(DEFAULT_CONFIG_TOML, "config/frame-switcher.toml")
+            .expect("shipped config parses");
+        assert_eq!(shipped, Config::default());
+    }
+
+    #[test]
+    fn empty_file_gives_defaults() {
+        assert_eq!(Config::from_toml_str("", "x").unwrap(), Config::default());
+    }
+
+    #[test]
+    fn errors_name_the_key() {
+        let err =
+            Config::from_toml_str("[confidence]\nmax_variance = 0.5\n", "f.toml").unwrap_err();
+        assert!(err.to_string().contains("max_variance"), "{err}");
+        let err = Config::from_toml_str("mode = \"global\"\n", "f.toml").unwrap_err();
+        assert!(err.to_string().contains("mode"), "{err}");
+        let err = Config::from_toml_str(
+            "[goal]\nposition = [0, 0, 0]\norientation = [2, 0, 0, 0]\n",
+            "f.toml",
+        )
+        .unwrap_err();
+        assert!(err.to_string().contains("`goal.orientation`"), "{err}");
+        let err = Config::from_toml_str("publish_rate_hz = 0\n", "f.toml").unwrap_err();
+        assert!(err.to_string().starts_with("f.toml: "), "{err}");
+    }
+}
