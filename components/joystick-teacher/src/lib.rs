@@ -1,1 +1,16 @@
-//! The joystick teacher.
+//! The joystick teacher: a gamepad (through gilrs, behind the `gamepad` cargo feature) or a
+//! scripted source becomes TELEOP at 100 Hz: the dead-man, the attractor correction u ∈ [−1, 1]³,
+//! discrete γ and gripper-width steps and the teaching commands (record, execute, go to start,
+//! reset, save, load, …). A disconnected pad counts as a released dead-man.
+//!
+//! - [`events`]: the crate's own event enum that every source produces.
+//! - [`mapping`]: the TOML mapping; the default is the paper's Logitech F710 layout.
+//! - [`TeacherCore`]: the pure core (events in, TELEOP out), time injected.
+
+mod core;
+pub mod events;
+pub mod mapping;
+
+pub use core::{TeachCommand, TeacherCore, Teleop, TeleopTiming, describe_axes};
+pub use events::{Axis, Button, PadEvent};
+pub use mapping::{F710_MAPPING_TOML, Mapping, MappingError};
