@@ -1,0 +1,329 @@
+//! The bus handle: [`Lcm`], chosen by URL, with raw and typed subscriptions.
+
+use crate::dispatch::{BusStats, Dispatcher, ReceivedMessage, SubQueue, WhenFull};
+use crate::ratelimit::RateLimit;
+use crate::udpm::wire::MAX_CHANNEL_LEN;
+use crate::url::{FileMode, Url};
+use crate::{LcmError, Message, file, udpm};
+use regex::Regex;
+use std::marker::PhantomData;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::time::{Duration, Instant};
+
+/// Queue length of [`Lcm::subscribe`]; use [`Lcm::subscribe_with_capacity`] for more.
+pub const DEFAULT_QUEUE_CAPACITY: usize = 1000;
+
+/// A handle on one bus instance. Clones share the instance; it closes when the last clone drops.
+#[derive(Debug, Clone)]
+pub struct Lcm {
+    inner: Arc<Inner>,
+}
+
+#[derive(Debug)]
+struct Inner {
+    url: String,
+    dispatcher: Arc<Dispatcher>,
+    provider: Provider,
+}
+
+#[derive(Debug)]
+enum Provider {
+    Memq,
+    Udpm(udpm::Udpm),
+    FileRead(file::Player),
+    FileWrite(file::Recorder),
+}
+
+impl Drop for Inner {
+    fn drop(&mut self) {
+        match &self.provider {
+            Provider::Udpm(u) => u.shutdown(),
+            Provider::FileRead(p) => p.shutdown(),
+            Provider::FileWrite(r) => {
+                if let Err(e) = r.flush() {
+                    tracing::warn!(url = %self.url, "flushing log file: {e}");
+                }
+            }
+            Provider::Memq => {}
+        }
+        self.dispatcher.close();
+    }
+}
+
+/// Wall-clock microseconds since the Unix epoch.
+pub fn now_utime() -> i64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_micros() as i64)
+        .unwrap_or(0)
+}
+
+/// Compiles an LCM channel pattern: a regex that must match the whole channel name.
+pub fn channel_regex(pattern: &str) -> Result<Regex, LcmError> {
+    Regex::new(&format!("^(?:{pattern})$")).map_err(|e| LcmError::InvalidRegex {
+        pattern: pattern.to_string(),
+        source: Box::new(e),
+    })
+}
+
+fn check_channel(channel: &str) -> Result<(), LcmError> {
+    let bad = |why| {
+        Err(LcmError::InvalidChannel {
+            channel: channel.to_string(),
+            why,
+        })
+    };
+    if channel.len() > MAX_CHANNEL_LEN {
+        return bad("longer than 63 bytes");
+    }
+    if channel.contains('\0') {
+        return bad("contains a NUL byte");
+    }
+    Ok(())
+}
+
+impl Lcm {
+    /// Opens a bus: `udpm://group:port?ttl=N&recv_buf_size=B`, `memq://` or
+    /// `file://path?mode=r|w|a&speed=S`; `""` means `LCM_DEFAULT_URL` or the LCM default.
+    pub fn new(url: &str) -> Result<Lcm, LcmError> {
+        let parsed = Url::parse(url)?;
+        let dispatcher = Dispatcher::new();
+        let provider = match parsed {
+            Url::Memq => Provider::Memq,
+            Url::Udpm(p) => Provider::Udpm(udpm::Udpm::new(p, dispatcher.clone())?),
+            Url::File(p) => match p.mode {
+                FileMode::Read => Provider::FileRead(file::Player::new(&p, dispatcher.clone())?),
+                FileMode::Write | FileMode::Append => Provider::FileWrite(file::Recorder::new(&p)?),
+            },
+        };
+        Ok(Lcm {
+            inner: Arc::new(Inner {
+                url: url.to_string(),
+                dispatcher,
+                provider,
+            }),
+        })
+    }
+
+    /// The URL this bus was opened with.
+    pub fn url(&self) -> &str {
+        &self.inner.url
+    }
+
+    /// Encodes and publishes `msg` on `channel`.
+    pub fn publish<M: Message>(&self, channel: &str, msg: &M) -> Result<(), LcmError> {
+        let data = msg.encode()?;
+        self.publish_raw(channel, &data)
+    }
+
+    /// Publishes already encoded bytes.
+    pub fn publish_raw(&self, channel: &str, data: &[u8]) -> Result<(), LcmError> {
+        check_channel(channel)?;
+        match &self.inner.provider {
+            Provider::Memq => {
+                // Synchronous: the message is in every matching queue when publish returns.
+                self.inner
+                    .dispatcher
+                    .dispatch(channel, data.to_vec(), now_utime(), WhenFull::Drop);
+                Ok(())
+            }
+            Provider::Udpm(u) => u.publish(channel, data),
+            Provider::FileWrite(r) => r.write(channel, data),
+            Provider::FileRead(_) => Err(LcmError::Unsupported(
+                "cannot publish to a file bus opened with mode=r".into(),
+            )),
+        }
+    }
+
+    /// Subscribes to every channel the regex matches in full, with [`DEFAULT_QUEUE_CAPACITY`].
+    pub fn subscribe(&self, channel_regex: &str) -> Result<Subscription, LcmError> {
+        self.subscribe_with_capacity(channel_regex, DEFAULT_QUEUE_CAPACITY)
+    }
+
+    /// As [`Lcm::subscribe`], with a queue of `capacity` messages; beyond it, network messages
+    /// are dropped (counted, warned about) and file playback waits.
+    pub fn subscribe_with_capacity(
+        &self,
+        channel_regex: &str,
+        capacity: usize,
+    ) -> Result<Subscription, LcmError> {
+        let regex = self::channel_regex(channel_regex)?;
+        let (id, queue) = self.inner.dispatcher.add(regex, channel_regex, capacity);
+        let sub = Subscription {
+            id,
+            queue,
+            dispatcher: self.inner.dispatcher.clone(),
+        };
+        if let Provider::Udpm(u) = &self.inner.provider {
+            u.ensure_receiving()?;
+        }
+        Ok(sub)
+    }
+
+    /// Subscribes and decodes as `M`; undecodable messages are counted and skipped.
+    pub fn subscribe_typed<M: Message>(
+        &self,
+        channel_regex: &str,
+    ) -> Result<TypedSubscription<M>, LcmError> {
+        Ok(TypedSubscription::new(self.subscribe(channel_regex)?))
+    }
+
+    /// Counters: received, delivered and dropped messages by reason.
+    pub fn stats(&self) -> BusStats {
+        self.inner.dispatcher.stats.snapshot()
+    }
+
+    /// Writes buffered events to disk (file buses in mode w/a; a no-op otherwise).
+    pub fn flush(&self) -> Result<(), LcmError> {
+        match &self.inner.provider {
+            Provider::FileWrite(r) => r.flush(),
+            _ => Ok(()),
+        }
+    }
+
+    /// For a file bus in mode r: whether playback has delivered the whole log.
+    pub fn playback_finished(&self) -> bool {
+        matches!(self.inner.provider, Provider::FileRead(_)) && self.inner.dispatcher.is_closed()
+    }
+}
+
+/// Raw messages of the channels one regex matches, from a bounded queue.
+/// Dropping it unsubscribes.
+#[derive(Debug)]
+pub struct Subscription {
+    id: u64,
+    queue: Arc<SubQueue>,
+    dispatcher: Arc<Dispatcher>,
+}
+
+impl Drop for Subscription {
+    fn drop(&mut self) {
+        self.dispatcher.remove(self.id);
+    }
+}
+
+impl Subscription {
+    /// Waits for the next message; `None` once the bus has closed (dropped, or file playback
+    /// finished) and the queue is empty.
+    pub fn recv(&self) -> Option<ReceivedMessage> {
+        self.dispatcher.pop(&self.queue, None)
+    }
+
+    /// Waits at most `timeout`.
+    pub fn recv_timeout(&self, timeout: Duration) -> Option<ReceivedMessage> {
+        self.dispatcher
+            .pop(&self.queue, Some(Instant::now() + timeout))
+    }
+
+    /// Takes a queued message without waiting.
+    pub fn try_recv(&self) -> Option<ReceivedMessage> {
+        self.dispatcher.pop(&self.queue, Some(Instant::now()))
+    }
+
+    /// Messages dropped because this queue was full.
+    pub fn dropped(&self) -> u64 {
+        self.queue.dropped()
+    }
+
+    /// Messages waiting in the queue.
+    pub fn len(&self) -> usize {
+        self.dispatcher.queued(&self.queue)
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Whether the bus has closed (no more messages will be queued).
+    pub fn is_closed(&self) -> bool {
+        self.dispatcher.is_closed()
+    }
+}
+
+/// Decoded messages of type `M`. Short, corrupt or wrong-fingerprint messages are counted,
+/// warned about (rate-limited) and skipped.
+#[derive(Debug)]
+pub struct TypedSubscription<M> {
+    sub: Subscription,
+    decode_errors: AtomicU64,
+    warn: RateLimit,
+    _type: PhantomData<fn() -> M>,
+}
+
+impl<M: Message> TypedSubscription<M> {
+    fn new(sub: Subscription) -> Self {
+        TypedSubscription {
+            sub,
+            decode_errors: AtomicU64::new(0),
+            warn: RateLimit::new(Duration::from_secs(1)),
+            _type: PhantomData,
+        }
+    }
+
+    fn decode(&self, m: ReceivedMessage) -> Option<(String, M)> {
+        match M::decode(&m.data) {
+            Ok(v) => Some((m.channel, v)),
+            Err(e) => {
+                let n = self.decode_errors.fetch_add(1, Ordering::Relaxed) + 1;
+                if let Some(suppressed) = self.warn.check() {
+                    tracing::warn!(
+                        channel = %m.channel,
+                        r#type = M::TYPE_NAME,
+                        bytes = m.data.len(),
+                        total_errors = n,
+                        suppressed,
+                        "undecodable message dropped: {e}"
+                    );
+                }
+                None
+            }
+        }
+    }
+
+    /// Takes the next decodable queued message without waiting.
+    pub fn try_recv(&self) -> Option<(String, M)> {
+        loop {
+            let m = self.sub.try_recv()?;
+            if let Some(v) = self.decode(m) {
+                return Some(v);
+            }
+        }
+    }
+
+    /// Waits at most `timeout` for the next decodable message.
+    pub fn recv_timeout(&self, timeout: Duration) -> Option<(String, M)> {
+        let deadline = Instant::now() + timeout;
+        loop {
+            let m = self.sub.dispatcher.pop(&self.sub.queue, Some(deadline))?;
+            if let Some(v) = self.decode(m) {
+                return Some(v);
+            }
+        }
+    }
+
+    /// Waits for the next decodable message; `None` once the bus has closed and drained.
+    pub fn recv(&self) -> Option<(String, M)> {
+        loop {
+            let m = self.sub.recv()?;
+            if let Some(v) = self.decode(m) {
+                return Some(v);
+            }
+        }
+    }
+
+    /// Messages that could not be decoded as `M`.
+    pub fn decode_errors(&self) -> u64 {
+        self.decode_errors.load(Ordering::Relaxed)
+    }
+
+    /// Messages dropped because the queue was full.
+    pub fn dropped(&self) -> u64 {
+        self.sub.dropped()
+    }
+
+    /// The raw subscription underneath.
+    pub fn raw(&self) -> &Subscription {
+        &self.sub
+    }
+}

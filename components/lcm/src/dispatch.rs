@@ -1,0 +1,326 @@
+//! Subscriber queues and delivery: every provider hands complete messages to a [`Dispatcher`],
+//! which copies them into the bounded queue of each subscription whose regex matches.
+
+use crate::ratelimit::RateLimit;
+use regex::Regex;
+use std::collections::VecDeque;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::{Arc, Condvar, Mutex, RwLock};
+use std::time::{Duration, Instant};
+
+/// One message as a subscriber receives it.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ReceivedMessage {
+    pub channel: String,
+    pub data: Vec<u8>,
+    /// Wall-clock receive time, microseconds since the Unix epoch (file playback: the event's
+    /// timestamp), as LCM's `recv_utime`.
+    pub recv_utime: i64,
+}
+
+/// What a provider does when a subscriber's queue is full.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum WhenFull {
+    /// Network and in-process traffic: drop, count, warn (rate-limited).
+    Drop,
+    /// File playback: wait for room, nothing is lost.
+    Block,
+}
+
+/// Counters of one bus instance. See [`crate::Lcm::stats`].
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct BusStats {
+    /// Complete messages the provider received (before subscriber matching).
+    pub received: u64,
+    /// Copies put into subscriber queues.
+    pub delivered: u64,
+    /// Copies dropped because a subscriber's queue was full.
+    pub dropped_queue_full: u64,
+    /// Datagrams that were not LCM: too short, bad magic, bad channel name.
+    pub dropped_bad_datagram: u64,
+    /// Fragments that lied (sizes, offsets, counts, numbers, inconsistent repeats).
+    pub dropped_bad_fragment: u64,
+    /// Partial messages given up: evicted by the memory bounds or superseded by a reused seqno.
+    pub dropped_incomplete: u64,
+    /// Datagrams the kernel dropped because the socket buffer was full (Linux `SO_RXQ_OVFL`).
+    pub dropped_kernel: u64,
+    /// The kernel receive buffer the udpm socket got, in bytes (0 for other providers).
+    pub recv_buf_bytes: u64,
+}
+
+#[derive(Debug, Default)]
+pub(crate) struct StatsCounters {
+    pub received: AtomicU64,
+    pub delivered: AtomicU64,
+    pub dropped_queue_full: AtomicU64,
+    pub dropped_bad_datagram: AtomicU64,
+    pub dropped_bad_fragment: AtomicU64,
+    pub dropped_incomplete: AtomicU64,
+    pub dropped_kernel: AtomicU64,
+    pub recv_buf_bytes: AtomicU64,
+}
+
+impl StatsCounters {
+    pub fn snapshot(&self) -> BusStats {
+        let g = |a: &AtomicU64| a.load(Ordering::Relaxed);
+        BusStats {
+            received: g(&self.received),
+            delivered: g(&self.delivered),
+            dropped_queue_full: g(&self.dropped_queue_full),
+            dropped_bad_datagram: g(&self.dropped_bad_datagram),
+            dropped_bad_fragment: g(&self.dropped_bad_fragment),
+            dropped_incomplete: g(&self.dropped_incomplete),
+            dropped_kernel: g(&self.dropped_kernel),
+            recv_buf_bytes: g(&self.recv_buf_bytes),
+        }
+    }
+}
+
+pub(crate) fn bump(a: &AtomicU64, n: u64) {
+    a.fetch_add(n, Ordering::Relaxed);
+}
+
+#[derive(Debug)]
+struct QueueState {
+    items: VecDeque<ReceivedMessage>,
+    /// The subscription was dropped: stop delivering.
+    unsubscribed: bool,
+}
+
+/// The bounded queue behind one subscription.
+#[derive(Debug)]
+pub(crate) struct SubQueue {
+    state: Mutex<QueueState>,
+    not_empty: Condvar,
+    not_full: Condvar,
+    capacity: usize,
+    dropped: AtomicU64,
+    warn: RateLimit,
+    pattern: String,
+}
+
+impl SubQueue {
+    pub fn dropped(&self) -> u64 {
+        self.dropped.load(Ordering::Relaxed)
+    }
+}
+
+#[derive(Debug)]
+struct Entry {
+    id: u64,
+    regex: Regex,
+    queue: Arc<SubQueue>,
+}
+
+type StartHook = Box<dyn FnOnce() + Send>;
+
+/// Subscriber registry and delivery, shared by the bus handle, its provider and subscriptions.
+pub(crate) struct Dispatcher {
+    entries: RwLock<Vec<Entry>>,
+    next_id: AtomicU64,
+    pub stats: StatsCounters,
+    /// The provider has stopped (bus dropped, or file playback finished).
+    closed: AtomicBool,
+    /// Runs once, on the first receive call of any subscription (file playback starts then,
+    /// as lcm-proj/lcm's file provider reads events only from `lcm_handle`).
+    start_hook: Mutex<Option<StartHook>>,
+    has_start_hook: AtomicBool,
+}
+
+impl std::fmt::Debug for Dispatcher {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Dispatcher")
+            .field(
+                "subscriptions",
+                &self.entries.read().map(|e| e.len()).unwrap_or(0),
+            )
+            .field("closed", &self.closed.load(Ordering::Relaxed))
+            .finish()
+    }
+}
+
+impl Dispatcher {
+    pub fn new() -> Arc<Self> {
+        Arc::new(Dispatcher {
+            entries: RwLock::new(Vec::new()),
+            next_id: AtomicU64::new(1),
+            stats: StatsCounters::default(),
+            closed: AtomicBool::new(false),
+            start_hook: Mutex::new(None),
+            has_start_hook: AtomicBool::new(false),
+        })
+    }
+
+    pub fn set_start_hook(&self, hook: StartHook) {
+        *self.start_hook.lock().unwrap_or_else(|e| e.into_inner()) = Some(hook);
+        self.has_start_hook.store(true, Ordering::Release);
+    }
+
+    fn run_start_hook(&self) {
+        if self.has_start_hook.swap(false, Ordering::AcqRel) {
+            let hook = self
+                .start_hook
+                .lock()
+                .unwrap_or_else(|e| e.into_inner())
+                .take();
+            if let Some(h) = hook {
+                h();
+            }
+        }
+    }
+
+    /// Registers a subscription; `regex` must already be anchored.
+    pub fn add(&self, regex: Regex, pattern: &str, capacity: usize) -> (u64, Arc<SubQueue>) {
+        let queue = Arc::new(SubQueue {
+            state: Mutex::new(QueueState {
+                items: VecDeque::new(),
+                unsubscribed: false,
+            }),
+            not_empty: Condvar::new(),
+            not_full: Condvar::new(),
+            capacity: capacity.max(1),
+            dropped: AtomicU64::new(0),
+            warn: RateLimit::new(Duration::from_secs(1)),
+            pattern: pattern.to_string(),
+        });
+        let id = self.next_id.fetch_add(1, Ordering::Relaxed);
+        self.entries
+            .write()
+            .unwrap_or_else(|e| e.into_inner())
+            .push(Entry {
+                id,
+                regex,
+                queue: queue.clone(),
+            });
+        (id, queue)
+    }
+
+    pub fn remove(&self, id: u64) {
+        let mut entries = self.entries.write().unwrap_or_else(|e| e.into_inner());
+        if let Some(pos) = entries.iter().position(|e| e.id == id) {
+            let e = entries.remove(pos);
+            let mut st = e.queue.state.lock().unwrap_or_else(|e| e.into_inner());
+            st.unsubscribed = true;
+            e.queue.not_full.notify_all();
+        }
+    }
+
+    /// Marks the provider finished and wakes every waiting receiver and blocked sender.
+    pub fn close(&self) {
+        self.closed.store(true, Ordering::Release);
+        for e in self
+            .entries
+            .read()
+            .unwrap_or_else(|e| e.into_inner())
+            .iter()
+        {
+            let _guard = e.queue.state.lock().unwrap_or_else(|e| e.into_inner());
+            e.queue.not_empty.notify_all();
+            e.queue.not_full.notify_all();
+        }
+    }
+
+    pub fn is_closed(&self) -> bool {
+        self.closed.load(Ordering::Acquire)
+    }
+
+    /// Delivers one complete message to every matching subscription.
+    pub fn dispatch(&self, channel: &str, data: Vec<u8>, recv_utime: i64, when_full: WhenFull) {
+        bump(&self.stats.received, 1);
+        // Collect the queues and release the registry before pushing: a blocked (file playback)
+        // push must not hold the lock that unsubscribing needs.
+        let matching: Vec<Arc<SubQueue>> = self
+            .entries
+            .read()
+            .unwrap_or_else(|e| e.into_inner())
+            .iter()
+            .filter(|e| e.regex.is_match(channel))
+            .map(|e| e.queue.clone())
+            .collect();
+        let mut data = Some(data);
+        for (i, q) in matching.iter().enumerate() {
+            let payload = if i + 1 == matching.len() {
+                data.take().unwrap_or_default()
+            } else {
+                data.clone().unwrap_or_default()
+            };
+            let msg = ReceivedMessage {
+                channel: channel.to_string(),
+                data: payload,
+                recv_utime,
+            };
+            self.push(q, msg, when_full);
+        }
+    }
+
+    fn push(&self, q: &SubQueue, msg: ReceivedMessage, when_full: WhenFull) {
+        let mut st = q.state.lock().unwrap_or_else(|e| e.into_inner());
+        if when_full == WhenFull::Block {
+            while st.items.len() >= q.capacity && !st.unsubscribed && !self.is_closed() {
+                st = q.not_full.wait(st).unwrap_or_else(|e| e.into_inner());
+            }
+            if st.unsubscribed || self.is_closed() {
+                return;
+            }
+        }
+        if st.items.len() >= q.capacity {
+            drop(st);
+            q.dropped.fetch_add(1, Ordering::Relaxed);
+            bump(&self.stats.dropped_queue_full, 1);
+            if let Some(suppressed) = q.warn.check() {
+                tracing::warn!(
+                    subscription = %q.pattern,
+                    channel = %msg.channel,
+                    capacity = q.capacity,
+                    total_dropped = q.dropped(),
+                    suppressed,
+                    "subscriber queue full: message dropped"
+                );
+            }
+            return;
+        }
+        st.items.push_back(msg);
+        drop(st);
+        bump(&self.stats.delivered, 1);
+        q.not_empty.notify_one();
+    }
+
+    /// Takes the next message, waiting until `deadline` (`None`: forever, `Some(now)`: no wait).
+    /// Returns `None` on timeout, or when the provider has finished and the queue is empty.
+    pub fn pop(&self, q: &SubQueue, deadline: Option<Instant>) -> Option<ReceivedMessage> {
+        self.run_start_hook();
+        let mut st = q.state.lock().unwrap_or_else(|e| e.into_inner());
+        loop {
+            if let Some(m) = st.items.pop_front() {
+                drop(st);
+                q.not_full.notify_one();
+                return Some(m);
+            }
+            if self.is_closed() {
+                return None;
+            }
+            match deadline {
+                None => st = q.not_empty.wait(st).unwrap_or_else(|e| e.into_inner()),
+                Some(d) => {
+                    let now = Instant::now();
+                    if now >= d {
+                        return None;
+                    }
+                    st = q
+                        .not_empty
+                        .wait_timeout(st, d - now)
+                        .unwrap_or_else(|e| e.into_inner())
+                        .0;
+                }
+            }
+        }
+    }
+
+    pub fn queued(&self, q: &SubQueue) -> usize {
+        q.state
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .items
+            .len()
+    }
+}
