@@ -1,0 +1,555 @@
+//! The world: end effector under Cartesian impedance, the hand, the objects, one step at a time.
+
+use glam::{DQuat, DVec2, DVec3};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+
+use crate::gripper::{GripperAction, GripperCommand, GripperStatus, Hand, sample_delay};
+use crate::object::{HandFrame, Object, ObjectState, circle_rect, hand_parts, overlaps};
+use crate::scenario::Scenario;
+
+/// Standard gravity, m/s².
+pub const GRAVITY: f64 = 9.81;
+
+/// What the controller asks of the arm for one step: the equilibrium pose and the stiffness
+/// per base-frame axis. Damping follows from the stiffness (D = 2ζ√(K·m)).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Actuation {
+    pub attractor_position: DVec3,
+    pub attractor_orientation: DQuat,
+    pub stiffness_translational: DVec3,
+    pub stiffness_rotational: DVec3,
+}
+
+impl Actuation {
+    /// Zero stiffness: the arm only damps nothing and follows external forces (kinesthetic teaching).
+    pub fn compliant(position: DVec3, orientation: DQuat) -> Self {
+        Actuation {
+            attractor_position: position,
+            attractor_orientation: orientation,
+            stiffness_translational: DVec3::ZERO,
+            stiffness_rotational: DVec3::ZERO,
+        }
+    }
+}
+
+/// The end effector's measured state.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EeState {
+    pub position: DVec3,
+    pub orientation: DQuat,
+    pub linear_velocity: DVec3,
+    pub angular_velocity: DVec3,
+    /// Force acting on the end effector from outside the controller (hand, contacts, payload).
+    pub external_force: DVec3,
+    pub external_torque: DVec3,
+}
+
+/// A person's hand on the end effector, as a spring toward where they want it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HandSpring {
+    pub target: DVec3,
+    /// N/m
+    pub stiffness: f64,
+    /// N·s/m
+    pub damping: f64,
+}
+
+/// Something that happened to an object or the gripper.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum WorldEvent {
+    Pushed {
+        object: usize,
+    },
+    Toppled {
+        object: usize,
+        impact_speed: f64,
+    },
+    Grasped {
+        object: usize,
+    },
+    Placed {
+        object: usize,
+    },
+    Dropped {
+        object: usize,
+    },
+    /// A grasp closed completely on nothing.
+    GraspMissed,
+}
+
+/// The simulated world. Deterministic: the same scenario and the same inputs give the same
+/// states bit for bit (ChaCha8 from the scenario seed, no unordered containers).
+#[derive(Debug, Clone)]
+pub struct World {
+    scenario: Scenario,
+    rng: ChaCha8Rng,
+    time_us: i64,
+    ee: EeState,
+    hand: Hand,
+    objects: Vec<Object>,
+    hand_force: DVec3,
+    hand_spring: Option<HandSpring>,
+    perturbation: Option<(DVec3, i64)>,
+    /// Drag of pushed objects on the hand, from the last contact pass.
+    contact_force: DVec3,
+    /// Start time of the grasp command already judged a miss.
+    missed_for: i64,
+    events: Vec<(i64, WorldEvent)>,
+}
+
+impl World {
+    pub fn new(scenario: &Scenario) -> Self {
+        let q = scenario.start_orientation();
+        World {
+            scenario: scenario.clone(),
+            rng: ChaCha8Rng::seed_from_u64(scenario.seed),
+            time_us: 0,
+            ee: EeState {
+                position: scenario.start_position(),
+                orientation: q,
+                linear_velocity: DVec3::ZERO,
+                angular_velocity: DVec3::ZERO,
+                external_force: DVec3::ZERO,
+                external_torque: DVec3::ZERO,
+            },
+            hand: Hand::new(&scenario.hand),
+            objects: scenario.objects.iter().map(Object::new).collect(),
+            hand_force: DVec3::ZERO,
+            hand_spring: None,
+            perturbation: None,
+            contact_force: DVec3::ZERO,
+            missed_for: -1,
+            events: Vec::new(),
+        }
+    }
+
+    /// Puts the objects back where the scenario has them (the arm, hand and clock stay; the
+    /// random stream goes on, so repeated episodes see different gripper delays).
+    pub fn reset_objects(&mut self) {
+        self.objects = self.scenario.objects.iter().map(Object::new).collect();
+    }
+
+    pub fn scenario(&self) -> &Scenario {
+        &self.scenario
+    }
+    pub fn time_us(&self) -> i64 {
+        self.time_us
+    }
+    pub fn ee(&self) -> &EeState {
+        &self.ee
+    }
+    pub fn objects(&self) -> &[Object] {
+        &self.objects
+    }
+    /// Events since the last call, with their utime.
+    pub fn drain_events(&mut self) -> Vec<(i64, WorldEvent)> {
+        std::mem::take(&mut self.events)
+    }
+
+    /// A constant force on the end effector (a hand, a push), until changed.
+    pub fn set_hand_force(&mut self, f: DVec3) {
+        self.hand_force = if f.is_finite() { f } else { DVec3::ZERO };
+    }
+    /// A person guiding the end effector toward a target (None: let go).
+    pub fn set_hand_spring(&mut self, spring: Option<HandSpring>) {
+        self.hand_spring = spring;
+    }
+    /// A force for `duration_s` from now (tests, disturbances).
+    pub fn perturb(&mut self, f: DVec3, duration_s: f64) {
+        let until = self.time_us + (duration_s.max(0.0) * 1e6).round() as i64;
+        self.perturbation = f.is_finite().then_some((f, until));
+    }
+    /// Teleports the end effector (start-up, resets), at rest.
+    pub fn set_ee_pose(&mut self, position: DVec3, orientation: DQuat) {
+        if position.is_finite() && orientation.is_finite() {
+            self.ee.position = position;
+            self.ee.orientation = orientation.normalize();
+            self.ee.linear_velocity = DVec3::ZERO;
+            self.ee.angular_velocity = DVec3::ZERO;
+        }
+    }
+
+    /// Sends a gripper command now; it takes effect after a delay drawn from the scenario's
+    /// distribution.
+    pub fn gripper_command(&mut self, sequence: i32, cmd: GripperCommand) {
+        let delay = sample_delay(&self.scenario.gripper_delay, &mut self.rng);
+        self.hand.command(self.time_us, sequence, cmd, delay);
+    }
+
+    pub fn gripper(&self) -> GripperStatus {
+        let held = self.objects.iter().any(|o| o.state == ObjectState::Grasped);
+        self.hand.status(held)
+    }
+
+    /// Advances by `dt_s` (normally 0.001) under `act`.
+    pub fn step(&mut self, dt_s: f64, act: &Actuation) {
+        let dt = if dt_s.is_finite() && dt_s > 0.0 {
+            dt_s.min(0.01)
+        } else {
+            return;
+        };
+        let act = self.sanitise(act);
+        self.step_gripper(dt);
+        self.step_arm(dt, &act);
+        self.step_objects();
+        self.time_us += (dt * 1e6).round() as i64;
+    }
+
+    /// Non-finite or negative inputs become "hold with no force" rather than NaN physics.
+    fn sanitise(&self, a: &Actuation) -> Actuation {
+        let pos = if a.attractor_position.is_finite() {
+            a.attractor_position
+        } else {
+            self.ee.position
+        };
+        let q = a.attractor_orientation;
+        let q = if q.is_finite() && q.length() > 0.5 {
+            q.normalize()
+        } else {
+            self.ee.orientation
+        };
+        let k = |v: DVec3| {
+            if v.is_finite() {
+                v.max(DVec3::ZERO)
+            } else {
+                DVec3::ZERO
+            }
+        };
+        Actuation {
+            attractor_position: pos,
+            attractor_orientation: q,
+            stiffness_translational: k(a.stiffness_translational),
+            stiffness_rotational: k(a.stiffness_rotational),
+        }
+    }
+
+    fn frame(&self) -> HandFrame {
+        HandFrame::new(self.ee.position, self.ee.orientation)
+    }
+
+    /// Index of the free object whose centre sits between the fingers, and how far it is from
+    /// the closing axis.
+    fn object_in_jaws(&self, frame: &HandFrame, width: f64) -> Option<usize> {
+        let h = &self.scenario.hand;
+        let (z0, z1) = (frame.origin.z, frame.origin.z + h.finger_length);
+        let mut best: Option<(usize, f64)> = None;
+        for (i, o) in self.objects.iter().enumerate() {
+            if o.state.is_final() || o.state == ObjectState::Grasped {
+                continue;
+            }
+            let c = frame.to_local(o.position);
+            let inside = overlaps(o.position.z, o.position.z + o.spec.height, z0, z1)
+                && c.x.abs() <= 0.5 * h.pad_depth + o.radius() + h.catch_margin
+                && c.y.abs() < 0.5 * width;
+            if inside && best.is_none_or(|(_, w)| o.grasp_width() > w) {
+                best = Some((i, o.grasp_width()));
+            }
+        }
+        best.map(|(i, _)| i)
+    }
+
+    fn step_gripper(&mut self, dt: f64) {
+        let frame = self.frame();
+        let jaws = self.object_in_jaws(&frame, self.hand.width);
+        // What the fingers close on: the object they hold, or the one between them.
+        let held = self
+            .objects
+            .iter()
+            .find(|o| o.state == ObjectState::Grasped);
+        let stop_at = held
+            .or(jaws.map(|i| &self.objects[i]))
+            .map(Object::grasp_width);
+        self.hand.step(self.time_us, dt, stop_at);
+        let width = self.hand.width;
+
+        if let Some(i) = jaws {
+            // The coupled fingers centre what they close on.
+            let o = &mut self.objects[i];
+            let r_eff = o.radius().min(0.5 * width);
+            let c = frame.to_local(o.position);
+            let lim = (0.5 * width - r_eff).max(0.0);
+            if c.y.abs() > lim {
+                let cy = c.y.clamp(-lim, lim);
+                let d = frame.to_world_dir(DVec2::new(0.0, cy - c.y));
+                o.position += DVec3::new(d.x, d.y, 0.0);
+            }
+            if let Some(force) = self.hand.holding_force() {
+                let held = 2.0 * o.spec.finger_friction * force >= o.spec.mass * GRAVITY;
+                if held && (width - o.grasp_width()).abs() < 1e-6 {
+                    let inv = self.ee.orientation.inverse();
+                    o.grip = Some((inv * (o.position - self.ee.position), inv * o.orientation));
+                    o.state = ObjectState::Grasped;
+                    o.in_contact = false;
+                    self.events
+                        .push((self.time_us, WorldEvent::Grasped { object: i }));
+                }
+            }
+        }
+
+        // Release on opening.
+        for i in 0..self.objects.len() {
+            let o = &self.objects[i];
+            if o.state == ObjectState::Grasped
+                && self.hand.opening()
+                && width > o.grasp_width() + 0.002
+            {
+                self.release(i);
+            }
+        }
+
+        // A grasp that closed all the way found nothing.
+        if let Some(c) = self.hand.active {
+            let status = self.hand.status(false);
+            if c.action == GripperAction::Grasp
+                && !status.busy
+                && self.hand.holding_force().is_none()
+                && self.missed_for != status.motion_start_utime
+                && !self.objects.iter().any(|o| o.state == ObjectState::Grasped)
+            {
+                self.missed_for = status.motion_start_utime;
+                self.events.push((self.time_us, WorldEvent::GraspMissed));
+            }
+        }
+    }
+
+    fn release(&mut self, i: usize) {
+        let g = &self.scenario.goal;
+        let (gp, gh) = (
+            DVec3::from_array(g.position),
+            DVec3::from_array(g.half_extent),
+        );
+        let goal_floor = gp.z - gh.z;
+        let max_tilt = g.max_tilt_deg.to_radians();
+        let table = &self.scenario.table;
+        let u = self.frame().u;
+        let o = &mut self.objects[i];
+        o.grip = None;
+        let p = o.position;
+        let upright = o.tilt() <= max_tilt;
+        let in_goal = ((p - gp).abs() - gh).max_element() <= 0.0;
+        let over_goal = (p.x - gp.x).abs() <= gh.x && (p.y - gp.y).abs() <= gh.y;
+        let over_table =
+            p.x >= table.x[0] && p.x <= table.x[1] && p.y >= table.y[0] && p.y <= table.y[1];
+        let support = if over_goal && p.z >= goal_floor - 0.01 {
+            goal_floor
+        } else if over_table {
+            table.height
+        } else {
+            table.floor_height
+        };
+        if upright && in_goal {
+            o.position.z = goal_floor;
+            o.state = ObjectState::Placed;
+            self.events
+                .push((self.time_us, WorldEvent::Placed { object: i }));
+        } else {
+            let fall = o.position.z - support;
+            o.position.z = support;
+            if !(upright && fall.abs() <= 0.02) {
+                // Lands on its side.
+                let axis = DVec3::new(-u.y, u.x, 0.0);
+                o.orientation = DQuat::from_axis_angle(axis, std::f64::consts::FRAC_PI_2);
+            }
+            o.state = ObjectState::Dropped;
+            self.events
+                .push((self.time_us, WorldEvent::Dropped { object: i }));
+        }
+    }
+
+    fn step_arm(&mut self, dt: f64, a: &Actuation) {
+        let r = &self.scenario.robot;
+        let (m, inertia) = (r.mass, r.inertia);
+        let e = self.ee;
+
+        // External forces: the teacher's hand, perturbations, payload, pushed objects' drag.
+        let mut f_ext = self.hand_force + self.contact_force;
+        if let Some(s) = self.hand_spring {
+            f_ext += s.stiffness * (s.target - e.position) - s.damping * e.linear_velocity;
+        }
+        if let Some((f, until)) = self.perturbation {
+            if self.time_us < until {
+                f_ext += f;
+            } else {
+                self.perturbation = None;
+            }
+        }
+        if r.payload_gravity {
+            for o in self
+                .objects
+                .iter()
+                .filter(|o| o.state == ObjectState::Grasped)
+            {
+                f_ext.z -= o.spec.mass * GRAVITY;
+            }
+        }
+        if !f_ext.is_finite() {
+            f_ext = DVec3::ZERO;
+        }
+
+        let k = a.stiffness_translational;
+        let d = 2.0 * r.damping_ratio * (k * m).map(f64::sqrt);
+        let f_ctrl = k * (a.attractor_position - e.position) - d * e.linear_velocity;
+        let mut v = e.linear_velocity + (f_ctrl + f_ext) / m * dt;
+        let mut x = e.position + v * dt;
+
+        // The table top is a floor for the fingertips.
+        let t = &self.scenario.table;
+        let over = x.x >= t.x[0] && x.x <= t.x[1] && x.y >= t.y[0] && x.y <= t.y[1];
+        let mut f_table = DVec3::ZERO;
+        if over && x.z < t.height {
+            x.z = t.height;
+            if v.z < 0.0 {
+                v.z = 0.0;
+            }
+            f_table.z = (-(f_ctrl.z + f_ext.z)).max(0.0);
+        }
+
+        // Rotation: the same law on the rotation vector from the current to the attractor pose.
+        let mut q_err = a.attractor_orientation * e.orientation.inverse();
+        if q_err.w < 0.0 {
+            q_err = -q_err;
+        }
+        let kr = a.stiffness_rotational;
+        let dr = 2.0 * r.rotational_damping_ratio * (kr * inertia).map(f64::sqrt);
+        let tau = kr * q_err.to_scaled_axis() - dr * e.angular_velocity;
+        let w = e.angular_velocity + tau / inertia * dt;
+        let q = (DQuat::from_scaled_axis(w * dt) * e.orientation).normalize();
+
+        if x.is_finite() && v.is_finite() && w.is_finite() && q.is_finite() {
+            self.ee = EeState {
+                position: x,
+                orientation: q,
+                linear_velocity: v,
+                angular_velocity: w,
+                external_force: f_ext + f_table,
+                external_torque: DVec3::ZERO,
+            };
+        }
+        // Carried objects follow the hand.
+        let (p, q) = (self.ee.position, self.ee.orientation);
+        for o in self.objects.iter_mut() {
+            if let (ObjectState::Grasped, Some((rp, rq))) = (o.state, o.grip) {
+                o.position = p + q * rp;
+                o.orientation = q * rq;
+            }
+        }
+    }
+
+    fn step_objects(&mut self) {
+        let frame = self.frame();
+        let spec = self.scenario.hand.clone();
+        let parts = hand_parts(&spec, &frame, self.hand.width);
+        let jaws = self.object_in_jaws(&frame, self.hand.width);
+        let v_local = {
+            let v = self.ee.linear_velocity;
+            DVec2::new(v.x, v.y).dot(frame.u) * DVec2::X
+                + DVec2::new(v.x, v.y).dot(frame.v) * DVec2::Y
+        };
+        let table = self.scenario.table.clone();
+        self.contact_force = DVec3::ZERO;
+        for i in 0..self.objects.len() {
+            let o = &self.objects[i];
+            if o.state.is_final() || o.state == ObjectState::Grasped {
+                continue;
+            }
+            let (r, z0, z1) = (o.radius(), o.position.z, o.position.z + o.spec.height);
+            let mut c = frame.to_local(o.position);
+            let start = c;
+            for (j, part) in parts.iter().enumerate() {
+                // Pads do not push what sits between them; the jaws logic handles it.
+                if j < 2 && jaws == Some(i) {
+                    continue;
+                }
+                if !overlaps(z0, z1, part.z_min, part.z_max) {
+                    continue;
+                }
+                if let Some((n, depth)) = circle_rect(c, r, part) {
+                    c += n * depth;
+                }
+            }
+            let moved = c - start;
+            let o = &mut self.objects[i];
+            if moved.length() < 1e-12 {
+                o.in_contact = false;
+                continue;
+            }
+            let n = moved.normalize();
+            let n_world = frame.to_world_dir(n);
+            let shift = frame.to_world_dir(moved);
+            let approach = v_local.dot(n);
+            if !o.in_contact && approach > o.spec.topple_speed {
+                // Struck too fast: it falls over in the direction it was hit.
+                o.position += DVec3::new(shift.x + n_world.x * r, shift.y + n_world.y * r, r);
+                let axis = DVec3::new(-n_world.y, n_world.x, 0.0);
+                o.orientation = DQuat::from_axis_angle(axis, std::f64::consts::FRAC_PI_2);
+                o.state = ObjectState::Toppled;
+                o.in_contact = false;
+                self.events.push((
+                    self.time_us,
+                    WorldEvent::Toppled {
+                        object: i,
+                        impact_speed: approach,
+                    },
+                ));
+                continue;
+            }
+            o.position += DVec3::new(shift.x, shift.y, 0.0);
+            o.in_contact = true;
+            if o.state == ObjectState::Upright {
+                o.state = ObjectState::Pushed;
+                self.events
+                    .push((self.time_us, WorldEvent::Pushed { object: i }));
+            }
+            if approach > 0.0 {
+                let drag = o.spec.friction * o.spec.mass * GRAVITY;
+                self.contact_force -= DVec3::new(n_world.x, n_world.y, 0.0) * drag;
+            }
+            // Pushed off the table edge: it falls to the floor.
+            let p = o.position;
+            if p.x < table.x[0] || p.x > table.x[1] || p.y < table.y[0] || p.y > table.y[1] {
+                o.position.z = table.floor_height;
+                o.orientation = DQuat::from_axis_angle(
+                    DVec3::new(-n_world.y, n_world.x, 0.0),
+                    std::f64::consts::FRAC_PI_2,
+                );
+                o.state = ObjectState::Dropped;
+                o.in_contact = false;
+                self.events
+                    .push((self.time_us, WorldEvent::Dropped { object: i }));
+            }
+        }
+    }
+
+    /// A snapshot of every object (for `SIM_WORLD`).
+    pub fn snapshot(&self) -> WorldSnapshot {
+        let g = &self.scenario.goal;
+        WorldSnapshot {
+            utime: self.time_us,
+            names: self.objects.iter().map(|o| o.spec.name.clone()).collect(),
+            positions: self.objects.iter().map(|o| o.position.to_array()).collect(),
+            orientations: self
+                .objects
+                .iter()
+                .map(|o| crate::scenario::wxyz(o.orientation))
+                .collect(),
+            states: self.objects.iter().map(|o| o.state).collect(),
+            goal_position: g.position,
+            goal_half_extent: g.half_extent,
+            gripper_width: self.hand.width,
+        }
+    }
+}
+
+/// Every object's pose and state at one instant, in `sim_world_t`'s layout.
+#[derive(Debug, Clone, PartialEq)]
+pub struct WorldSnapshot {
+    pub utime: i64,
+    pub names: Vec<String>,
+    pub positions: Vec<[f64; 3]>,
+    pub orientations: Vec<[f64; 4]>,
+    pub states: Vec<ObjectState>,
+    pub goal_position: [f64; 3],
+    pub goal_half_extent: [f64; 3],
+    pub gripper_width: f64,
+}
