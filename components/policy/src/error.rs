@@ -1,0 +1,25 @@
+//! Errors of the policy core.
+
+use std::path::PathBuf;
+
+#[derive(Debug, thiserror::Error)]
+pub enum PolicyError {
+    #[error("invalid input: {0}")]
+    Invalid(String),
+    #[error("kernel matrix is not positive definite even with jitter {jitter:e}")]
+    NotPositiveDefinite { jitter: f64 },
+    #[error("{path}: {message}")]
+    File { path: PathBuf, message: String },
+    #[error("{path}: {source}")]
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+}
+
+pub type Result<T, E = PolicyError> = std::result::Result<T, E>;
+
+pub(crate) fn invalid(msg: impl Into<String>) -> PolicyError {
+    PolicyError::Invalid(msg.into())
+}
