@@ -7,10 +7,22 @@
 //! - [`mapping`]: the TOML mapping; the default is the paper's Logitech F710 layout.
 //! - [`TeacherCore`]: the pure core (events in, TELEOP out), time injected.
 
+pub mod config;
 mod core;
 pub mod events;
+#[cfg(feature = "gamepad")]
+pub mod gilrs_source;
 pub mod mapping;
+pub mod script;
+pub mod source;
+pub mod status;
 
+pub use config::{Config, ConfigError, DEFAULT_CONFIG_TOML, SourceKind};
 pub use core::{TeachCommand, TeacherCore, Teleop, TeleopTiming, describe_axes};
 pub use events::{Axis, Button, PadEvent};
+#[cfg(feature = "gamepad")]
+pub use gilrs_source::GilrsSource;
 pub use mapping::{F710_MAPPING_TOML, Mapping, MappingError};
+pub use script::{ScriptError, ScriptSource, TimedEvent, load_script, parse_script};
+pub use source::{GamepadSource, MemoryHandle, MemorySource, NoSource};
+pub use status::{EpisodeView, StatusView, status_line, tty_frame};
