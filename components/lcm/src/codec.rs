@@ -10,7 +10,11 @@ use thiserror::Error;
 #[derive(Debug, Clone, PartialEq, Eq, Error)]
 pub enum DecodeError {
     #[error("message truncated: needed {needed} bytes at offset {offset}, {available} left")]
-    Truncated { offset: usize, needed: usize, available: usize },
+    Truncated {
+        offset: usize,
+        needed: usize,
+        available: usize,
+    },
     #[error("fingerprint mismatch: expected {expected:#018x}, got {got:#018x}")]
     Fingerprint { expected: u64, got: u64 },
     #[error("invalid string at offset {offset}: {why}")]
@@ -23,7 +27,11 @@ pub enum DecodeError {
 #[derive(Debug, Clone, PartialEq, Eq, Error)]
 pub enum EncodeError {
     #[error("`{field}` has {actual} elements but its length member says {declared}")]
-    LengthMismatch { field: &'static str, declared: i64, actual: usize },
+    LengthMismatch {
+        field: &'static str,
+        declared: i64,
+        actual: usize,
+    },
     #[error("string `{field}` contains a NUL byte")]
     NulInString { field: &'static str },
     #[error("`{field}` is too long to encode ({len} bytes)")]
@@ -57,7 +65,10 @@ pub trait Message: Sized {
         let mut r = Reader::new(bytes);
         let got = r.u64()?;
         if got != Self::FINGERPRINT {
-            return Err(DecodeError::Fingerprint { expected: Self::FINGERPRINT, got });
+            return Err(DecodeError::Fingerprint {
+                expected: Self::FINGERPRINT,
+                got,
+            });
         }
         Self::decode_body(&mut r)
     }
@@ -68,7 +79,13 @@ pub trait Message: Sized {
 pub struct Reader<'a> {
     bytes: &'a [u8],
     offset: usize,
+    /// Array elements that encode to zero bytes (empty structs, empty inner arrays) cost no
+    /// input, so their count is capped per message instead: a hostile count cannot allocate.
+    zero_size_budget: usize,
 }
+
+/// How many zero-byte array elements one message may claim in total.
+pub const ZERO_SIZE_ELEMENT_BUDGET: usize = 1 << 16;
 
 macro_rules! read_be {
     ($($name:ident: $t:ty),* $(,)?) => {$(
@@ -84,7 +101,11 @@ macro_rules! read_be {
 
 impl<'a> Reader<'a> {
     pub fn new(bytes: &'a [u8]) -> Self {
-        Self { bytes, offset: 0 }
+        Self {
+            bytes,
+            offset: 0,
+            zero_size_budget: ZERO_SIZE_ELEMENT_BUDGET,
+        }
     }
 
     /// Bytes consumed so far.
@@ -129,12 +150,18 @@ impl<'a> Reader<'a> {
         let at = self.offset;
         let len = self.i32()?;
         if len < 1 {
-            return Err(DecodeError::InvalidString { offset: at, why: "length below 1" });
+            return Err(DecodeError::InvalidString {
+                offset: at,
+                why: "length below 1",
+            });
         }
         let raw = self.take(len as usize)?;
         let (body, nul) = raw.split_at(raw.len() - 1);
         if nul[0] != 0 {
-            return Err(DecodeError::InvalidString { offset: at, why: "missing NUL terminator" });
+            return Err(DecodeError::InvalidString {
+                offset: at,
+                why: "missing NUL terminator",
+            });
         }
         Ok(String::from_utf8_lossy(body).into_owned())
     }
@@ -146,6 +173,64 @@ impl<'a> Reader<'a> {
             return Err(DecodeError::InvalidLength { field, len });
         }
         Ok(len as usize)
+    }
+
+    /// A length member used as an array dimension whose elements each encode to at least
+    /// `min_element_bytes` bytes: the count must be non-negative and the elements must fit in
+    /// what is left. Elements of zero bytes draw on a per-message budget instead.
+    pub fn array_len_sized(
+        &mut self,
+        field: &'static str,
+        len: i64,
+        min_element_bytes: usize,
+    ) -> Result<usize, DecodeError> {
+        if len < 0 {
+            return Err(DecodeError::InvalidLength { field, len });
+        }
+        let n = len as u64;
+        if min_element_bytes > 0 {
+            if n.saturating_mul(min_element_bytes as u64) > self.remaining() as u64 {
+                return Err(DecodeError::InvalidLength { field, len });
+            }
+        } else if n > self.zero_size_budget as u64 {
+            return Err(DecodeError::InvalidLength { field, len });
+        } else {
+            self.zero_size_budget -= n as usize;
+        }
+        Ok(n as usize)
+    }
+}
+
+/// JSON for floats: shortest round-trip form; NaN and infinities as the strings `"NaN"`,
+/// `"inf"`, `"-inf"` (JSON has no literals for them).
+pub mod json {
+    use serde_json::Value;
+
+    fn non_finite(v: f64) -> Value {
+        Value::from(if v.is_nan() {
+            "NaN"
+        } else if v > 0.0 {
+            "inf"
+        } else {
+            "-inf"
+        })
+    }
+
+    /// An `f32` as the double nearest its shortest decimal form, so it prints as e.g. `0.1`
+    /// rather than `0.10000000149011612`.
+    pub fn f32(v: f32) -> Value {
+        if !v.is_finite() {
+            return non_finite(v as f64);
+        }
+        let shortest: f64 = v.to_string().parse().unwrap_or(v as f64);
+        Value::from(shortest)
+    }
+
+    pub fn f64(v: f64) -> Value {
+        if !v.is_finite() {
+            return non_finite(v);
+        }
+        Value::from(v)
     }
 }
 
@@ -177,11 +262,25 @@ pub mod put {
     pub fn boolean(buf: &mut Vec<u8>, v: bool) {
         buf.push(u8::from(v));
     }
+    /// A variable-length array must have as many elements as its length member says.
+    pub fn check_len(field: &'static str, declared: i64, actual: usize) -> Result<(), EncodeError> {
+        if declared < 0 || declared as u64 != actual as u64 {
+            return Err(EncodeError::LengthMismatch {
+                field,
+                declared,
+                actual,
+            });
+        }
+        Ok(())
+    }
     pub fn string(buf: &mut Vec<u8>, field: &'static str, v: &str) -> Result<(), EncodeError> {
         if v.as_bytes().contains(&0) {
             return Err(EncodeError::NulInString { field });
         }
-        let len = i32::try_from(v.len() + 1).map_err(|_| EncodeError::TooLong { field, len: v.len() })?;
+        let len = i32::try_from(v.len() + 1).map_err(|_| EncodeError::TooLong {
+            field,
+            len: v.len(),
+        })?;
         i32(buf, len);
         buf.extend_from_slice(v.as_bytes());
         buf.push(0);
