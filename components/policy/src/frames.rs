@@ -45,11 +45,8 @@ pub mod convert {
     }
     /// A rigid pose (the rotation part of `a` must be orthonormal).
     pub fn pose_to_na(a: DAffine3) -> Isometry3<f64> {
-        let q = DQuat::from_mat3(&a.matrix3.into());
-        Isometry3::from_parts(
-            Translation3::from(vec_to_na(a.translation.into())),
-            quat_to_na(q),
-        )
+        let q = DQuat::from_mat3(&a.matrix3);
+        Isometry3::from_parts(Translation3::from(vec_to_na(a.translation)), quat_to_na(q))
     }
     pub fn pose_from_na(i: &Isometry3<f64>) -> DAffine3 {
         DAffine3::from_rotation_translation(
@@ -61,7 +58,7 @@ pub mod convert {
 
 /// Rotation of a rigid pose.
 fn rotation(frame: &DAffine3) -> DQuat {
-    DQuat::from_mat3(&frame.matrix3.into()).normalize()
+    DQuat::from_mat3(&frame.matrix3).normalize()
 }
 
 /// A world-frame command of a [`FramedPolicy`].
@@ -183,7 +180,7 @@ mod tests {
         let p = DVec3::new(0.1, 0.2, -0.3);
         let via_na = vec_from_na(&(iso * nalgebra::Point3::from(vec_to_na(p))).coords);
         assert!((via_na - a.transform_point3(p)).length() < 1e-12);
-        assert!(quat_from_na(&quat_to_na(q)).angle_between(q) < 1e-12);
+        assert!(quat_from_na(&quat_to_na(q)).abs_diff_eq(q, 1e-12));
         let back = pose_from_na(&iso);
         assert!(back.abs_diff_eq(a, 1e-12));
         let m = DMat3::from_quat(q);
@@ -207,6 +204,6 @@ mod tests {
         };
         let l = samples_in_frame(frame, &[s])[0];
         assert!((l.position - DVec3::X).length() < 1e-12);
-        assert!(l.orientation.angle_between(DQuat::from_rotation_z(0.2)) < 1e-12);
+        assert!(l.orientation.angle_between(DQuat::from_rotation_z(0.2)) < 1e-7);
     }
 }

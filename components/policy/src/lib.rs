@@ -3,6 +3,9 @@
 //!
 //! See docs/POLICY.md for the method as implemented and where it departs from the paper.
 
+// Index loops read best in the numeric kernels (several arrays share one index).
+#![allow(clippy::needless_range_loop)]
+
 pub mod demo;
 pub mod error;
 pub mod fit;

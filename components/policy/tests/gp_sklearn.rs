@@ -1,6 +1,8 @@
 //! Agreement with scikit-learn on fixtures written by scripts/gp_reference.py, plus gradient and
 //! online-edit checks of the GP.
 
+#![allow(clippy::needless_range_loop)]
+
 mod common;
 
 use fluentpick_policy::table::Table;
