@@ -9,7 +9,7 @@
 //! held.
 
 use super::wire::{self, FragmentHeader};
-use std::collections::{BTreeMap, HashMap};
+use std::collections::{BTreeMap, HashMap, HashSet, VecDeque};
 use std::hash::Hash;
 
 /// Bounds of the reassembly store.
@@ -33,6 +33,9 @@ impl Default for Limits {
 /// Bookkeeping cost charged per stored fragment and per partial message, on top of the bytes.
 const FRAGMENT_OVERHEAD: usize = 64;
 const BUFFER_OVERHEAD: usize = 256;
+/// Keys of recently completed messages remembered, so a late duplicate fragment of a message
+/// already delivered does not deliver it again (or start a stale partial).
+const RECENT: usize = 256;
 
 /// Why a fragment (or the partial message it belonged to) was dropped.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -95,6 +98,8 @@ pub struct Reassembler<S: Hash + Eq + Clone> {
     tick: u64,
     total_cost: usize,
     counters: ReassemblyCounters,
+    recent: VecDeque<((S, u32), u32)>,
+    recent_set: HashSet<((S, u32), u32)>,
 }
 
 impl<S: Hash + Eq + Clone> Reassembler<S> {
@@ -106,6 +111,8 @@ impl<S: Hash + Eq + Clone> Reassembler<S> {
             tick: 0,
             total_cost: 0,
             counters: ReassemblyCounters::default(),
+            recent: VecDeque::with_capacity(RECENT),
+            recent_set: HashSet::with_capacity(RECENT),
         }
     }
 
@@ -145,6 +152,9 @@ impl<S: Hash + Eq + Clone> Reassembler<S> {
         }
 
         let key = (sender.clone(), h.seqno);
+        if self.recent_set.contains(&(key.clone(), h.msg_size)) {
+            return Outcome::Duplicate;
+        }
         // A key reused with another size or count: the old partial message is stale.
         if let Some(p) = self.partials.get(&key) {
             if p.msg_size != h.msg_size || p.fragments_in_msg != h.fragments_in_msg {
@@ -196,10 +206,24 @@ impl<S: Hash + Eq + Clone> Reassembler<S> {
             return Outcome::Pending;
         }
         let p = self.remove(&key).expect("partial present");
+        let msg_size = p.msg_size;
         match assemble(p) {
-            Some((channel, data)) => Outcome::Complete { channel, data },
+            Some((channel, data)) => {
+                self.remember_completed(key, msg_size);
+                Outcome::Complete { channel, data }
+            }
             None => Outcome::Rejected(Reject::BadCoverage),
         }
+    }
+
+    fn remember_completed(&mut self, key: (S, u32), msg_size: u32) {
+        if self.recent.len() == RECENT {
+            if let Some(old) = self.recent.pop_front() {
+                self.recent_set.remove(&old);
+            }
+        }
+        self.recent.push_back((key.clone(), msg_size));
+        self.recent_set.insert((key, msg_size));
     }
 
     /// Evicts least recently updated partial messages (never `keep`) until `cost` more fits.

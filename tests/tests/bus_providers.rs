@@ -1,0 +1,245 @@
+//! The memq and file providers, subscriptions (regex, bounded queues, typed decoding) and, in a
+//! private namespace, udpm self-delivery and hostile datagrams.
+
+use fluentpick_lcm::log::{LogReader, LogWriter};
+use fluentpick_lcm::{DecodeError, EncodeError, Lcm, Message, Reader};
+use fluentpick_tests::netns;
+use std::time::Duration;
+
+/// A tiny hand-written message: `int64 utime; int32 value;`.
+#[derive(Debug, Clone, PartialEq, Default)]
+struct Sample {
+    utime: i64,
+    value: i32,
+}
+
+impl Message for Sample {
+    const FINGERPRINT: u64 = 0x0123_4567_89ab_cdef;
+    const TYPE_NAME: &'static str = "test.sample_t";
+    fn encode_body(&self, buf: &mut Vec<u8>) -> Result<(), EncodeError> {
+        buf.extend_from_slice(&self.utime.to_be_bytes());
+        buf.extend_from_slice(&self.value.to_be_bytes());
+        Ok(())
+    }
+    fn decode_body(r: &mut Reader<'_>) -> Result<Self, DecodeError> {
+        Ok(Sample {
+            utime: r.i64()?,
+            value: r.i32()?,
+        })
+    }
+    fn to_json(&self) -> serde_json::Value {
+        serde_json::json!({"utime": self.utime, "value": self.value})
+    }
+}
+
+#[test]
+fn memq_delivers_synchronously_with_full_match_regex() {
+    let lcm = Lcm::new("memq://").unwrap();
+    let pose = lcm.subscribe("POSE").unwrap();
+    let any_state = lcm.subscribe("STATE_.*").unwrap();
+    lcm.publish_raw("POSE", b"a").unwrap();
+    lcm.publish_raw("POSE_EXTRA", b"b").unwrap(); // "POSE" must match the whole name
+    lcm.publish_raw("STATE_ARM", b"c").unwrap();
+    lcm.publish_raw("XSTATE_ARM", b"d").unwrap();
+    // no waiting: delivery happened inside publish
+    assert_eq!(pose.try_recv().unwrap().data, b"a");
+    assert!(pose.try_recv().is_none());
+    let m = any_state.try_recv().unwrap();
+    assert_eq!(
+        (m.channel.as_str(), m.data.as_slice()),
+        ("STATE_ARM", &b"c"[..])
+    );
+    assert!(any_state.try_recv().is_none());
+    // clones share the instance
+    let clone = lcm.clone();
+    clone.publish_raw("POSE", b"e").unwrap();
+    assert_eq!(pose.try_recv().unwrap().data, b"e");
+    assert!(Lcm::new("memq://").unwrap().subscribe("(").is_err());
+}
+
+#[test]
+fn full_queue_drops_and_counts() {
+    let lcm = Lcm::new("memq://").unwrap();
+    let sub = lcm.subscribe_with_capacity("C", 3).unwrap();
+    for i in 0..10u8 {
+        lcm.publish_raw("C", &[i]).unwrap();
+    }
+    assert_eq!(sub.dropped(), 7);
+    assert_eq!(lcm.stats().dropped_queue_full, 7);
+    let got: Vec<u8> = std::iter::from_fn(|| sub.try_recv())
+        .map(|m| m.data[0])
+        .collect();
+    assert_eq!(
+        got,
+        vec![0, 1, 2],
+        "the oldest are kept, newer ones dropped"
+    );
+    drop(sub);
+    lcm.publish_raw("C", &[0]).unwrap(); // unsubscribed: nothing queued, nothing dropped
+    assert_eq!(lcm.stats().dropped_queue_full, 7);
+}
+
+#[test]
+fn typed_subscription_counts_bad_messages_and_never_panics() {
+    let lcm = Lcm::new("memq://").unwrap();
+    let sub = lcm.subscribe_typed::<Sample>("S").unwrap();
+    lcm.publish("S", &Sample { utime: 1, value: 2 }).unwrap();
+    lcm.publish_raw("S", &[]).unwrap(); // short
+    lcm.publish_raw("S", &0u64.to_be_bytes()).unwrap(); // wrong fingerprint
+    lcm.publish_raw("S", &Sample::FINGERPRINT.to_be_bytes())
+        .unwrap(); // truncated body
+    lcm.publish("S", &Sample { utime: 3, value: 4 }).unwrap();
+    assert_eq!(
+        sub.try_recv(),
+        Some(("S".to_string(), Sample { utime: 1, value: 2 }))
+    );
+    assert_eq!(
+        sub.recv_timeout(Duration::from_millis(10)),
+        Some(("S".to_string(), Sample { utime: 3, value: 4 }))
+    );
+    assert_eq!(sub.decode_errors(), 3);
+    assert!(sub.try_recv().is_none());
+}
+
+#[test]
+fn file_write_then_play_back() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("bus.lcm");
+    {
+        let w = Lcm::new(&format!("file://{}?mode=w", path.display())).unwrap();
+        for i in 0..50i32 {
+            w.publish(
+                "A",
+                &Sample {
+                    utime: i as i64,
+                    value: i,
+                },
+            )
+            .unwrap();
+            w.publish_raw("B", &[i as u8]).unwrap();
+        }
+        assert!(w.subscribe("A").unwrap().try_recv().is_none());
+    }
+    {
+        let a = Lcm::new(&format!("file://{}?mode=a", path.display())).unwrap();
+        a.publish_raw("B", &[200]).unwrap();
+    }
+    let mut r = LogReader::open(&path).unwrap();
+    let numbers: Vec<i64> = std::iter::from_fn(|| r.next_event().unwrap())
+        .map(|e| e.event_number)
+        .collect();
+    assert_eq!(
+        numbers,
+        (0..101).collect::<Vec<_>>(),
+        "append continues the numbering"
+    );
+
+    // Playback as fast as possible into a tiny queue: waits instead of dropping.
+    let bus = Lcm::new(&format!("file://{}?mode=r&speed=0", path.display())).unwrap();
+    let a = bus.subscribe_typed::<Sample>("A").unwrap();
+    let b = bus.subscribe_with_capacity("B", 2).unwrap();
+    // A full queue holds playback back, so drain the subscriptions in turn.
+    let (mut got_a, mut got_b) = (vec![], vec![]);
+    while !(bus.playback_finished() && a.raw().is_empty() && b.is_empty()) {
+        if let Some((_, s)) = a.recv_timeout(Duration::from_millis(1)) {
+            got_a.push(s.value);
+        }
+        if let Some(m) = b.try_recv() {
+            got_b.push(m.data[0]);
+        }
+    }
+    assert_eq!(got_a, (0..50).collect::<Vec<_>>());
+    assert_eq!(got_b.len(), 51);
+    assert_eq!(got_b[50], 200);
+    assert_eq!(b.dropped(), 0);
+    assert!(bus.playback_finished());
+    assert!(bus.publish_raw("A", b"x").is_err());
+}
+
+#[test]
+fn file_playback_keeps_time_at_speed() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("timed.lcm");
+    let mut w = LogWriter::create(&path).unwrap();
+    for i in 0..5 {
+        w.write(1_000_000 + i * 50_000, "T", &[i as u8]).unwrap(); // 50 ms apart
+    }
+    drop(w);
+    let bus = Lcm::new(&format!("file://{}?speed=2", path.display())).unwrap();
+    let sub = bus.subscribe("T").unwrap();
+    let t0 = std::time::Instant::now();
+    let n = std::iter::from_fn(|| sub.recv()).count();
+    let took = t0.elapsed();
+    assert_eq!(n, 5);
+    // 200 ms of log at speed 2: about 100 ms
+    assert!(
+        took >= Duration::from_millis(95) && took < Duration::from_millis(1000),
+        "{took:?}"
+    );
+}
+
+#[test]
+fn bad_urls_and_channels_are_errors() {
+    assert!(Lcm::new("udpm://1.2.3.4:7667").is_err());
+    assert!(Lcm::new("file:///nonexistent/dir/x.lcm?mode=r").is_err());
+    let lcm = Lcm::new("memq://").unwrap();
+    assert!(lcm.publish_raw(&"x".repeat(64), b"").is_err());
+    assert!(lcm.publish_raw("a\0b", b"").is_err());
+}
+
+#[test]
+fn udpm_self_delivery_and_hostile_datagrams_in_namespace() {
+    const T: &str = "udpm_self_delivery_and_hostile_datagrams_in_namespace";
+    let Some(ns) = netns(T, "self") else { return };
+    let url = "udpm://239.255.76.67:7667?ttl=0";
+    let (lcm, sub, other, raw) = ns
+        .run(|| {
+            let lcm = Lcm::new(url).unwrap();
+            let sub = lcm.subscribe_with_capacity(".*", 1000).unwrap();
+            let other = Lcm::new(url).unwrap(); // a second instance shares the port
+            let raw = std::net::UdpSocket::bind("0.0.0.0:0").unwrap();
+            (lcm, sub, other, raw)
+        })
+        .unwrap();
+    let big: Vec<u8> = (0..(3 << 20)).map(|i: u32| (i % 253) as u8).collect();
+    lcm.publish_raw("SELF", b"hello").unwrap();
+    other.publish_raw("BIG", &big).unwrap();
+    let a = sub.recv_timeout(Duration::from_secs(5)).unwrap();
+    let b = sub.recv_timeout(Duration::from_secs(5)).unwrap();
+    assert_eq!(
+        (a.channel.as_str(), a.data.as_slice()),
+        ("SELF", &b"hello"[..])
+    );
+    assert!(b.channel == "BIG" && b.data == big);
+    assert!(a.recv_utime > 1_600_000_000_000_000);
+
+    // hostile datagrams: garbage, lying fragments (huge sizes, bad numbers, long channel)
+    let dest = "239.255.76.67:7667";
+    let frag = |size: u32, off: u32, no: u16, n: u16, body: &[u8]| {
+        let mut d = vec![0x4c, 0x43, 0x30, 0x33, 0, 0, 0, 9];
+        d.extend_from_slice(&size.to_be_bytes());
+        d.extend_from_slice(&off.to_be_bytes());
+        d.extend_from_slice(&no.to_be_bytes());
+        d.extend_from_slice(&n.to_be_bytes());
+        d.extend_from_slice(body);
+        d
+    };
+    let hostile = [
+        b"xx".to_vec(),
+        b"NOTLCM-AT-ALL".to_vec(),
+        frag(1 << 30, 0, 1, 2, b"x"),
+        frag(100, 99, 1, 2, b"xy"),
+        frag(100, 0, 3, 2, b"x"),
+        frag(100, 0, 0, 2, &[b'a'; 80]),
+    ];
+    for d in &hostile {
+        raw.send_to(d, dest).unwrap();
+    }
+    lcm.publish_raw("AFTER", b"still fine").unwrap();
+    let c = sub.recv_timeout(Duration::from_secs(5)).unwrap();
+    assert_eq!(c.channel, "AFTER");
+    let s = lcm.stats();
+    assert_eq!(s.dropped_bad_datagram, 2, "{s:?}");
+    assert_eq!(s.dropped_bad_fragment, 4, "{s:?}");
+    assert!(s.recv_buf_bytes >= 4 << 20, "receive buffer {s:?}");
+}
