@@ -12,10 +12,12 @@
 
 pub mod config;
 mod core;
+pub mod node;
 pub mod stats;
 
 pub use config::{Config, ConfigError, DEFAULT_CONFIG_TOML};
 pub use core::{
     Action, Command, DelayEstimate, GripperScheduler, HandState, Inputs, Reason, Target,
 };
+pub use node::{GripperSchedulerNode, run_live, run_live_until};
 pub use stats::RunningStats;
