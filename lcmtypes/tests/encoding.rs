@@ -59,7 +59,7 @@ fn naming_contract() {
     assert_eq!(conformance::Arrays::NEG, -16i64);
     assert_eq!(conformance::Arrays::MIN64, i64::MIN);
     assert_eq!(conformance::Arrays::SMALL, -128i8);
-    assert_eq!(conformance::Arrays::OCT, 15i16);
+    assert_eq!(conformance::Arrays::I16, i16::MIN);
     assert_eq!(conformance::Arrays::HALF, 0.5f64);
     assert_eq!(conformance::Arrays::BIG, -1500.0f64);
     assert_eq!(conformance::Arrays::TENTH, 0.1f32);
@@ -69,7 +69,7 @@ fn naming_contract() {
     let _: [Vec<f64>; 3] = a.fixed_var.clone();
     let _: [Vec<[i32; 2]>; 2] = a.mixed.clone();
     let _: Vec<[String; 2]> = a.strings2.clone();
-    assert_eq!(a.octal.len(), 8);
+    assert_eq!(a.wide.len(), 8);
     assert_eq!(a.big.len(), 40);
     let k = sub::Keywords::default();
     let _: (i32, f64, bool, &String, i8, i16) =
