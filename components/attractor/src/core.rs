@@ -1,0 +1,667 @@
+//! The attractor generator as a pure state machine: `step(now, inputs) -> outputs`, no I/O, no
+//! clock. Alg. 1 of the paper: record a demonstration, train one MUDS policy per frame, execute at
+//! 100 Hz while the teacher holds the dead-man, spreading every correction into the policy.
+
+use crate::config::{AttractorConfig, CorrectionStyle};
+use crate::frame::{FramePose, quat_from_wxyz, quat_to_wxyz};
+use crate::glue::{FramePolicy, PolicyError, Query};
+use crate::recorder::{DemoRecorder, RecordedTick};
+use fluentpick_msgs::fluentpick::{
+    ActiveFrame, Episode, FrankaCommand, FrankaState, GripperTarget, MudsStatus, Teleop,
+};
+use glam::{DQuat, DVec3};
+use std::collections::BTreeMap;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Phase {
+    Idle,
+    Recording,
+    Training,
+    Executing,
+    GoingToStart,
+}
+
+impl Phase {
+    pub fn to_lcm(self) -> i8 {
+        match self {
+            Phase::Idle => MudsStatus::PHASE_IDLE,
+            Phase::Recording => MudsStatus::PHASE_RECORDING,
+            Phase::Training => MudsStatus::PHASE_TRAINING,
+            Phase::Executing => MudsStatus::PHASE_EXECUTING,
+            Phase::GoingToStart => MudsStatus::PHASE_GOING_TO_START,
+        }
+    }
+}
+
+/// What arrived since the last tick. Only the newest state and frame matter; every TELEOP
+/// message counts (edge-triggered commands and discrete steps).
+#[derive(Debug, Default)]
+pub struct Inputs<'a> {
+    pub state: Option<&'a FrankaState>,
+    pub frame: Option<&'a ActiveFrame>,
+    pub teleop: &'a [Teleop],
+}
+
+/// Something the node must do outside the pure core.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Request {
+    /// Save every policy (after each round when autosave is on, and on CMD_SAVE).
+    Save,
+    /// Replace the policies with the saved ones (CMD_LOAD).
+    Load,
+}
+
+#[derive(Debug, Default)]
+pub struct Outputs {
+    pub command: Option<FrankaCommand>,
+    pub gripper_target: Option<GripperTarget>,
+    pub status: Option<MudsStatus>,
+    pub episodes: Vec<Episode>,
+    pub requests: Vec<Request>,
+}
+
+/// Why an input was not used; each is counted in MUDS_STATUS.dropped_inputs and logged.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum DropReason {
+    NonFiniteState,
+    BadFrame,
+    CommandOutOfPhase,
+    NoPolicy,
+}
+
+struct Execution {
+    start_utime: i64,
+    feedback_ticks: u32,
+    corrected: bool,
+}
+
+pub struct AttractorCore {
+    cfg: AttractorConfig,
+    phase: Phase,
+    style: CorrectionStyle,
+    recorder: DemoRecorder,
+    policies: BTreeMap<String, FramePolicy>,
+    start_pose: Option<(DVec3, DQuat)>,
+    /// The frame the last taught point belongs to: execution ends there.
+    final_frame: Option<String>,
+    state: Option<FrankaState>,
+    frame: ActiveFrame,
+    last_teleop: Option<Teleop>,
+    last_teleop_utime: i64,
+    last_command_sequence: Option<i32>,
+    taught_width: f64,
+    execution: Option<Execution>,
+    recording_start_utime: i64,
+    round: i32,
+    dropped: i32,
+    last_drop: Option<DropReason>,
+    next_command_us: i64,
+    next_status_us: i64,
+    last_query: Option<Query>,
+}
+
+impl std::fmt::Debug for AttractorCore {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("AttractorCore")
+            .field("phase", &self.phase)
+            .field("frames", &self.policies.keys().collect::<Vec<_>>())
+            .field("round", &self.round)
+            .finish_non_exhaustive()
+    }
+}
+
+fn world_frame() -> ActiveFrame {
+    ActiveFrame {
+        frame: "world".into(),
+        orientation: [1.0, 0.0, 0.0, 0.0],
+        reason: "no frame switcher heard yet".into(),
+        ..Default::default()
+    }
+}
+
+impl AttractorCore {
+    pub fn new(cfg: AttractorConfig) -> Self {
+        let style = cfg.correction_style;
+        let taught_width = cfg.open_width;
+        Self {
+            cfg,
+            phase: Phase::Idle,
+            style,
+            recorder: DemoRecorder::new(),
+            policies: BTreeMap::new(),
+            start_pose: None,
+            final_frame: None,
+            state: None,
+            frame: world_frame(),
+            last_teleop: None,
+            last_teleop_utime: i64::MIN,
+            last_command_sequence: None,
+            taught_width,
+            execution: None,
+            recording_start_utime: 0,
+            round: 0,
+            dropped: 0,
+            last_drop: None,
+            next_command_us: 0,
+            next_status_us: 0,
+            last_query: None,
+        }
+    }
+
+    pub fn phase(&self) -> Phase {
+        self.phase
+    }
+
+    pub fn round(&self) -> i32 {
+        self.round
+    }
+
+    pub fn style(&self) -> CorrectionStyle {
+        self.style
+    }
+
+    pub fn dropped_inputs(&self) -> i32 {
+        self.dropped
+    }
+
+    pub fn last_drop(&self) -> Option<DropReason> {
+        self.last_drop
+    }
+
+    pub fn policies(&self) -> &BTreeMap<String, FramePolicy> {
+        &self.policies
+    }
+
+    pub fn config(&self) -> &AttractorConfig {
+        &self.cfg
+    }
+
+    /// Replaces the policies (after a load); the start pose and final frame come with them.
+    pub fn install_policies(&mut self, policies: BTreeMap<String, FramePolicy>) {
+        self.final_frame = policies
+            .values()
+            .max_by(|a, b| a.taught_end_time().total_cmp(&b.taught_end_time()))
+            .map(|p| p.frame().to_string());
+        self.start_pose = policies
+            .values()
+            .min_by(|a, b| a.taught_start_time().total_cmp(&b.taught_start_time()))
+            .map(|p| p.start_pose_base());
+        self.policies = policies;
+    }
+
+    fn drop_input(&mut self, why: DropReason) {
+        self.dropped = self.dropped.saturating_add(1);
+        self.last_drop = Some(why);
+        tracing::debug!(?why, total = self.dropped, "attractor: input dropped");
+    }
+
+    /// One tick. Call at any rate ≥ the command rate; commands go out at `command_rate_hz`.
+    pub fn step(&mut self, now_us: i64, inputs: Inputs<'_>) -> Outputs {
+        let mut out = Outputs::default();
+        if let Some(state) = inputs.state {
+            let finite = state
+                .position
+                .iter()
+                .chain(&state.orientation)
+                .all(|v| v.is_finite());
+            if finite && quat_from_wxyz(state.orientation).is_some() {
+                self.state = Some(state.clone());
+            } else {
+                self.drop_input(DropReason::NonFiniteState);
+            }
+        }
+        if let Some(frame) = inputs.frame {
+            if FramePose::from_lcm(frame.position, frame.orientation).is_some() {
+                self.frame = frame.clone();
+            } else {
+                self.drop_input(DropReason::BadFrame);
+            }
+        }
+        for t in inputs.teleop {
+            self.last_teleop = Some(t.clone());
+            self.last_teleop_utime = now_us;
+            self.handle_command(now_us, t, &mut out);
+        }
+        if now_us < self.next_command_us {
+            return out;
+        }
+        let period = (1e6 / self.cfg.command_rate_hz).round() as i64;
+        self.next_command_us = now_us + period.max(1);
+        self.tick(now_us, &mut out);
+        if now_us >= self.next_status_us {
+            self.next_status_us = now_us + (1e6 / self.cfg.status_rate_hz).round() as i64;
+            out.status = Some(self.status(now_us));
+        }
+        out
+    }
+
+    fn deadman_held(&self, now_us: i64) -> bool {
+        let fresh = now_us - self.last_teleop_utime <= (self.cfg.teleop_timeout_s * 1e6) as i64;
+        fresh
+            && self
+                .last_teleop
+                .as_ref()
+                .is_some_and(|t| t.connected && t.deadman)
+    }
+
+    fn handle_command(&mut self, now_us: i64, t: &Teleop, out: &mut Outputs) {
+        if self.last_command_sequence == Some(t.command_sequence) {
+            return;
+        }
+        self.last_command_sequence = Some(t.command_sequence);
+        let recording = self.phase == Phase::Recording;
+        match t.command {
+            Teleop::CMD_NONE => {}
+            Teleop::CMD_RECORD_START if !recording && self.phase != Phase::Executing => {
+                self.recorder = DemoRecorder::new();
+                self.taught_width = self.cfg.open_width;
+                self.recording_start_utime = now_us;
+                self.phase = Phase::Recording;
+                tracing::info!("attractor: recording a demonstration");
+            }
+            Teleop::CMD_RECORD_STOP if recording => self.finish_recording(now_us, out),
+            Teleop::CMD_EXECUTE
+                if self.phase == Phase::Idle || self.phase == Phase::GoingToStart =>
+            {
+                if self.policies.contains_key(&self.frame.frame) {
+                    self.phase = Phase::Executing;
+                    self.execution = Some(Execution {
+                        start_utime: now_us,
+                        feedback_ticks: 0,
+                        corrected: false,
+                    });
+                    tracing::info!(frame = %self.frame.frame, round = self.round + 1, "attractor: executing");
+                } else {
+                    self.drop_input(DropReason::NoPolicy);
+                    tracing::warn!(frame = %self.frame.frame, "attractor: no policy for the active frame");
+                }
+            }
+            Teleop::CMD_STOP => match self.phase {
+                Phase::Executing => self.end_execution(
+                    now_us,
+                    Episode::OUTCOME_ABORTED,
+                    "stopped by the teacher",
+                    out,
+                ),
+                Phase::Recording => {
+                    self.phase = Phase::Idle;
+                    tracing::info!("attractor: recording discarded");
+                }
+                _ => self.phase = Phase::Idle,
+            },
+            Teleop::CMD_GO_TO_START if !recording && self.phase != Phase::Executing => {
+                if self.start_pose.is_some() {
+                    self.phase = Phase::GoingToStart;
+                } else {
+                    self.drop_input(DropReason::NoPolicy);
+                }
+            }
+            Teleop::CMD_RESET if !recording && self.phase != Phase::Executing => {
+                for p in self.policies.values_mut() {
+                    p.reset_to_trained();
+                }
+                self.round = 0;
+                tracing::info!("attractor: policies reset to the last training");
+            }
+            Teleop::CMD_SAVE if !recording => out.requests.push(Request::Save),
+            Teleop::CMD_LOAD if !recording && self.phase != Phase::Executing => {
+                out.requests.push(Request::Load)
+            }
+            Teleop::CMD_TOGGLE_STYLE => {
+                self.style = match self.style {
+                    CorrectionStyle::GammaBounded => CorrectionStyle::AttractorOnly,
+                    CorrectionStyle::AttractorOnly => CorrectionStyle::GammaBounded,
+                };
+                tracing::info!(style = ?self.style, "attractor: correction style");
+            }
+            _ => self.drop_input(DropReason::CommandOutOfPhase),
+        }
+    }
+
+    fn finish_recording(&mut self, now_us: i64, out: &mut Outputs) {
+        self.phase = Phase::Training;
+        let duration_s = self.recorder.motion_duration_s(0.005);
+        let segments = self.recorder.segments();
+        let mut trained = BTreeMap::new();
+        let mut error: Option<PolicyError> = None;
+        for seg in &segments {
+            match FramePolicy::train(seg, &self.cfg, self.style, self.cfg.seed) {
+                Ok(p) => {
+                    trained.insert(seg.frame.clone(), p);
+                }
+                Err(e) => {
+                    tracing::warn!(frame = %seg.frame, error = %e, "attractor: frame not trained");
+                    error = Some(e);
+                }
+            }
+        }
+        let points: i32 = trained.values().map(|p| p.points() as i32).sum();
+        let note = match (&error, trained.is_empty()) {
+            (_, true) => format!(
+                "training failed: {}",
+                error.map_or("no samples".into(), |e| e.to_string())
+            ),
+            (Some(e), false) => format!("trained {} frame(s); {e}", trained.len()),
+            (None, false) => format!(
+                "trained {} frame(s): {}",
+                trained.len(),
+                trained.keys().cloned().collect::<Vec<_>>().join(", ")
+            ),
+        };
+        if !trained.is_empty() {
+            self.start_pose = self.recorder.start_pose();
+            self.final_frame = segments.last().map(|s| s.frame.clone());
+            self.policies = trained;
+            self.round = 0;
+            if self.cfg.autosave {
+                out.requests.push(Request::Save);
+            }
+        }
+        tracing::info!(duration_s, points, %note, "attractor: demonstration finished");
+        out.episodes.push(Episode {
+            utime: now_us,
+            round: 0,
+            kind: Episode::KIND_DEMONSTRATION,
+            outcome: Episode::OUTCOME_NONE,
+            start_utime: self.recording_start_utime,
+            end_utime: now_us,
+            duration_s,
+            feedback_s: 0.0,
+            points,
+            note,
+        });
+        self.phase = Phase::Idle;
+    }
+
+    fn end_execution(&mut self, now_us: i64, outcome: i8, note: &str, out: &mut Outputs) {
+        let Some(exec) = self.execution.take() else {
+            return;
+        };
+        self.phase = Phase::Idle;
+        self.round += 1;
+        let kind = if exec.corrected {
+            Episode::KIND_CORRECTION_ROUND
+        } else {
+            Episode::KIND_EXECUTION
+        };
+        let points: i32 = self.policies.values().map(|p| p.points() as i32).sum();
+        out.episodes.push(Episode {
+            utime: now_us,
+            round: self.round,
+            kind,
+            outcome,
+            start_utime: exec.start_utime,
+            end_utime: now_us,
+            duration_s: (now_us - exec.start_utime) as f64 * 1e-6,
+            feedback_s: exec.feedback_ticks as f64 / self.cfg.command_rate_hz,
+            points,
+            note: note.into(),
+        });
+        if self.cfg.autosave && exec.corrected {
+            out.requests.push(Request::Save);
+        }
+        tracing::info!(
+            round = self.round,
+            outcome,
+            note,
+            "attractor: execution ended"
+        );
+    }
+
+    fn tick(&mut self, now_us: i64, out: &mut Outputs) {
+        let Some(state) = self.state.clone() else {
+            return;
+        };
+        let x = DVec3::from_array(state.position);
+        let q = quat_from_wxyz(state.orientation).unwrap_or(DQuat::IDENTITY);
+        let deadman = self.deadman_held(now_us);
+        let teleop = self.last_teleop.clone().filter(|_| deadman);
+        let frame_pose =
+            FramePose::from_lcm(self.frame.position, self.frame.orientation).unwrap_or_default();
+        match self.phase {
+            Phase::Idle | Phase::Training => {
+                out.command = Some(self.command(
+                    &state,
+                    FrankaCommand::KIND_HOLD,
+                    x,
+                    q,
+                    self.cfg.hold_stiffness,
+                    deadman,
+                ));
+                out.gripper_target = Some(GripperTarget {
+                    utime: now_us,
+                    active: false,
+                    width: self.taught_width,
+                    ..Default::default()
+                });
+            }
+            Phase::Recording => {
+                if let Some(t) = &teleop {
+                    if t.gripper_step < 0 {
+                        self.taught_width = self.cfg.closed_width;
+                    } else if t.gripper_step > 0 {
+                        self.taught_width = self.cfg.open_width;
+                    }
+                }
+                self.recorder.record(RecordedTick {
+                    utime: now_us,
+                    position: x,
+                    orientation: q,
+                    gripper_width: self.taught_width,
+                    frame: self.frame.frame.clone(),
+                    frame_pose,
+                });
+                out.command =
+                    Some(self.command(&state, FrankaCommand::KIND_COMPLIANT, x, q, 0.0, true));
+                out.gripper_target = Some(GripperTarget {
+                    utime: now_us,
+                    active: true,
+                    width: self.taught_width,
+                    confidence: 1.0,
+                    closing_distance: -1.0,
+                    speed: DVec3::from_array(state.linear_velocity).length(),
+                });
+            }
+            Phase::GoingToStart => {
+                let Some((p, r)) = self.start_pose else {
+                    return;
+                };
+                let speed = DVec3::from_array(state.linear_velocity).length();
+                if (x - p).length() < self.cfg.start_tolerance_m && speed < self.cfg.goal_speed_m_s
+                {
+                    self.phase = Phase::Idle;
+                }
+                out.command = Some(self.command(
+                    &state,
+                    FrankaCommand::KIND_GO_TO,
+                    p,
+                    r,
+                    self.cfg.hold_stiffness,
+                    deadman,
+                ));
+            }
+            Phase::Executing => {
+                self.execute(now_us, &state, x, q, frame_pose, teleop, deadman, out)
+            }
+        }
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn execute(
+        &mut self,
+        now_us: i64,
+        state: &FrankaState,
+        x: DVec3,
+        q: DQuat,
+        frame_pose: FramePose,
+        teleop: Option<Teleop>,
+        deadman: bool,
+        out: &mut Outputs,
+    ) {
+        if !deadman {
+            let why = if self.last_teleop.as_ref().is_some_and(|t| !t.connected) {
+                "gamepad disconnected"
+            } else {
+                "dead-man released"
+            };
+            self.end_execution(now_us, Episode::OUTCOME_ABORTED, why, out);
+            out.command = Some(self.command(
+                state,
+                FrankaCommand::KIND_HOLD,
+                x,
+                q,
+                self.cfg.hold_stiffness,
+                false,
+            ));
+            return;
+        }
+        if self.frame.arrest {
+            let note = format!("frame arrest: {}", self.frame.reason);
+            self.end_execution(now_us, Episode::OUTCOME_ARRESTED, &note, out);
+            out.command = Some(self.command(
+                state,
+                FrankaCommand::KIND_HOLD,
+                x,
+                q,
+                self.cfg.hold_stiffness,
+                true,
+            ));
+            return;
+        }
+        let frame_name = self.frame.frame.clone();
+        let style = self.style;
+        let dead_zone = self.cfg.muds.dead_zone;
+        let Some(policy) = self.policies.get_mut(&frame_name) else {
+            self.drop_input(DropReason::NoPolicy);
+            let note = format!("no policy for frame {frame_name}");
+            self.end_execution(now_us, Episode::OUTCOME_ARRESTED, &note, out);
+            out.command = Some(self.command(
+                state,
+                FrankaCommand::KIND_HOLD,
+                x,
+                q,
+                self.cfg.hold_stiffness,
+                true,
+            ));
+            return;
+        };
+        let x_local = frame_pose.point_to_local(x);
+        let q_local = frame_pose.rotation_to_local(q);
+        // Corrections first, so this tick's command already follows them.
+        let mut corrected = false;
+        if let Some(t) = &teleop {
+            let u = DVec3::from_array(t.attractor_correction)
+                .clamp(DVec3::splat(-1.0), DVec3::splat(1.0));
+            let u = DVec3::select(u.abs().cmpgt(DVec3::splat(dead_zone)), u, DVec3::ZERO);
+            if u != DVec3::ZERO && u.is_finite() {
+                policy.correct_attractor(x_local, frame_pose.vector_to_local(u), style);
+                corrected = true;
+            }
+            if t.gamma_step != 0 && style == CorrectionStyle::GammaBounded {
+                policy.correct_gamma(x_local, t.gamma_step.signum());
+                corrected = true;
+            }
+            if t.gripper_step != 0 {
+                policy.correct_gripper(x_local, t.gripper_step.signum());
+                corrected = true;
+            }
+        }
+        let query = policy.query(x_local, q_local, style);
+        let reached = self.final_frame.as_deref() == Some(frame_name.as_str())
+            && (x_local - policy.taught_end_local()).length() < self.cfg.goal_tolerance_m
+            && DVec3::from_array(state.linear_velocity).length() < self.cfg.goal_speed_m_s;
+        let speed = DVec3::from_array(state.linear_velocity).length();
+        let closing_distance = policy.closing_distance(x_local, self.cfg.close_threshold);
+        let target_p = frame_pose.point_to_base(query.position);
+        let target_q = frame_pose.rotation_to_base(query.orientation);
+        let mut cmd = self.command(
+            state,
+            FrankaCommand::KIND_IMPEDANCE,
+            target_p,
+            target_q,
+            0.0,
+            true,
+        );
+        // Stiffness is per axis of the policy frame; the frames of the paper's set-up are upright,
+        // so per-axis magnitudes carry over to the base frame.
+        cmd.stiffness_translational = query.stiffness_translational;
+        cmd.stiffness_rotational = [query.stiffness_rotational; 3];
+        out.command = Some(cmd);
+        out.gripper_target = Some(GripperTarget {
+            utime: now_us,
+            active: true,
+            width: query.gripper_width,
+            confidence: (1.0 - query.normalised_variance).clamp(0.0, 1.0),
+            closing_distance,
+            speed,
+        });
+        self.last_query = Some(query);
+        if let Some(exec) = self.execution.as_mut() {
+            if corrected {
+                exec.feedback_ticks += 1;
+                exec.corrected = true;
+            }
+            let elapsed_s = (now_us - exec.start_utime) as f64 * 1e-6;
+            if reached {
+                self.end_execution(now_us, Episode::OUTCOME_NONE, "goal reached", out);
+            } else if elapsed_s > self.cfg.execution_timeout_s {
+                self.end_execution(now_us, Episode::OUTCOME_ARRESTED, "execution timeout", out);
+            }
+        }
+    }
+
+    fn command(
+        &self,
+        state: &FrankaState,
+        kind: i8,
+        p: DVec3,
+        q: DQuat,
+        k: f64,
+        deadman: bool,
+    ) -> FrankaCommand {
+        let kr = if kind == FrankaCommand::KIND_COMPLIANT {
+            0.0
+        } else {
+            self.cfg.rotational_stiffness
+        };
+        FrankaCommand {
+            utime: state.utime,
+            state_utime: state.utime,
+            kind,
+            deadman,
+            attractor_position: p.to_array(),
+            attractor_orientation: quat_to_wxyz(q),
+            stiffness_translational: [k; 3],
+            stiffness_rotational: [kr; 3],
+        }
+    }
+
+    fn status(&self, now_us: i64) -> MudsStatus {
+        let policy = self.policies.get(&self.frame.frame);
+        let q = self
+            .last_query
+            .as_ref()
+            .filter(|_| self.phase == Phase::Executing);
+        MudsStatus {
+            utime: now_us,
+            phase: self.phase.to_lcm(),
+            correction_style: match self.style {
+                CorrectionStyle::GammaBounded => MudsStatus::STYLE_GAMMA_BOUNDED,
+                CorrectionStyle::AttractorOnly => MudsStatus::STYLE_ATTRACTOR_ONLY,
+            },
+            round: self.round,
+            frame: self.frame.frame.clone(),
+            points: policy.map_or(0, |p| p.points() as i32),
+            normalised_variance: q.map_or(0.0, |q| q.normalised_variance),
+            gamma: q.map_or(1.0, |q| q.gamma),
+            alpha: policy.map_or(0.0, |p| p.alpha()),
+            attractor_norm: q.map_or(0.0, |q| q.attractor_norm),
+            arrested: q.is_some_and(|q| q.arrested) || self.frame.arrest,
+            dropped_inputs: self.dropped,
+        }
+    }
+}
+
+#[cfg(test)]
+#[path = "core_tests.rs"]
+mod tests;

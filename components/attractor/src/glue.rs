@@ -1,0 +1,380 @@
+//! The one place the generator touches the policy core: a MUDS policy per frame, with what the
+//! generator needs beside it (the taught path's ends, the trained copy for "reset"), and its
+//! persistence as two files per frame: `<frame>.policy.json` (the policy core's format) and
+//! `<frame>.meta.json` (this module's).
+
+use crate::config::{AttractorConfig, CorrectionStyle};
+use crate::frame::FramePose;
+use crate::recorder::FrameSegment;
+use fluentpick_policy::demo::{DemoSample, Demonstration};
+use fluentpick_policy::muds::{AttractorMode, MudsPolicy, col};
+use glam::{DQuat, DVec3};
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+pub use fluentpick_policy::PolicyError;
+
+/// One control step of a frame's policy, in that frame's coordinates.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Query {
+    pub position: DVec3,
+    pub orientation: DQuat,
+    pub stiffness_translational: [f64; 3],
+    pub stiffness_rotational: f64,
+    pub gripper_width: f64,
+    pub gamma: f64,
+    pub normalised_variance: f64,
+    pub attractor_norm: f64,
+    pub arrested: bool,
+}
+
+/// What the generator keeps beside a frame's policy. Saved as `<frame>.meta.json`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FrameMeta {
+    pub version: u32,
+    pub frame: String,
+    /// The frame's pose when the demonstration was recorded, in the base frame.
+    pub frame_position: [f64; 3],
+    pub frame_orientation_wxyz: [f64; 4],
+    /// Training points that came from the demonstration (the rest were inserted by corrections),
+    /// in time order: the first is where the frame's motion began, the last where it ended.
+    pub demo_points: usize,
+    /// Seconds since the recording began at the frame's first and last sample.
+    pub taught_start_s: f64,
+    pub taught_end_s: f64,
+}
+
+const META_VERSION: u32 = 1;
+
+#[derive(Debug, Clone)]
+pub struct FramePolicy {
+    meta: FrameMeta,
+    policy: MudsPolicy,
+    trained: MudsPolicy,
+}
+
+fn mode(style: CorrectionStyle) -> AttractorMode {
+    match style {
+        CorrectionStyle::GammaBounded => AttractorMode::GammaBounded,
+        CorrectionStyle::AttractorOnly => AttractorMode::AttractorOnly,
+    }
+}
+
+impl FramePolicy {
+    pub fn train(
+        seg: &FrameSegment,
+        cfg: &AttractorConfig,
+        style: CorrectionStyle,
+        seed: u64,
+    ) -> Result<Self, PolicyError> {
+        let samples: Vec<DemoSample> = seg
+            .samples
+            .iter()
+            .map(|&(t_s, position, orientation, gripper_width)| DemoSample {
+                t_s,
+                position,
+                orientation,
+                gripper_width,
+            })
+            .collect();
+        let demo = Demonstration::from_samples(&samples)?;
+        let mut muds = cfg.muds.clone();
+        muds.mode = mode(style);
+        let policy = MudsPolicy::train(&demo, &muds, seed)?;
+        let meta = FrameMeta {
+            version: META_VERSION,
+            frame: seg.frame.clone(),
+            frame_position: seg.frame_pose.position.to_array(),
+            frame_orientation_wxyz: crate::frame::quat_to_wxyz(seg.frame_pose.orientation),
+            demo_points: policy.points(),
+            taught_start_s: demo.samples.first().map_or(0.0, |s| s.t_s),
+            taught_end_s: demo.samples.last().map_or(0.0, |s| s.t_s),
+        };
+        Ok(Self {
+            meta,
+            trained: policy.clone(),
+            policy,
+        })
+    }
+
+    pub fn frame(&self) -> &str {
+        &self.meta.frame
+    }
+
+    pub fn points(&self) -> usize {
+        self.policy.points()
+    }
+
+    pub fn alpha(&self) -> f64 {
+        self.policy.alpha()
+    }
+
+    pub fn policy(&self) -> &MudsPolicy {
+        &self.policy
+    }
+
+    pub fn taught_start_time(&self) -> f64 {
+        self.meta.taught_start_s
+    }
+
+    pub fn taught_end_time(&self) -> f64 {
+        self.meta.taught_end_s
+    }
+
+    fn demo_point(&self, i: usize) -> DVec3 {
+        let x = self.policy.gp().input(i);
+        DVec3::new(x[0], x[1], x[2])
+    }
+
+    /// Where the frame's taught motion ended, in frame coordinates.
+    pub fn taught_end_local(&self) -> DVec3 {
+        self.demo_point(self.meta.demo_points.saturating_sub(1))
+    }
+
+    /// Where the frame's taught motion began, in the base frame (as recorded).
+    pub fn start_pose_base(&self) -> (DVec3, DQuat) {
+        let pose = FramePose::from_lcm(self.meta.frame_position, self.meta.frame_orientation_wxyz)
+            .unwrap_or_default();
+        let p = pose.point_to_base(self.demo_point(0));
+        let s = self.policy.gp().label(0);
+        let mut sincos = [0.0; 6];
+        sincos.copy_from_slice(&s[col::SIN..col::COS + 3]);
+        let q = fluentpick_policy::orientation::from_sincos(&sincos);
+        (p, pose.rotation_to_base(q))
+    }
+
+    pub fn query(&mut self, x: DVec3, q: DQuat, style: CorrectionStyle) -> Query {
+        self.policy.set_mode(mode(style));
+        let c = self.policy.query(x, q);
+        Query {
+            position: c.position,
+            orientation: c.orientation,
+            stiffness_translational: c.stiffness.to_array(),
+            stiffness_rotational: c.rotational_stiffness,
+            gripper_width: c.gripper_width,
+            gamma: c.gamma,
+            normalised_variance: c.normalized_variance,
+            attractor_norm: c.attractor.length(),
+            arrested: c.arrested,
+        }
+    }
+
+    /// Corrections never fail the control loop: an invalid one is logged and ignored.
+    pub fn correct_attractor(&mut self, x: DVec3, u: DVec3, style: CorrectionStyle) {
+        self.policy.set_mode(mode(style));
+        if let Err(e) = self.policy.correct_attractor(x, u) {
+            tracing::warn!(error = %e, "attractor correction ignored");
+        }
+    }
+
+    pub fn correct_gamma(&mut self, x: DVec3, step: i8) {
+        if let Err(e) = self.policy.correct_gamma(x, step) {
+            tracing::warn!(error = %e, "γ correction ignored");
+        }
+    }
+
+    pub fn correct_gripper(&mut self, x: DVec3, step: i8) {
+        if let Err(e) = self.policy.correct_gripper(x, step) {
+            tracing::warn!(error = %e, "gripper correction ignored");
+        }
+    }
+
+    pub fn reset_to_trained(&mut self) {
+        self.policy = self.trained.clone();
+    }
+
+    /// Distance along the taught path from the sample most like `x` to the first one ahead whose
+    /// (corrected) width is below `threshold`: how far the gripper is from its closing point.
+    /// 0 when already there, −1 when no closing point lies ahead.
+    pub fn closing_distance(&self, x: DVec3, threshold: f64) -> f64 {
+        let n = self.meta.demo_points.min(self.policy.points());
+        if n == 0 {
+            return -1.0;
+        }
+        let nearest = (0..n)
+            .min_by(|&a, &b| {
+                self.demo_point(a)
+                    .distance_squared(x)
+                    .total_cmp(&self.demo_point(b).distance_squared(x))
+            })
+            .unwrap_or(0);
+        let width = |i: usize| self.policy.gp().label(i)[col::WIDTH];
+        if width(nearest) < threshold {
+            return 0.0;
+        }
+        let mut along = self.demo_point(nearest).distance(x);
+        for i in nearest + 1..n {
+            along += self.demo_point(i).distance(self.demo_point(i - 1));
+            if width(i) < threshold {
+                return along;
+            }
+        }
+        -1.0
+    }
+}
+
+fn file_name_ok(frame: &str) -> bool {
+    !frame.is_empty()
+        && frame
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
+}
+
+fn paths(dir: &Path, frame: &str) -> (PathBuf, PathBuf) {
+    (
+        dir.join(format!("{frame}.policy.json")),
+        dir.join(format!("{frame}.meta.json")),
+    )
+}
+
+/// Saves every frame's policy (each file written atomically); returns how many.
+pub fn save_policies(
+    dir: &Path,
+    policies: &BTreeMap<String, FramePolicy>,
+) -> Result<usize, PolicyError> {
+    std::fs::create_dir_all(dir).map_err(|source| PolicyError::Io {
+        path: dir.to_path_buf(),
+        source,
+    })?;
+    for (frame, p) in policies {
+        if !file_name_ok(frame) {
+            return Err(PolicyError::Invalid(format!(
+                "frame name {frame:?} cannot be a file name"
+            )));
+        }
+        let (policy_path, meta_path) = paths(dir, frame);
+        p.policy.save(&policy_path)?;
+        let meta =
+            serde_json::to_vec_pretty(&p.meta).map_err(|e| PolicyError::Invalid(e.to_string()))?;
+        fluentpick_policy::persist::write_atomic(&meta_path, &meta)?;
+    }
+    Ok(policies.len())
+}
+
+/// Loads every `<frame>.meta.json` with its policy from `dir`. Any bad file fails the whole load,
+/// so a half-loaded set never replaces the policies in memory.
+pub fn load_policies(dir: &Path) -> Result<BTreeMap<String, FramePolicy>, PolicyError> {
+    let io = |source| PolicyError::Io {
+        path: dir.to_path_buf(),
+        source,
+    };
+    let mut out = BTreeMap::new();
+    let mut entries: Vec<PathBuf> = std::fs::read_dir(dir)
+        .map_err(io)?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .collect();
+    entries.sort();
+    for meta_path in entries
+        .into_iter()
+        .filter(|p| p.to_string_lossy().ends_with(".meta.json"))
+    {
+        let text = std::fs::read_to_string(&meta_path).map_err(|source| PolicyError::Io {
+            path: meta_path.clone(),
+            source,
+        })?;
+        let meta: FrameMeta = serde_json::from_str(&text).map_err(|e| {
+            PolicyError::Invalid(format!(
+                "{}: line {}, column {}: {e}",
+                meta_path.display(),
+                e.line(),
+                e.column()
+            ))
+        })?;
+        if meta.version > META_VERSION {
+            return Err(PolicyError::Invalid(format!(
+                "{}: version {} is newer than this build supports ({META_VERSION})",
+                meta_path.display(),
+                meta.version
+            )));
+        }
+        let (policy_path, _) = paths(dir, &meta.frame);
+        let policy = MudsPolicy::load(&policy_path)?;
+        if meta.demo_points == 0 || meta.demo_points > policy.points() {
+            return Err(PolicyError::Invalid(format!(
+                "{}: demo_points {} does not fit a policy of {} points",
+                meta_path.display(),
+                meta.demo_points,
+                policy.points()
+            )));
+        }
+        out.insert(
+            meta.frame.clone(),
+            FramePolicy {
+                meta,
+                trained: policy.clone(),
+                policy,
+            },
+        );
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// 3 s along x, gripper closing at 2 s.
+    fn segment() -> FrameSegment {
+        let samples = (0..=300)
+            .map(|i| {
+                let t = i as f64 * 0.01;
+                let width = if t < 2.0 { 0.08 } else { 0.0 };
+                (
+                    t,
+                    DVec3::new(0.4 + 0.05 * t, 0.0, 0.2),
+                    DQuat::IDENTITY,
+                    width,
+                )
+            })
+            .collect();
+        FrameSegment {
+            frame: "object".into(),
+            frame_pose: FramePose::IDENTITY,
+            samples,
+        }
+    }
+
+    fn trained() -> FramePolicy {
+        let mut cfg = AttractorConfig::default();
+        cfg.muds.restarts = 1;
+        FramePolicy::train(&segment(), &cfg, CorrectionStyle::GammaBounded, 3).unwrap()
+    }
+
+    #[test]
+    fn closing_distance_runs_along_the_taught_path() {
+        let p = trained();
+        // 1 s before the closing point at 5 cm/s: about 5 cm to go.
+        let d = p.closing_distance(DVec3::new(0.45, 0.0, 0.2), 0.07);
+        assert!((d - 0.05).abs() < 0.006, "closing distance {d}");
+        assert_eq!(p.closing_distance(DVec3::new(0.54, 0.0, 0.2), 0.07), 0.0);
+        assert!((p.taught_end_local() - DVec3::new(0.55, 0.0, 0.2)).length() < 1e-9);
+        assert!((p.start_pose_base().0 - DVec3::new(0.4 + 0.005, 0.0, 0.2)).length() < 0.006);
+    }
+
+    #[test]
+    fn save_and_load_round_trip_and_a_bad_file_fails_the_whole_load() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut p = trained();
+        p.correct_gamma(DVec3::new(0.45, 0.0, 0.2), 1);
+        let mut set = BTreeMap::new();
+        set.insert("object".to_string(), p.clone());
+        assert_eq!(save_policies(dir.path(), &set).unwrap(), 1);
+        let mut loaded = load_policies(dir.path()).unwrap();
+        let l = loaded.get_mut("object").unwrap();
+        let x = DVec3::new(0.47, 0.01, 0.2);
+        let a = p.query(x, DQuat::IDENTITY, CorrectionStyle::GammaBounded);
+        let b = l.query(x, DQuat::IDENTITY, CorrectionStyle::GammaBounded);
+        assert_eq!(a, b, "a loaded policy acts exactly like the saved one");
+        assert_eq!(l.meta, p.meta);
+
+        std::fs::write(dir.path().join("object.meta.json"), "{\"version\": 99").unwrap();
+        let err = load_policies(dir.path()).unwrap_err().to_string();
+        assert!(
+            err.contains("object.meta.json") && err.contains("line 1"),
+            "{err}"
+        );
+        assert!(save_policies(dir.path(), &BTreeMap::from([("../x".to_string(), p)])).is_err());
+    }
+}

@@ -1,0 +1,13 @@
+//! The MUDS attractor generator: the pure core (`core`), the demonstration recorder, policy
+//! frames, and the thin LCM node around them.
+
+pub mod config;
+pub mod core;
+pub mod frame;
+pub mod glue;
+pub mod node;
+pub mod recorder;
+
+pub use config::{AttractorConfig, CorrectionStyle};
+pub use core::{AttractorCore, Inputs, Outputs, Phase, Request};
+pub use node::AttractorNode;

@@ -1,0 +1,145 @@
+//! The attractor generator on the bus: feeds the core from FRANKA_STATE, ACTIVE_FRAME and
+//! TELEOP, publishes what it returns, and does the file I/O the core asks for.
+
+use crate::config::AttractorConfig;
+use crate::core::{AttractorCore, Inputs, Request};
+use crate::glue::{load_policies, save_policies};
+use fluentpick_lcm::{Lcm, LcmError, TypedSubscription};
+use fluentpick_msgs::fluentpick::{ActiveFrame, FrankaState, Teleop};
+
+/// Channel names (DESIGN.md's data flow).
+pub mod channels {
+    pub const FRANKA_STATE: &str = "FRANKA_STATE";
+    pub const FRANKA_COMMAND: &str = "FRANKA_COMMAND";
+    pub const ACTIVE_FRAME: &str = "ACTIVE_FRAME";
+    pub const TELEOP: &str = "TELEOP";
+    pub const GRIPPER_TARGET: &str = "GRIPPER_TARGET";
+    pub const MUDS_STATUS: &str = "MUDS_STATUS";
+    pub const EPISODE: &str = "EPISODE";
+}
+
+/// At most this many TELEOP messages are taken per tick; the rest wait for the next tick.
+const TELEOP_PER_TICK: usize = 64;
+
+pub struct AttractorNode {
+    core: AttractorCore,
+    lcm: Lcm,
+    state: TypedSubscription<FrankaState>,
+    frame: TypedSubscription<ActiveFrame>,
+    teleop: TypedSubscription<Teleop>,
+    teleop_buf: Vec<Teleop>,
+}
+
+impl std::fmt::Debug for AttractorNode {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("AttractorNode")
+            .field("core", &self.core)
+            .finish_non_exhaustive()
+    }
+}
+
+impl AttractorNode {
+    pub fn new(cfg: AttractorConfig, lcm: &Lcm) -> Result<Self, LcmError> {
+        Ok(Self {
+            core: AttractorCore::new(cfg),
+            lcm: lcm.clone(),
+            state: lcm.subscribe_typed(channels::FRANKA_STATE)?,
+            frame: lcm.subscribe_typed(channels::ACTIVE_FRAME)?,
+            teleop: lcm.subscribe_typed(channels::TELEOP)?,
+            teleop_buf: Vec::with_capacity(TELEOP_PER_TICK),
+        })
+    }
+
+    pub fn core(&self) -> &AttractorCore {
+        &self.core
+    }
+
+    pub fn core_mut(&mut self) -> &mut AttractorCore {
+        &mut self.core
+    }
+
+    /// One tick at `now_us` (simulated or wall time): drain inputs, step, publish.
+    pub fn step(&mut self, now_us: i64) -> Result<(), LcmError> {
+        let mut state = None;
+        while let Some((_, s)) = self.state.try_recv() {
+            state = Some(s);
+        }
+        let mut frame = None;
+        while let Some((_, f)) = self.frame.try_recv() {
+            frame = Some(f);
+        }
+        self.teleop_buf.clear();
+        while self.teleop_buf.len() < TELEOP_PER_TICK {
+            match self.teleop.try_recv() {
+                Some((_, t)) => self.teleop_buf.push(t),
+                None => break,
+            }
+        }
+        let out = self.core.step(
+            now_us,
+            Inputs {
+                state: state.as_ref(),
+                frame: frame.as_ref(),
+                teleop: &self.teleop_buf,
+            },
+        );
+        if let Some(cmd) = &out.command {
+            self.lcm.publish(channels::FRANKA_COMMAND, cmd)?;
+        }
+        if let Some(t) = &out.gripper_target {
+            self.lcm.publish(channels::GRIPPER_TARGET, t)?;
+        }
+        if let Some(s) = &out.status {
+            self.lcm.publish(channels::MUDS_STATUS, s)?;
+        }
+        for e in &out.episodes {
+            self.lcm.publish(channels::EPISODE, e)?;
+        }
+        for req in out.requests {
+            self.handle(req);
+        }
+        Ok(())
+    }
+
+    /// Save and load never stop the node: a failure is logged and the policies in memory stay.
+    fn handle(&mut self, req: Request) {
+        let dir = self.core.config().policy_dir.clone();
+        match req {
+            Request::Save => match save_policies(&dir, self.core.policies()) {
+                Ok(n) => {
+                    tracing::info!(dir = %dir.display(), frames = n, "attractor: policies saved")
+                }
+                Err(e) => {
+                    tracing::error!(dir = %dir.display(), error = %e, "attractor: save failed")
+                }
+            },
+            Request::Load => match load_policies(&dir) {
+                Ok(p) if !p.is_empty() => {
+                    tracing::info!(dir = %dir.display(), frames = p.len(), "attractor: policies loaded");
+                    self.core.install_policies(p);
+                }
+                Ok(_) => tracing::warn!(dir = %dir.display(), "attractor: no policies to load"),
+                Err(e) => {
+                    tracing::error!(dir = %dir.display(), error = %e, "attractor: load failed")
+                }
+            },
+        }
+    }
+
+    /// Live: steps on wall time at the command rate until `stop` is set.
+    pub fn run_live(&mut self, stop: &std::sync::atomic::AtomicBool) -> Result<(), LcmError> {
+        let period = std::time::Duration::from_secs_f64(1.0 / self.core.config().command_rate_hz);
+        let mut next = std::time::Instant::now();
+        while !stop.load(std::sync::atomic::Ordering::Relaxed) {
+            self.step(fluentpick_lcm::now_utime())?;
+            next += period;
+            let now = std::time::Instant::now();
+            if next > now {
+                std::thread::sleep(next - now);
+            } else {
+                next = now;
+            }
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,3 @@
+//! The end-to-end teaching demo in lockstep simulation.
+
+pub mod lockstep;
