@@ -54,6 +54,15 @@ fn registry_lists_every_fluentpick_type() {
     );
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("fluentpick");
     assert_eq!(names.len(), lcm_files(&dir), "one entry per .lcm type");
+    // fingerprints ignore type names: two types with the same layout would be ambiguous
+    let mut fps: Vec<u64> = all_types().iter().map(|t| t.fingerprint).collect();
+    fps.sort_unstable();
+    fps.dedup();
+    assert_eq!(
+        fps.len(),
+        all_types().len(),
+        "two fluentpick types share a fingerprint"
+    );
     for t in all_types() {
         assert_eq!(type_by_fingerprint(t.fingerprint).unwrap().name, t.name);
         assert_eq!(type_by_name(t.name).unwrap().fingerprint, t.fingerprint);
