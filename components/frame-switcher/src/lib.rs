@@ -7,8 +7,10 @@
 
 pub mod config;
 mod core;
+pub mod node;
 
 pub use config::{Config, ConfigError, DEFAULT_CONFIG_TOML, Mode};
 pub use core::{
     ActiveFrame, Confidence, Frame, FrameSwitcher, Inputs, NoConfidence, Pose, PoseUpdate,
 };
+pub use node::{FrameSwitcherNode, StatusConfidence, run_live, run_live_until};
