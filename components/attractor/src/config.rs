@@ -72,3 +72,118 @@ impl Default for AttractorConfig {
         }
     }
 }
+
+/// The shipped `config/attractor.toml`; `AttractorConfig::default()` equals it (tested).
+pub const DEFAULT_CONFIG_TOML: &str = include_str!("../../../config/attractor.toml");
+
+#[derive(Debug, thiserror::Error)]
+pub enum ConfigError {
+    #[error("{origin}: {source}")]
+    Read {
+        origin: String,
+        #[source]
+        source: std::io::Error,
+    },
+    /// toml's message names the line, column and key.
+    #[error("{origin}: {message}")]
+    Parse { origin: String, message: String },
+    #[error("{origin}: `{key}`: {message}")]
+    Invalid {
+        origin: String,
+        key: &'static str,
+        message: String,
+    },
+}
+
+impl AttractorConfig {
+    pub fn from_toml_str(text: &str, origin: &str) -> Result<Self, ConfigError> {
+        let cfg: AttractorConfig = toml::from_str(text).map_err(|e| ConfigError::Parse {
+            origin: origin.into(),
+            message: e.to_string(),
+        })?;
+        cfg.validate(origin)?;
+        Ok(cfg)
+    }
+
+    pub fn load(path: &std::path::Path) -> Result<Self, ConfigError> {
+        let origin = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Read {
+            origin: origin.clone(),
+            source,
+        })?;
+        Self::from_toml_str(&text, &origin)
+    }
+
+    pub fn validate(&self, origin: &str) -> Result<(), ConfigError> {
+        let bad = |key: &'static str, message: &str| ConfigError::Invalid {
+            origin: origin.into(),
+            key,
+            message: message.into(),
+        };
+        let positive = |v: f64| v.is_finite() && v > 0.0;
+        if !positive(self.command_rate_hz) || self.command_rate_hz > 1000.0 {
+            return Err(bad("command_rate_hz", "must be in (0, 1000]"));
+        }
+        if !positive(self.status_rate_hz) {
+            return Err(bad("status_rate_hz", "must be positive"));
+        }
+        for (key, v) in [
+            ("goal_tolerance_m", self.goal_tolerance_m),
+            ("goal_speed_m_s", self.goal_speed_m_s),
+            ("execution_timeout_s", self.execution_timeout_s),
+            ("teleop_timeout_s", self.teleop_timeout_s),
+            ("start_tolerance_m", self.start_tolerance_m),
+        ] {
+            if !positive(v) {
+                return Err(bad(key, "must be positive"));
+            }
+        }
+        if !(self.hold_stiffness.is_finite() && (0.0..=4000.0).contains(&self.hold_stiffness)) {
+            return Err(bad("hold_stiffness", "must be in [0, 4000] N/m"));
+        }
+        if !(self.closed_width >= 0.0
+            && self.closed_width < self.close_threshold
+            && self.close_threshold < self.open_width
+            && self.open_width <= 0.08)
+        {
+            return Err(bad(
+                "close_threshold",
+                "need 0 ≤ closed_width < close_threshold < open_width ≤ 0.08",
+            ));
+        }
+        self.muds
+            .validate()
+            .map_err(|e| bad("muds", &e.to_string()))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_shipped_file_is_the_default() {
+        let shipped =
+            AttractorConfig::from_toml_str(DEFAULT_CONFIG_TOML, "config/attractor.toml").unwrap();
+        assert_eq!(shipped, AttractorConfig::default());
+    }
+
+    #[test]
+    fn errors_name_the_key() {
+        let err = AttractorConfig::from_toml_str("command_rate_hz = -1.0", "a.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("a.toml") && err.contains("command_rate_hz"),
+            "{err}"
+        );
+        let err = AttractorConfig::from_toml_str("comand_rate_hz = 100.0", "a.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("comand_rate_hz"), "{err}");
+        let err = AttractorConfig::from_toml_str("[muds]\nf_max = \"ten\"", "a.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("f_max") && err.contains("line 2"), "{err}");
+    }
+}
