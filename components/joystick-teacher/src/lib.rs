@@ -13,6 +13,7 @@ pub mod events;
 #[cfg(feature = "gamepad")]
 pub mod gilrs_source;
 pub mod mapping;
+pub mod node;
 pub mod script;
 pub mod source;
 pub mod status;
@@ -23,6 +24,7 @@ pub use events::{Axis, Button, PadEvent};
 #[cfg(feature = "gamepad")]
 pub use gilrs_source::GilrsSource;
 pub use mapping::{F710_MAPPING_TOML, Mapping, MappingError};
+pub use node::{NodeError, TeacherNode, make_source, run_live, run_live_until};
 pub use script::{ScriptError, ScriptSource, TimedEvent, load_script, parse_script};
 pub use source::{GamepadSource, MemoryHandle, MemorySource, NoSource};
 pub use status::{EpisodeView, StatusView, status_line, tty_frame};

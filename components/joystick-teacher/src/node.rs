@@ -1,0 +1,188 @@
+//! The bus node: a gamepad source in, TELEOP out at 100 Hz; MUDS_STATUS and EPISODE in for the
+//! status line. Single-threaded: a lockstep runner calls `step(now_us)`.
+
+use crate::config::{Config, ConfigError, SourceKind};
+use crate::core::{TeacherCore, Teleop};
+use crate::events::PadEvent;
+use crate::script::{ScriptError, ScriptSource};
+use crate::source::{GamepadSource, NoSource};
+use crate::status::{EpisodeView, StatusView, status_line, tty_frame};
+use fluentpick_lcm::{Lcm, LcmError, TypedSubscription};
+use fluentpick_msgs::fluentpick::{Episode, MudsStatus, Teleop as TeleopMsg};
+use std::io::{IsTerminal, Write};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Duration;
+
+#[derive(Debug, thiserror::Error)]
+pub enum NodeError {
+    #[error(transparent)]
+    Lcm(#[from] LcmError),
+    #[error(transparent)]
+    Config(#[from] ConfigError),
+    #[error("`script`: {0}")]
+    Script(#[from] ScriptError),
+    #[error(
+        "source = \"gamepad\" needs a build with the `gamepad` feature \
+         (cargo build --features gamepad; it needs libudev-dev); or set source = \"script\""
+    )]
+    NoGamepadSupport,
+    #[error("starting the gamepad thread: {0}")]
+    Gamepad(std::io::Error),
+}
+
+/// The source the config names.
+pub fn make_source(cfg: &Config) -> Result<Box<dyn GamepadSource>, NodeError> {
+    match cfg.source {
+        SourceKind::None => Ok(Box::new(NoSource)),
+        SourceKind::Script => Ok(Box::new(ScriptSource::load(&cfg.script)?)),
+        #[cfg(feature = "gamepad")]
+        SourceKind::Gamepad => Ok(Box::new(
+            crate::gilrs_source::GilrsSource::start().map_err(NodeError::Gamepad)?,
+        )),
+        #[cfg(not(feature = "gamepad"))]
+        SourceKind::Gamepad => Err(NodeError::NoGamepadSupport),
+    }
+}
+
+/// The joystick teacher on the bus.
+pub struct TeacherNode {
+    core: TeacherCore,
+    source: Box<dyn GamepadSource>,
+    lcm: Lcm,
+    channel_out: String,
+    status_sub: TypedSubscription<MudsStatus>,
+    episode_sub: TypedSubscription<Episode>,
+    status: Option<StatusView>,
+    last_episode: Option<EpisodeView>,
+    events: Vec<PadEvent>,
+    published: u64,
+}
+
+impl std::fmt::Debug for TeacherNode {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("TeacherNode")
+            .field("source", &self.source.describe())
+            .field("published", &self.published)
+            .finish_non_exhaustive()
+    }
+}
+
+impl TeacherNode {
+    /// With the source the config names.
+    pub fn new(cfg: Config, lcm: &Lcm) -> Result<Self, NodeError> {
+        let source = make_source(&cfg)?;
+        Self::with_source(cfg, lcm, source)
+    }
+
+    /// With a given source (tests: a [`crate::MemorySource`]).
+    pub fn with_source(
+        cfg: Config,
+        lcm: &Lcm,
+        source: Box<dyn GamepadSource>,
+    ) -> Result<Self, NodeError> {
+        let mapping = cfg.load_mapping()?;
+        tracing::info!(
+            source = source.describe(),
+            mapping = mapping.name,
+            "joystick teacher"
+        );
+        Ok(Self {
+            core: TeacherCore::new(mapping, cfg.timing()),
+            source,
+            lcm: lcm.clone(),
+            status_sub: lcm.subscribe_typed(&regex::escape(&cfg.channels.muds_status))?,
+            episode_sub: lcm.subscribe_typed(&regex::escape(&cfg.channels.episode))?,
+            channel_out: cfg.channels.teleop,
+            status: None,
+            last_episode: None,
+            events: Vec::new(),
+            published: 0,
+        })
+    }
+
+    pub fn core(&self) -> &TeacherCore {
+        &self.core
+    }
+
+    pub fn published(&self) -> u64 {
+        self.published
+    }
+
+    /// The current status line (without terminal control characters).
+    pub fn status_line(&self) -> String {
+        status_line(self.status.as_ref(), self.last_episode.as_ref())
+    }
+
+    /// Polls the source and the status channels; publishes TELEOP when due.
+    pub fn step(&mut self, now_us: i64) -> Result<Option<Teleop>, NodeError> {
+        while let Some((_, s)) = self.status_sub.try_recv() {
+            self.status = Some(StatusView {
+                phase: s.phase,
+                round: s.round,
+                gamma: s.gamma,
+                normalised_variance: s.normalised_variance,
+                arrested: s.arrested,
+                frame: s.frame,
+                correction_style: s.correction_style,
+            });
+        }
+        while let Some((_, e)) = self.episode_sub.try_recv() {
+            self.last_episode = Some(EpisodeView {
+                kind: e.kind,
+                outcome: e.outcome,
+                round: e.round,
+                duration_s: e.duration_s,
+            });
+        }
+        self.events.clear();
+        self.source.poll(now_us, &mut self.events);
+        let Some(t) = self.core.step(now_us, &self.events) else {
+            return Ok(None);
+        };
+        self.lcm.publish(&self.channel_out, &to_msg(&t))?;
+        self.published += 1;
+        Ok(Some(t))
+    }
+}
+
+pub fn to_msg(t: &Teleop) -> TeleopMsg {
+    TeleopMsg {
+        utime: t.utime,
+        connected: t.connected,
+        deadman: t.deadman,
+        attractor_correction: t.attractor_correction,
+        gamma_step: t.gamma_step,
+        gripper_step: t.gripper_step,
+        command: t.command.code(),
+        command_sequence: t.command_sequence,
+    }
+}
+
+/// Runs the node on wall time until the process ends.
+pub fn run_live(cfg: Config, lcm: Lcm) -> Result<(), NodeError> {
+    run_live_until(cfg, lcm, &AtomicBool::new(false))
+}
+
+/// Runs the node on wall time (1 ms steps) until `stop` is set; shows the status line on a
+/// terminal (stdout) when configured.
+pub fn run_live_until(cfg: Config, lcm: Lcm, stop: &AtomicBool) -> Result<(), NodeError> {
+    let show = cfg.status_line && std::io::stdout().is_terminal();
+    let status_period_us = (1e6 / cfg.status_rate_hz) as i64;
+    let mut node = TeacherNode::new(cfg, &lcm)?;
+    let mut next_status = 0;
+    while !stop.load(Ordering::Relaxed) {
+        let now = fluentpick_lcm::now_utime();
+        node.step(now)?;
+        if show && now >= next_status {
+            next_status = now + status_period_us;
+            let mut out = std::io::stdout().lock();
+            let _ = write!(out, "{}", tty_frame(&node.status_line()));
+            let _ = out.flush();
+        }
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    if show {
+        println!();
+    }
+    Ok(())
+}
