@@ -256,4 +256,10 @@ mod tests {
         let err = Config::from_toml_str("publish_rate_hz = 0\n", "f.toml").unwrap_err();
         assert!(err.to_string().starts_with("f.toml: "), "{err}");
     }
+
+    #[test]
+    fn integers_are_accepted_for_real_keys() {
+        let cfg = Config::from_toml_str("publish_rate_hz = 20\n", "f.toml").unwrap();
+        assert_eq!(cfg.publish_rate_hz, 20.0);
+    }
 }
