@@ -1,1 +1,15 @@
 //! The Franka driver shim: safety envelope, Ruckig setpoints, robot backends (simulator, franka-rs) and its LCM node.
+//!
+//! - [`ShimCore`]: the pure core, stepped at 1 kHz with injected time.
+//! - [`RobotBackend`]: [`SimBackend`] (default) and [`franka::FrankaBackend`].
+//! - [`node`]: the LCM node (`node::run` live, `ShimNode::step` in lockstep).
+
+pub mod backend;
+pub mod config;
+pub mod core;
+pub mod franka;
+pub mod motion;
+
+pub use backend::{BackendError, RobotBackend, SimBackend};
+pub use config::{ConfigError, Limits, ShimConfig};
+pub use core::{Command, Counters, Mode, ShimCore, Verdict};

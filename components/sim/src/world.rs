@@ -53,6 +53,29 @@ pub struct HandSpring {
     pub stiffness: f64,
     /// N·s/m
     pub damping: f64,
+    /// N: the most the hand pushes with.
+    pub max_force: f64,
+}
+
+impl HandSpring {
+    /// A hand that pulls with `stiffness` and damps like a critically damped spring on `mass`.
+    pub fn new(target: DVec3, stiffness: f64, max_force: f64, mass: f64) -> Self {
+        let stiffness = if stiffness.is_finite() {
+            stiffness.max(0.0)
+        } else {
+            0.0
+        };
+        HandSpring {
+            target,
+            stiffness,
+            damping: 2.0 * (stiffness * mass.max(0.0)).sqrt(),
+            max_force: if max_force.is_finite() {
+                max_force.max(0.0)
+            } else {
+                0.0
+            },
+        }
+    }
 }
 
 /// Something that happened to an object or the gripper.
@@ -365,7 +388,8 @@ impl World {
         // External forces: the teacher's hand, perturbations, payload, pushed objects' drag.
         let mut f_ext = self.hand_force + self.contact_force;
         if let Some(s) = self.hand_spring {
-            f_ext += s.stiffness * (s.target - e.position) - s.damping * e.linear_velocity;
+            let f = s.stiffness * (s.target - e.position) - s.damping * e.linear_velocity;
+            f_ext += f.clamp_length_max(s.max_force);
         }
         if let Some((f, until)) = self.perturbation {
             if self.time_us < until {

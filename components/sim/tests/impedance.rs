@@ -114,3 +114,23 @@ fn non_finite_actuation_does_not_poison_the_state() {
     let e = w.ee();
     assert!(e.position.is_finite() && e.orientation.is_finite() && e.linear_velocity.is_finite());
 }
+
+#[test]
+fn a_hand_spring_guides_the_compliant_arm_with_bounded_force() {
+    let s = empty();
+    let mut w = World::new(&s);
+    let target = w.ee().position + DVec3::new(0.2, 0.1, -0.1);
+    w.set_hand_spring(Some(fluentpick_sim::HandSpring::new(
+        target, 200.0, 15.0, 1.0,
+    )));
+    let mut worst = 0.0f64;
+    for _ in 0..3000 {
+        w.step(DT, &Actuation::compliant(w.ee().position, down()));
+        worst = worst.max(w.ee().external_force.length());
+    }
+    assert!((w.ee().position - target).length() < 2e-3);
+    assert!(worst <= 15.0 + 1e-9, "force {worst}");
+    w.set_hand_spring(None);
+    w.step(DT, &Actuation::compliant(w.ee().position, down()));
+    assert_eq!(w.ee().external_force, DVec3::ZERO);
+}

@@ -1,0 +1,311 @@
+//! The shim's configuration (`config/franka-shim.toml`).
+
+use std::path::Path;
+
+use serde::Deserialize;
+use thiserror::Error;
+
+/// Why the configuration could not be loaded.
+#[derive(Debug, Error)]
+pub enum ConfigError {
+    #[error("{file}: cannot read: {source}")]
+    Io {
+        file: String,
+        #[source]
+        source: std::io::Error,
+    },
+    /// toml's message names the key and shows its line.
+    #[error("{file}: {message}")]
+    Parse { file: String, message: String },
+    #[error("{file}: `{key}` {why}")]
+    Invalid {
+        file: String,
+        key: String,
+        why: String,
+    },
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BackendKind {
+    Sim,
+    Franka,
+}
+
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ShimConfig {
+    pub backend: BackendKind,
+    /// Simulator scenario file; empty: the built-in grocery scenario.
+    pub scenario: String,
+    pub franka: FrankaConfig,
+    pub channels: Channels,
+    pub rates: Rates,
+    pub envelope: Envelope,
+    pub limits: Limits,
+    pub go_to_limits: Limits,
+}
+
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct FrankaConfig {
+    pub address: String,
+}
+
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Channels {
+    pub state: String,
+    pub command: String,
+    pub gripper_command: String,
+    pub gripper_state: String,
+    pub sim_world: String,
+    pub sim_hand: String,
+    pub sim_reset: String,
+}
+
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Rates {
+    pub gripper_state_hz: f64,
+    pub sim_world_hz: f64,
+}
+
+/// The safety envelope: what no bus input can get past.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Envelope {
+    pub workspace_min: [f64; 3],
+    pub workspace_max: [f64; 3],
+    pub max_attractor_distance: f64,
+    pub max_rotation_distance: f64,
+    pub max_stiffness_translational: f64,
+    pub max_stiffness_rotational: f64,
+    pub max_force: f64,
+    pub max_torque: f64,
+    pub max_stiffness_rate: f64,
+    pub max_stiffness_rate_rotational: f64,
+    pub hold_stiffness_translational: f64,
+    pub hold_stiffness_rotational: f64,
+    pub command_timeout_ms: f64,
+    pub log_interval_ms: f64,
+}
+
+/// Limits of the equilibrium's motion (Ruckig).
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Limits {
+    pub max_velocity: f64,
+    pub max_acceleration: f64,
+    pub max_jerk: f64,
+    pub max_rotational_velocity: f64,
+    pub max_rotational_acceleration: f64,
+    pub max_rotational_jerk: f64,
+}
+
+impl Limits {
+    /// libfranka's Cartesian limits.
+    pub const FRANKA: Limits = Limits {
+        max_velocity: 1.7,
+        max_acceleration: 13.0,
+        max_jerk: 6500.0,
+        max_rotational_velocity: 2.5,
+        max_rotational_acceleration: 25.0,
+        max_rotational_jerk: 12500.0,
+    };
+    pub const GO_TO: Limits = Limits {
+        max_velocity: 0.25,
+        max_acceleration: 1.0,
+        max_jerk: 10.0,
+        max_rotational_velocity: 0.5,
+        max_rotational_acceleration: 2.0,
+        max_rotational_jerk: 20.0,
+    };
+}
+
+impl Default for ShimConfig {
+    fn default() -> Self {
+        ShimConfig {
+            backend: BackendKind::Sim,
+            scenario: String::new(),
+            franka: FrankaConfig::default(),
+            channels: Channels::default(),
+            rates: Rates::default(),
+            envelope: Envelope::default(),
+            limits: Limits::FRANKA,
+            go_to_limits: Limits::GO_TO,
+        }
+    }
+}
+
+impl Default for FrankaConfig {
+    fn default() -> Self {
+        FrankaConfig {
+            address: "172.16.0.2".into(),
+        }
+    }
+}
+
+impl Default for Channels {
+    fn default() -> Self {
+        Channels {
+            state: "FRANKA_STATE".into(),
+            command: "FRANKA_COMMAND".into(),
+            gripper_command: "FRANKA_GRIPPER_COMMAND".into(),
+            gripper_state: "FRANKA_GRIPPER_STATE".into(),
+            sim_world: "SIM_WORLD".into(),
+            sim_hand: "SIM_HAND".into(),
+            sim_reset: "SIM_RESET".into(),
+        }
+    }
+}
+
+impl Default for Rates {
+    fn default() -> Self {
+        Rates {
+            gripper_state_hz: 50.0,
+            sim_world_hz: 100.0,
+        }
+    }
+}
+
+impl Default for Envelope {
+    fn default() -> Self {
+        Envelope {
+            workspace_min: [0.15, -0.60, 0.0],
+            workspace_max: [0.85, 0.60, 0.70],
+            max_attractor_distance: 0.10,
+            max_rotation_distance: 0.5,
+            max_stiffness_translational: 4000.0,
+            max_stiffness_rotational: 50.0,
+            max_force: 150.0,
+            max_torque: 20.0,
+            max_stiffness_rate: 20000.0,
+            max_stiffness_rate_rotational: 250.0,
+            hold_stiffness_translational: 1000.0,
+            hold_stiffness_rotational: 30.0,
+            command_timeout_ms: 50.0,
+            log_interval_ms: 1000.0,
+        }
+    }
+}
+
+impl ShimConfig {
+    pub fn from_toml_str(text: &str, file: &str) -> Result<ShimConfig, ConfigError> {
+        let c: ShimConfig = toml::from_str(text).map_err(|e| ConfigError::Parse {
+            file: file.to_string(),
+            message: e.to_string(),
+        })?;
+        c.validate(file)?;
+        Ok(c)
+    }
+
+    pub fn from_file(path: &Path) -> Result<ShimConfig, ConfigError> {
+        let file = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Io {
+            file: file.clone(),
+            source,
+        })?;
+        ShimConfig::from_toml_str(&text, &file)
+    }
+
+    /// Every number positive and finite where it must be, the box non-empty.
+    pub fn validate(&self, file: &str) -> Result<(), ConfigError> {
+        let bad = |key: &str, why: &str| {
+            Err(ConfigError::Invalid {
+                file: file.to_string(),
+                key: key.to_string(),
+                why: why.to_string(),
+            })
+        };
+        let e = &self.envelope;
+        for i in 0..3 {
+            if !(e.workspace_min[i].is_finite() && e.workspace_max[i].is_finite()) {
+                return bad("envelope.workspace_min", "and workspace_max must be finite");
+            }
+            if e.workspace_min[i] >= e.workspace_max[i] {
+                return bad(
+                    "envelope.workspace_max",
+                    "must exceed envelope.workspace_min on every axis",
+                );
+            }
+        }
+        let pos = [
+            ("envelope.max_attractor_distance", e.max_attractor_distance),
+            ("envelope.max_rotation_distance", e.max_rotation_distance),
+            (
+                "envelope.max_stiffness_translational",
+                e.max_stiffness_translational,
+            ),
+            (
+                "envelope.max_stiffness_rotational",
+                e.max_stiffness_rotational,
+            ),
+            ("envelope.max_force", e.max_force),
+            ("envelope.max_torque", e.max_torque),
+            ("envelope.max_stiffness_rate", e.max_stiffness_rate),
+            (
+                "envelope.max_stiffness_rate_rotational",
+                e.max_stiffness_rate_rotational,
+            ),
+            ("envelope.command_timeout_ms", e.command_timeout_ms),
+            ("envelope.log_interval_ms", e.log_interval_ms),
+            ("rates.gripper_state_hz", self.rates.gripper_state_hz),
+            ("rates.sim_world_hz", self.rates.sim_world_hz),
+        ];
+        for (key, v) in pos {
+            if !(v.is_finite() && v > 0.0) {
+                return bad(key, "must be a positive number");
+            }
+        }
+        if !(e.hold_stiffness_translational >= 0.0
+            && e.hold_stiffness_translational <= e.max_stiffness_translational)
+        {
+            return bad(
+                "envelope.hold_stiffness_translational",
+                "must be within [0, max_stiffness_translational]",
+            );
+        }
+        if !(e.hold_stiffness_rotational >= 0.0
+            && e.hold_stiffness_rotational <= e.max_stiffness_rotational)
+        {
+            return bad(
+                "envelope.hold_stiffness_rotational",
+                "must be within [0, max_stiffness_rotational]",
+            );
+        }
+        for (table, l, cap) in [
+            ("limits", &self.limits, &Limits::FRANKA),
+            ("go_to_limits", &self.go_to_limits, &Limits::FRANKA),
+        ] {
+            for (key, v, max) in [
+                ("max_velocity", l.max_velocity, cap.max_velocity),
+                ("max_acceleration", l.max_acceleration, cap.max_acceleration),
+                ("max_jerk", l.max_jerk, cap.max_jerk),
+                (
+                    "max_rotational_velocity",
+                    l.max_rotational_velocity,
+                    cap.max_rotational_velocity,
+                ),
+                (
+                    "max_rotational_acceleration",
+                    l.max_rotational_acceleration,
+                    cap.max_rotational_acceleration,
+                ),
+                (
+                    "max_rotational_jerk",
+                    l.max_rotational_jerk,
+                    cap.max_rotational_jerk,
+                ),
+            ] {
+                if !(v.is_finite() && v > 0.0 && v <= max) {
+                    return bad(
+                        &format!("{table}.{key}"),
+                        &format!("must be within (0, {max}] (Franka's limit)"),
+                    );
+                }
+            }
+        }
+        Ok(())
+    }
+}

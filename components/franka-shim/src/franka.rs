@@ -1,0 +1,400 @@
+//! The real-robot backend. [`FrankaBackend`] turns the shim's setpoints into calls on a
+//! [`FrankaIo`], the boundary in franka-rs's own conventions (column-major `O_T_EE`,
+//! quaternions `[x, y, z, w]`, wrench `O_F_ext_hat_K`). [`FrankaRsIo`] (cargo feature
+//! `franka`) implements it with the `franka-rs` crate; tests use a double at the same boundary.
+//!
+//! This backend has NOT been run on a robot: it compiles against franka-rs 0.4 and passes the
+//! backend contract tests through a test double only.
+
+use fluentpick_sim::{Actuation, EeState, GripperCommand, GripperStatus};
+use glam::{DMat3, DQuat, DVec3};
+
+use crate::backend::{BackendError, RobotBackend};
+
+/// A robot state as franka-rs reports it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RawState {
+    /// End-effector pose in the base frame, column-major 4×4.
+    pub o_t_ee: [f64; 16],
+    /// Estimated external wrench on the end effector, base frame: force then torque.
+    pub o_f_ext_hat_k: [f64; 6],
+}
+
+/// The Franka Hand's state as franka-rs reports it, plus whether a command is executing.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RawGripper {
+    pub width: f64,
+    pub max_width: f64,
+    pub is_grasped: bool,
+    pub busy: bool,
+}
+
+/// Everything the backend needs from a Franka, in franka-rs's conventions.
+pub trait FrankaIo {
+    fn state(&mut self) -> Result<RawState, String>;
+    /// The equilibrium pose: position (m) and unit quaternion `[x, y, z, w]`.
+    fn set_target(&mut self, position: [f64; 3], orientation_xyzw: [f64; 4]) -> Result<(), String>;
+    /// Translational (N/m) and rotational (N·m/rad) stiffness per base axis.
+    fn set_stiffness(
+        &mut self,
+        translational: [f64; 3],
+        rotational: [f64; 3],
+    ) -> Result<(), String>;
+    /// Starts a gripper command without waiting for it.
+    fn gripper(&mut self, cmd: &GripperCommand) -> Result<(), String>;
+    fn gripper_state(&mut self) -> Result<RawGripper, String>;
+}
+
+/// A [`RobotBackend`] over any [`FrankaIo`].
+#[derive(Debug)]
+pub struct FrankaBackend<Io: FrankaIo> {
+    io: Io,
+    last: Option<(DVec3, DQuat)>,
+    dt: f64,
+    velocity: (DVec3, DVec3),
+    last_stiffness: Option<([f64; 3], [f64; 3])>,
+    sequence: i32,
+    command_us: i64,
+    now_us: i64,
+}
+
+impl<Io: FrankaIo> FrankaBackend<Io> {
+    pub fn new(io: Io) -> Self {
+        FrankaBackend {
+            io,
+            last: None,
+            dt: 0.001,
+            velocity: (DVec3::ZERO, DVec3::ZERO),
+            last_stiffness: None,
+            sequence: -1,
+            command_us: 0,
+            now_us: 0,
+        }
+    }
+    pub fn io(&self) -> &Io {
+        &self.io
+    }
+    pub fn io_mut(&mut self) -> &mut Io {
+        &mut self.io
+    }
+}
+
+/// Position and orientation of a column-major homogeneous transform.
+pub fn decompose(t: &[f64; 16]) -> (DVec3, DQuat) {
+    let r = DMat3::from_cols_array(&[t[0], t[1], t[2], t[4], t[5], t[6], t[8], t[9], t[10]]);
+    (
+        DVec3::new(t[12], t[13], t[14]),
+        DQuat::from_mat3(&r).normalize(),
+    )
+}
+
+/// The column-major transform of a pose.
+pub fn compose(p: DVec3, q: DQuat) -> [f64; 16] {
+    let r = DMat3::from_quat(q).to_cols_array();
+    [
+        r[0], r[1], r[2], 0.0, r[3], r[4], r[5], 0.0, r[6], r[7], r[8], 0.0, p.x, p.y, p.z, 1.0,
+    ]
+}
+
+impl<Io: FrankaIo> RobotBackend for FrankaBackend<Io> {
+    fn read_state(&mut self) -> Result<EeState, BackendError> {
+        let raw = self.io.state().map_err(BackendError::Robot)?;
+        if !raw
+            .o_t_ee
+            .iter()
+            .chain(raw.o_f_ext_hat_k.iter())
+            .all(|x| x.is_finite())
+        {
+            return Err(BackendError::Robot("non-finite robot state".into()));
+        }
+        let (p, q) = decompose(&raw.o_t_ee);
+        // Velocity from consecutive 1 kHz poses (the measured twist is not in every FCI version).
+        if let Some((p0, q0)) = self.last {
+            let mut dq = q * q0.inverse();
+            if dq.w < 0.0 {
+                dq = -dq;
+            }
+            self.velocity = ((p - p0) / self.dt, dq.to_scaled_axis() / self.dt);
+        }
+        self.last = Some((p, q));
+        let w = raw.o_f_ext_hat_k;
+        Ok(EeState {
+            position: p,
+            orientation: q,
+            linear_velocity: self.velocity.0,
+            angular_velocity: self.velocity.1,
+            external_force: DVec3::new(w[0], w[1], w[2]),
+            external_torque: DVec3::new(w[3], w[4], w[5]),
+        })
+    }
+
+    fn apply(&mut self, s: &Actuation) -> Result<(), BackendError> {
+        let q = s.attractor_orientation;
+        self.io
+            .set_target(s.attractor_position.to_array(), [q.x, q.y, q.z, q.w])
+            .map_err(BackendError::Robot)?;
+        let k = (
+            s.stiffness_translational.to_array(),
+            s.stiffness_rotational.to_array(),
+        );
+        // Stiffness changes go out only when they change (a retune is not free on the robot).
+        if self.last_stiffness != Some(k) {
+            self.io
+                .set_stiffness(k.0, k.1)
+                .map_err(BackendError::Robot)?;
+            self.last_stiffness = Some(k);
+        }
+        Ok(())
+    }
+
+    fn advance(&mut self, dt_s: f64) -> Result<(), BackendError> {
+        // The robot runs on its own clock; only the velocity estimate needs the period.
+        if dt_s.is_finite() && dt_s > 0.0 {
+            self.dt = dt_s;
+            self.now_us += (dt_s * 1e6).round() as i64;
+        }
+        Ok(())
+    }
+
+    fn gripper_command(&mut self, sequence: i32, cmd: &GripperCommand) -> Result<(), BackendError> {
+        self.sequence = sequence;
+        self.command_us = self.now_us;
+        self.io.gripper(cmd).map_err(BackendError::Gripper)
+    }
+
+    fn gripper_state(&mut self) -> Result<GripperStatus, BackendError> {
+        let g = self.io.gripper_state().map_err(BackendError::Gripper)?;
+        Ok(GripperStatus {
+            width: g.width,
+            max_width: g.max_width,
+            is_grasped: g.is_grasped,
+            busy: g.busy,
+            moving: g.busy,
+            last_sequence: self.sequence,
+            last_command_utime: self.command_us,
+            // The real hand does not report when its fingers started moving.
+            motion_start_utime: 0,
+        })
+    }
+}
+
+/// `franka-rs` at the boundary: a Cartesian target-control session and the gripper on a
+/// worker thread (its calls block until the motion ends).
+#[cfg(feature = "franka")]
+pub use real::FrankaRsIo;
+
+#[cfg(feature = "franka")]
+mod real {
+    use std::sync::mpsc::{Sender, channel};
+    use std::sync::{Arc, Mutex};
+
+    use franka::{
+        CartesianTargetControl, Gripper, RealtimeConfig, Robot, TargetControlOptions, TuningUpdate,
+    };
+
+    use super::{FrankaIo, RawGripper, RawState};
+    use fluentpick_sim::{GripperAction, GripperCommand};
+
+    /// The lowest Cartesian stiffness franka-rs's live tuning accepts; "compliant" maps to it.
+    const MIN_STIFFNESS: f64 = 50.0;
+    const MAX_STIFFNESS: f64 = 3000.0;
+
+    pub struct FrankaRsIo {
+        control: CartesianTargetControl,
+        gripper_tx: Sender<GripperCommand>,
+        gripper: Arc<Mutex<RawGripper>>,
+    }
+
+    impl std::fmt::Debug for FrankaRsIo {
+        fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+            f.write_str("FrankaRsIo")
+        }
+    }
+
+    impl FrankaRsIo {
+        /// Connects to the arm and the hand at `address` and starts Cartesian target control.
+        pub fn connect(address: &str) -> Result<Self, String> {
+            let robot =
+                Arc::new(Robot::new(address, RealtimeConfig::Enforce).map_err(|e| e.to_string())?);
+            let mut options = TargetControlOptions::default();
+            // Kinesthetic teaching moves the arm far from where the session started.
+            options.max_deviation = 1.5;
+            options.max_angular_deviation = std::f64::consts::PI;
+            let control = robot
+                .start_cartesian_target_control(options)
+                .map_err(|e| e.to_string())?;
+            let hand = Gripper::new(address).map_err(|e| e.to_string())?;
+            let first = hand.read_once().map_err(|e| e.to_string())?;
+            let state = Arc::new(Mutex::new(RawGripper {
+                width: first.width,
+                max_width: first.max_width,
+                is_grasped: first.is_grasped,
+                busy: false,
+            }));
+            let (tx, rx) = channel::<GripperCommand>();
+            let shared = Arc::clone(&state);
+            std::thread::spawn(move || {
+                while let Ok(cmd) = rx.recv() {
+                    if let Ok(mut s) = shared.lock() {
+                        s.busy = true;
+                    }
+                    let result = match cmd.action {
+                        GripperAction::Move => hand.move_gripper(cmd.width, cmd.speed),
+                        GripperAction::Grasp => {
+                            hand.grasp(cmd.width, cmd.speed, cmd.force, 0.08, 0.08)
+                        }
+                        GripperAction::Stop => hand.stop(),
+                        GripperAction::Homing => hand.homing(),
+                    };
+                    if let Err(e) = result {
+                        tracing::warn!("gripper command failed: {e}");
+                    }
+                    if let (Ok(g), Ok(mut s)) = (hand.read_once(), shared.lock()) {
+                        *s = RawGripper {
+                            width: g.width,
+                            max_width: g.max_width,
+                            is_grasped: g.is_grasped,
+                            busy: false,
+                        };
+                    }
+                }
+            });
+            Ok(FrankaRsIo {
+                control,
+                gripper_tx: tx,
+                gripper: state,
+            })
+        }
+    }
+
+    impl FrankaIo for FrankaRsIo {
+        fn state(&mut self) -> Result<RawState, String> {
+            let s = self.control.state();
+            Ok(RawState {
+                o_t_ee: s.O_T_EE,
+                o_f_ext_hat_k: s.O_F_ext_hat_K,
+            })
+        }
+        fn set_target(
+            &mut self,
+            position: [f64; 3],
+            orientation_xyzw: [f64; 4],
+        ) -> Result<(), String> {
+            self.control
+                .set_target(position, orientation_xyzw)
+                .map_err(|e| e.to_string())
+        }
+        fn set_stiffness(
+            &mut self,
+            translational: [f64; 3],
+            _rotational: [f64; 3],
+        ) -> Result<(), String> {
+            // franka-rs tunes one Cartesian stiffness (its preset scaled); use the stiffest axis.
+            let k = translational
+                .iter()
+                .cloned()
+                .fold(0.0, f64::max)
+                .clamp(MIN_STIFFNESS, MAX_STIFFNESS);
+            let mut update = TuningUpdate::default();
+            update.cartesian_stiffness = Some(k);
+            self.control
+                .tune(&update)
+                .map(|_| ())
+                .map_err(|e| e.to_string())
+        }
+        fn gripper(&mut self, cmd: &GripperCommand) -> Result<(), String> {
+            self.gripper_tx.send(*cmd).map_err(|e| e.to_string())
+        }
+        fn gripper_state(&mut self) -> Result<RawGripper, String> {
+            self.gripper.lock().map(|g| *g).map_err(|e| e.to_string())
+        }
+    }
+}
+
+/// A Franka double at the [`FrankaIo`] boundary: a simulated world behind franka-rs's
+/// conventions, so the contract tests exercise every conversion of [`FrankaBackend`].
+#[derive(Debug)]
+pub struct FakeFrankaIo {
+    pub world: fluentpick_sim::World,
+    target: ([f64; 3], [f64; 4]),
+    stiffness: ([f64; 3], [f64; 3]),
+    /// Calls of `set_stiffness`, to check retunes happen only on change.
+    pub stiffness_calls: usize,
+}
+
+impl FakeFrankaIo {
+    pub fn new(scenario: &fluentpick_sim::Scenario) -> Self {
+        let world = fluentpick_sim::World::new(scenario);
+        let e = *world.ee();
+        FakeFrankaIo {
+            target: (
+                e.position.to_array(),
+                [
+                    e.orientation.x,
+                    e.orientation.y,
+                    e.orientation.z,
+                    e.orientation.w,
+                ],
+            ),
+            stiffness: ([0.0; 3], [0.0; 3]),
+            world,
+            stiffness_calls: 0,
+        }
+    }
+    /// The robot side of one millisecond (on a real Franka, the arm's own controller).
+    pub fn run_robot(&mut self, dt_s: f64) {
+        let (p, q) = self.target;
+        let a = Actuation {
+            attractor_position: DVec3::from_array(p),
+            attractor_orientation: DQuat::from_xyzw(q[0], q[1], q[2], q[3]),
+            stiffness_translational: DVec3::from_array(self.stiffness.0),
+            stiffness_rotational: DVec3::from_array(self.stiffness.1),
+        };
+        self.world.step(dt_s, &a);
+    }
+}
+
+impl FrankaIo for FakeFrankaIo {
+    fn state(&mut self) -> Result<RawState, String> {
+        let e = self.world.ee();
+        let (f, t) = (e.external_force, e.external_torque);
+        Ok(RawState {
+            o_t_ee: compose(e.position, e.orientation),
+            o_f_ext_hat_k: [f.x, f.y, f.z, t.x, t.y, t.z],
+        })
+    }
+    fn set_target(&mut self, position: [f64; 3], orientation_xyzw: [f64; 4]) -> Result<(), String> {
+        if !position
+            .iter()
+            .chain(orientation_xyzw.iter())
+            .all(|x| x.is_finite())
+        {
+            return Err("target is not finite".into());
+        }
+        self.target = (position, orientation_xyzw);
+        Ok(())
+    }
+    fn set_stiffness(
+        &mut self,
+        translational: [f64; 3],
+        rotational: [f64; 3],
+    ) -> Result<(), String> {
+        self.stiffness = (translational, rotational);
+        self.stiffness_calls += 1;
+        Ok(())
+    }
+    fn gripper(&mut self, cmd: &GripperCommand) -> Result<(), String> {
+        let seq = self.world.gripper().last_sequence + 1;
+        self.world.gripper_command(seq, *cmd);
+        Ok(())
+    }
+    fn gripper_state(&mut self) -> Result<RawGripper, String> {
+        let g = self.world.gripper();
+        Ok(RawGripper {
+            width: g.width,
+            max_width: g.max_width,
+            is_grasped: g.is_grasped,
+            busy: g.busy,
+        })
+    }
+}

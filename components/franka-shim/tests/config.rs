@@ -1,0 +1,54 @@
+//! The shipped config is the default; errors name the key.
+use std::path::PathBuf;
+
+use fluentpick_shim::{ConfigError, ShimConfig};
+
+fn file() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../config/franka-shim.toml")
+}
+
+#[test]
+fn default_equals_the_shipped_file() {
+    assert_eq!(
+        ShimConfig::from_file(&file()).unwrap(),
+        ShimConfig::default()
+    );
+    assert_eq!(
+        ShimConfig::from_toml_str("", "empty.toml").unwrap(),
+        ShimConfig::default()
+    );
+}
+
+#[test]
+fn errors_name_the_key() {
+    let e = ShimConfig::from_toml_str("[envelope]\nmax_forse = 3.0\n", "c.toml")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("c.toml") && e.contains("unknown field `max_forse`"),
+        "{e}"
+    );
+    let e = ShimConfig::from_toml_str("backend = \"ros\"\n", "c.toml")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("ros"), "{e}");
+    let e = ShimConfig::from_toml_str("[envelope]\nmax_force = -1.0\n", "c.toml").unwrap_err();
+    assert!(
+        matches!(&e, ConfigError::Invalid { key, .. } if key == "envelope.max_force"),
+        "{e}"
+    );
+    let text = std::fs::read_to_string(file())
+        .unwrap()
+        .replace("max_velocity = 1.7", "max_velocity = 9.0");
+    let e = ShimConfig::from_toml_str(&text, "c.toml")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("`limits.max_velocity`") && e.contains("Franka"),
+        "{e}"
+    );
+    let e = ShimConfig::from_toml_str("[envelope]\nworkspace_min = [0.0, 0.0, 1.0]\n", "c.toml")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("`envelope.workspace_max`"), "{e}");
+}

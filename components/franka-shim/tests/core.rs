@@ -1,0 +1,330 @@
+//! The shim core: Ruckig limits, the safety envelope under hostile input, stale hold, halt.
+use fluentpick_shim::core::{KIND_COMPLIANT, KIND_GO_TO, KIND_HOLD, KIND_IMPEDANCE};
+use fluentpick_shim::motion::{DT, Motion};
+use fluentpick_shim::{
+    Command, Limits, Mode, RobotBackend, ShimConfig, ShimCore, SimBackend, Verdict,
+};
+use fluentpick_sim::{Actuation, Scenario};
+use glam::{DQuat, DVec3};
+use proptest::prelude::*;
+
+fn down() -> [f64; 4] {
+    [0.0, 1.0, 0.0, 0.0]
+}
+
+fn cmd(kind: i8, p: DVec3, k: f64) -> Command {
+    Command {
+        utime: 0,
+        state_utime: 0,
+        kind,
+        deadman: true,
+        attractor_position: p.to_array(),
+        attractor_orientation: down(),
+        stiffness_translational: [k; 3],
+        stiffness_rotational: [30.0; 3],
+    }
+}
+
+struct Rig {
+    core: ShimCore,
+    sim: SimBackend,
+    now: i64,
+}
+
+impl Rig {
+    fn new() -> Self {
+        let mut s = Scenario::grocery();
+        s.objects.clear();
+        s.robot.start_position = [0.5, 0.0, 0.3];
+        let mut sim = SimBackend::new(&s);
+        let core = ShimCore::new(&ShimConfig::default(), &sim.read_state().unwrap());
+        Rig { core, sim, now: 0 }
+    }
+    /// One cycle: read, (command), tick, apply, advance.
+    fn cycle(&mut self, c: Option<&Command>) -> (Actuation, Option<Verdict>) {
+        let m = self.sim.read_state().unwrap();
+        let v = c.map(|c| self.core.on_command(self.now, c));
+        let a = self.core.tick(self.now, &m);
+        self.sim.apply(&a).unwrap();
+        self.sim.advance(DT).unwrap();
+        self.now += 1000;
+        (a, v)
+    }
+    fn ee(&mut self) -> DVec3 {
+        self.sim.read_state().unwrap().position
+    }
+}
+
+#[test]
+fn ruckig_output_stays_within_every_limit() {
+    let l = Limits::FRANKA;
+    let mut m = Motion::new(
+        DVec3::new(0.5, 0.0, 0.3),
+        DQuat::from_xyzw(1.0, 0.0, 0.0, 0.0),
+    );
+    m.set_limits(&l);
+    let targets = [
+        (DVec3::new(0.8, 0.4, 0.6), DQuat::from_rotation_z(0.0)),
+        (DVec3::new(0.2, -0.5, 0.1), DQuat::from_rotation_x(2.0)),
+        (DVec3::new(0.5, 0.0, 0.3), DQuat::from_rotation_y(-1.0)),
+    ];
+    let (mut v0, mut w0, mut a0) = (DVec3::ZERO, DVec3::ZERO, DVec3::ZERO);
+    let mut p0 = m.eq.position;
+    let mut steps = 0;
+    for (i, (p, q)) in targets.iter().enumerate() {
+        m.set_target(*p, *q);
+        // Switch targets mid-motion too (the online case).
+        let n = if i == 0 { 150 } else { 3000 };
+        for _ in 0..n {
+            let e = m.step();
+            assert!(!m.failed);
+            let a = (e.velocity - v0) / DT;
+            let j = (a - a0) / DT;
+            assert!(
+                e.velocity.length() <= l.max_velocity + 1e-9,
+                "v {}",
+                e.velocity.length()
+            );
+            assert!(((e.position - p0) / DT).length() <= l.max_velocity + 1e-6);
+            assert!(e.angular_velocity.length() <= l.max_rotational_velocity + 1e-9);
+            assert!(
+                a.length() <= l.max_acceleration * 1.001 + 1e-6,
+                "a {}",
+                a.length()
+            );
+            assert!(
+                ((e.angular_velocity - w0) / DT).length()
+                    <= l.max_rotational_acceleration * 1.001 + 1e-6
+            );
+            assert!(j.length() <= l.max_jerk * 1.01 + 1e-3, "j {}", j.length());
+            (v0, w0, a0, p0) = (e.velocity, e.angular_velocity, a, e.position);
+            steps += 1;
+        }
+    }
+    assert!(steps > 6000);
+    assert!((m.eq.position - targets[2].0).length() < 1e-9 && m.finished);
+    assert!(m.eq.orientation.angle_between(targets[2].1) < 1e-6);
+}
+
+#[test]
+fn impedance_commands_move_the_equilibrium_smoothly() {
+    let mut r = Rig::new();
+    let start = r.ee();
+    let goal = start + DVec3::new(0.05, 0.0, 0.0);
+    let mut prev = start;
+    for i in 0..1000 {
+        let c = (i % 10 == 0).then(|| cmd(KIND_IMPEDANCE, goal, 1000.0));
+        let (a, v) = r.cycle(c.as_ref());
+        if let Some(v) = v {
+            assert_eq!(v, Verdict::Accepted);
+        }
+        assert!(
+            (a.attractor_position - prev).length() <= 1.7 * DT + 1e-9,
+            "the equilibrium never jumps"
+        );
+        prev = a.attractor_position;
+    }
+    assert_eq!(r.core.mode(), Mode::Impedance);
+    assert!((r.ee() - goal).length() < 2e-3, "tracks: {:?}", r.ee());
+    assert!(r.core.counters().commands_accepted == 100);
+}
+
+#[test]
+fn stale_commands_make_it_hold_where_it_is() {
+    let mut r = Rig::new();
+    let goal = r.ee() + DVec3::new(0.08, 0.0, 0.0);
+    for i in 0..200 {
+        let c = (i % 10 == 0).then(|| cmd(KIND_IMPEDANCE, goal, 1000.0));
+        r.cycle(c.as_ref());
+    }
+    assert_eq!(r.core.mode(), Mode::Impedance);
+    // The stream stops at t = 0.19 s: 50 ms later (and not before) the shim holds.
+    let mut held_at = None;
+    for i in 0..200 {
+        let before = r.ee();
+        let (a, _) = r.cycle(None);
+        if r.core.mode() == Mode::Hold && held_at.is_none() {
+            held_at = Some(i);
+            assert!(
+                (a.attractor_position - before).length() < 1e-12,
+                "holds where it is"
+            );
+        }
+    }
+    let i = held_at.expect("went to hold");
+    assert!((39..=42).contains(&i), "held after {i} ms of silence");
+    assert_eq!(r.core.counters().stale_holds, 1);
+    assert!(r.core.counters().last_rejection.contains("no command"));
+    // A fresh command resumes from the hold pose.
+    let (_, v) = r.cycle(Some(&cmd(KIND_IMPEDANCE, goal, 1000.0)));
+    assert_eq!(v, Some(Verdict::Accepted));
+    assert_eq!(r.core.mode(), Mode::Impedance);
+}
+
+#[test]
+fn releasing_the_deadman_halts_within_one_cycle() {
+    let mut r = Rig::new();
+    let far = r.ee() + DVec3::new(0.09, 0.0, 0.0);
+    for i in 0..150 {
+        let c = (i % 10 == 0).then(|| cmd(KIND_IMPEDANCE, far, 3000.0));
+        r.cycle(c.as_ref());
+    }
+    assert!(
+        r.sim.read_state().unwrap().linear_velocity.length() > 0.1,
+        "moving fast"
+    );
+    let mut halt = cmd(KIND_IMPEDANCE, far, 3000.0);
+    halt.deadman = false;
+    halt.attractor_position = [f64::NAN; 3]; // even a broken message halts
+    let before = r.ee();
+    let (a, _) = r.cycle(Some(&halt));
+    assert_eq!(r.core.mode(), Mode::Halted);
+    assert!(
+        (a.attractor_position - before).length() < 1e-12,
+        "the same cycle's setpoint pulls nowhere"
+    );
+    // Commands with the dead-man released keep it halted; it comes to rest near the halt point.
+    for i in 0..500 {
+        let c = (i % 10 == 0).then(|| {
+            let mut c = cmd(KIND_IMPEDANCE, far, 3000.0);
+            c.deadman = false;
+            c
+        });
+        let (a, _) = r.cycle(c.as_ref());
+        assert!((a.attractor_position - before).length() < 1e-12);
+    }
+    assert!(r.sim.read_state().unwrap().linear_velocity.length() < 1e-3);
+    assert!((r.ee() - before).length() < 0.02);
+}
+
+#[test]
+fn invalid_commands_are_rejected_and_counted() {
+    let mut r = Rig::new();
+    let p = r.ee();
+    let mut c = cmd(KIND_IMPEDANCE, p, 600.0);
+    c.stiffness_translational[1] = f64::INFINITY;
+    assert!(
+        matches!(r.cycle(Some(&c)).1, Some(Verdict::Rejected(w)) if w.contains("stiffness_translational"))
+    );
+    let mut c = cmd(7, p, 600.0);
+    c.kind = 7;
+    assert!(
+        matches!(r.cycle(Some(&c)).1, Some(Verdict::Rejected(w)) if w.contains("unknown kind"))
+    );
+    let mut c = cmd(KIND_IMPEDANCE, p, 600.0);
+    c.attractor_orientation = [0.0; 4];
+    assert!(matches!(r.cycle(Some(&c)).1, Some(Verdict::Rejected(w)) if w.contains("quaternion")));
+    let c = cmd(KIND_IMPEDANCE, p + DVec3::new(5.0, 0.0, 0.0), 1e9);
+    assert!(
+        matches!(r.cycle(Some(&c)).1, Some(Verdict::Clamped(w)) if w.contains("workspace") && w.contains("stiffness"))
+    );
+    let k = r.core.counters();
+    assert_eq!(
+        (k.commands_rejected, k.commands_clamped, k.commands_accepted),
+        (3, 1, 1)
+    );
+    assert_eq!(r.core.mode(), Mode::Impedance);
+}
+
+#[test]
+fn compliant_then_go_to_then_hold() {
+    let mut r = Rig::new();
+    let p0 = r.ee();
+    r.sim.world_mut().set_hand_force(DVec3::new(3.0, 0.0, 0.0));
+    for i in 0..600 {
+        let c = (i % 10 == 0).then(|| cmd(KIND_COMPLIANT, p0, 600.0));
+        r.cycle(c.as_ref());
+    }
+    assert_eq!(r.core.mode(), Mode::Compliant);
+    assert!(r.ee().x > p0.x + 0.05, "the hand moved the compliant arm");
+    r.sim.world_mut().set_hand_force(DVec3::ZERO);
+    // Go-to is a single command: it finishes without a stream and lands on the goal.
+    let goal = DVec3::new(0.45, 0.1, 0.35);
+    r.cycle(Some(&cmd(KIND_GO_TO, goal, 1500.0)));
+    for _ in 0..5000 {
+        r.cycle(None);
+    }
+    assert_eq!(r.core.mode(), Mode::GoTo);
+    assert!((r.ee() - goal).length() < 2e-3, "at {:?}", r.ee());
+    r.cycle(Some(&cmd(KIND_HOLD, goal, 0.0)));
+    assert_eq!(r.core.mode(), Mode::Hold);
+}
+
+fn hostile_command() -> impl Strategy<Value = (Command, u8)> {
+    let num = prop_oneof![
+        4 => -2.0f64..2.0,
+        1 => Just(f64::NAN),
+        1 => Just(f64::INFINITY),
+        1 => Just(f64::NEG_INFINITY),
+        1 => -1e12f64..1e12,
+    ];
+    let k = prop_oneof![3 => 0.0f64..5000.0, 1 => -1e6f64..1e9, 1 => Just(f64::NAN)];
+    (
+        -1i8..6,
+        prop::bool::weighted(0.95),
+        prop::array::uniform3(num.clone()),
+        prop::array::uniform4(num),
+        prop::array::uniform3(k.clone()),
+        prop::array::uniform3(k),
+        0u8..40,
+    )
+        .prop_map(|(kind, deadman, p, q, kt, kr, gap)| {
+            (
+                Command {
+                    utime: 0,
+                    state_utime: 0,
+                    kind,
+                    deadman,
+                    attractor_position: p,
+                    attractor_orientation: q,
+                    stiffness_translational: kt,
+                    stiffness_rotational: kr,
+                },
+                gap,
+            )
+        })
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 24, ..ProptestConfig::default() })]
+
+    /// Whatever arrives, every setpoint is finite, inside the workspace, within the stiffness,
+    /// force and torque limits, and moves no faster than the velocity limit.
+    #[test]
+    fn no_command_stream_gets_past_the_envelope(stream in prop::collection::vec(hostile_command(), 20..60)) {
+        let cfg = ShimConfig::default();
+        let e = &cfg.envelope;
+        let (lo, hi) = (DVec3::from_array(e.workspace_min), DVec3::from_array(e.workspace_max));
+        let mut r = Rig::new();
+        let mut prev = r.core.output().attractor_position;
+        for (c, gap) in &stream {
+            for i in 0..=*gap as usize {
+                let m = r.sim.read_state().unwrap();
+                let (a, _) = r.cycle((i == 0).then_some(c));
+                let (p, q) = (a.attractor_position, a.attractor_orientation);
+                let (kt, kr) = (a.stiffness_translational, a.stiffness_rotational);
+                prop_assert!(p.is_finite() && q.is_finite() && kt.is_finite() && kr.is_finite());
+                prop_assert!((q.length() - 1.0).abs() < 1e-9);
+                prop_assert!(p.cmpge(lo - 1e-12).all() && p.cmple(hi + 1e-12).all(), "outside the box: {p:?}");
+                prop_assert!(kt.cmpge(DVec3::ZERO).all() && kt.max_element() <= e.max_stiffness_translational + 1e-9);
+                prop_assert!(kr.cmpge(DVec3::ZERO).all() && kr.max_element() <= e.max_stiffness_rotational + 1e-9);
+                prop_assert!((kt * (p - m.position)).length() <= e.max_force + 1e-6);
+                // The pull never exceeds that of an attractor at the distance bound.
+                prop_assert!((kt * (p - m.position)).length() <= kt.max_element() * e.max_attractor_distance + 1e-6);
+                let step = (p - prev).length() / DT;
+                // Jumps are allowed only toward the robot (hold / halt anchor on it).
+                if r.core.mode() != Mode::Halted && r.core.mode() != Mode::Hold && r.core.mode() != Mode::Compliant {
+                    prop_assert!(step <= cfg.limits.max_velocity + 1e-6, "equilibrium at {step} m/s");
+                }
+                prev = p;
+                let s = r.sim.read_state().unwrap();
+                prop_assert!(s.position.is_finite() && s.linear_velocity.is_finite());
+            }
+        }
+        let k = r.core.counters();
+        prop_assert_eq!(
+            (k.commands_accepted + k.commands_rejected) as usize,
+            stream.len()
+        );
+    }
+}
