@@ -98,6 +98,9 @@ pub struct AttractorCore {
     next_command_us: i64,
     next_status_us: i64,
     last_query: Option<Query>,
+    /// Discrete steps received since the last tick: every TELEOP message with a step is one.
+    pending_gamma_steps: i32,
+    pending_gripper_steps: i32,
 }
 
 impl std::fmt::Debug for AttractorCore {
@@ -145,6 +148,8 @@ impl AttractorCore {
             next_command_us: 0,
             next_status_us: 0,
             last_query: None,
+            pending_gamma_steps: 0,
+            pending_gripper_steps: 0,
         }
     }
 
@@ -220,6 +225,10 @@ impl AttractorCore {
         for t in inputs.teleop {
             self.last_teleop = Some(t.clone());
             self.last_teleop_utime = now_us;
+            if t.connected && t.deadman {
+                self.pending_gamma_steps += i32::from(t.gamma_step.signum());
+                self.pending_gripper_steps += i32::from(t.gripper_step.signum());
+            }
             self.handle_command(now_us, t, &mut out);
         }
         if now_us < self.next_command_us {
@@ -418,6 +427,8 @@ impl AttractorCore {
         let teleop = self.last_teleop.clone().filter(|_| deadman);
         let frame_pose =
             FramePose::from_lcm(self.frame.position, self.frame.orientation).unwrap_or_default();
+        let gamma_steps = std::mem::take(&mut self.pending_gamma_steps);
+        let gripper_steps = std::mem::take(&mut self.pending_gripper_steps);
         match self.phase {
             Phase::Idle | Phase::Training => {
                 out.command = Some(self.command(
@@ -436,12 +447,10 @@ impl AttractorCore {
                 });
             }
             Phase::Recording => {
-                if let Some(t) = &teleop {
-                    if t.gripper_step < 0 {
-                        self.taught_width = self.cfg.closed_width;
-                    } else if t.gripper_step > 0 {
-                        self.taught_width = self.cfg.open_width;
-                    }
+                if gripper_steps < 0 {
+                    self.taught_width = self.cfg.closed_width;
+                } else if gripper_steps > 0 {
+                    self.taught_width = self.cfg.open_width;
                 }
                 self.recorder.record(RecordedTick {
                     utime: now_us,
@@ -481,7 +490,10 @@ impl AttractorCore {
                 ));
             }
             Phase::Executing => {
-                self.execute(now_us, &state, x, q, frame_pose, teleop, deadman, out)
+                let steps = (gamma_steps, gripper_steps);
+                self.execute(
+                    now_us, &state, x, q, frame_pose, teleop, steps, deadman, out,
+                )
             }
         }
     }
@@ -495,6 +507,7 @@ impl AttractorCore {
         q: DQuat,
         frame_pose: FramePose,
         teleop: Option<Teleop>,
+        (gamma_steps, gripper_steps): (i32, i32),
         deadman: bool,
         out: &mut Outputs,
     ) {
@@ -557,14 +570,16 @@ impl AttractorCore {
                 policy.correct_attractor(x_local, frame_pose.vector_to_local(u), style);
                 corrected = true;
             }
-            if t.gamma_step != 0 && style == CorrectionStyle::GammaBounded {
-                policy.correct_gamma(x_local, t.gamma_step.signum());
-                corrected = true;
+        }
+        if gamma_steps != 0 && style == CorrectionStyle::GammaBounded {
+            for _ in 0..gamma_steps.unsigned_abs() {
+                policy.correct_gamma(x_local, gamma_steps.signum() as i8);
             }
-            if t.gripper_step != 0 {
-                policy.correct_gripper(x_local, t.gripper_step.signum());
-                corrected = true;
-            }
+            corrected = true;
+        }
+        for _ in 0..gripper_steps.unsigned_abs() {
+            policy.correct_gripper(x_local, gripper_steps.signum() as i8);
+            corrected = true;
         }
         let query = policy.query(x_local, q_local, style);
         let reached = self.final_frame.as_deref() == Some(frame_name.as_str())

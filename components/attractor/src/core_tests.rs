@@ -392,3 +392,65 @@ fn repeated_datagrams_are_not_second_presses() {
     );
     assert_eq!(core.style(), CorrectionStyle::AttractorOnly);
 }
+
+#[test]
+fn each_step_message_is_one_step_however_the_ticks_fall() {
+    // γ after the steps, read back from MUDS_STATUS at the middle of the path.
+    fn gamma_after(step_messages: usize, silent_ticks: usize) -> f64 {
+        let (mut core, mut t, mut us) = trained();
+        let mid = START.lerp(END, 0.5);
+        us += 10_000;
+        let go = t.say(us, Teleop::CMD_EXECUTE);
+        core.step(
+            us,
+            Inputs {
+                state: Some(&state(us, mid, DVec3::ZERO)),
+                teleop: &[go],
+                ..Default::default()
+            },
+        );
+        // Several step messages may arrive within one tick; each counts once.
+        us += 10_000;
+        let steps: Vec<Teleop> = (0..step_messages)
+            .map(|_| Teleop {
+                gamma_step: 1,
+                ..t.hold(us)
+            })
+            .collect();
+        core.step(
+            us,
+            Inputs {
+                state: Some(&state(us, mid, DVec3::ZERO)),
+                teleop: &steps,
+                ..Default::default()
+            },
+        );
+        for _ in 0..silent_ticks {
+            us += 10_000;
+            core.step(
+                us,
+                Inputs {
+                    state: Some(&state(us, mid, DVec3::ZERO)),
+                    ..Default::default()
+                },
+            );
+        }
+        us += 100_000;
+        let out = core.step(
+            us,
+            Inputs {
+                state: Some(&state(us, mid, DVec3::ZERO)),
+                teleop: &[t.hold(us)],
+                ..Default::default()
+            },
+        );
+        out.status.expect("status due").gamma
+    }
+    let one = gamma_after(1, 0);
+    assert!(one > 1.0);
+    assert_eq!(gamma_after(1, 8), one, "silent ticks do not repeat a step");
+    assert!(
+        gamma_after(2, 0) > one + 0.01,
+        "two messages in one tick are two steps"
+    );
+}

@@ -8,6 +8,6 @@ pub mod glue;
 pub mod node;
 pub mod recorder;
 
-pub use config::{AttractorConfig, CorrectionStyle};
+pub use config::{AttractorConfig, ConfigError, CorrectionStyle, DEFAULT_CONFIG_TOML};
 pub use core::{AttractorCore, Inputs, Outputs, Phase, Request};
-pub use node::AttractorNode;
+pub use node::{AttractorNode, run_live_until};

@@ -143,3 +143,12 @@ impl AttractorNode {
         Ok(())
     }
 }
+
+/// Runs the generator on wall time until `stop` is set.
+pub fn run_live_until(
+    cfg: AttractorConfig,
+    lcm: Lcm,
+    stop: &std::sync::atomic::AtomicBool,
+) -> Result<(), LcmError> {
+    AttractorNode::new(cfg, &lcm)?.run_live(stop)
+}
