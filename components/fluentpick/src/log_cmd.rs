@@ -1,8 +1,408 @@
-//! Placeholder until this subcommand is built.
+//! `fluentpick log dump|record|play`: read, record and replay LCM event logs.
+
+use anyhow::{Context, bail};
+use fluentpick_lcm::log::{LogEvent, LogReader, LogRecord, LogWriter};
+use fluentpick_lcm::{Lcm, Subscription, channel_regex};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+/// Queue between the receive thread and the file writer of `log record`: deep enough that a
+/// slow disk moment loses nothing.
+const RECORD_QUEUE: usize = 100_000;
+/// How often `log record` pushes buffered events to the file (as lcm-logger's default).
+const FLUSH_INTERVAL: Duration = Duration::from_millis(100);
 
 #[derive(Debug, clap::Subcommand)]
-pub enum LogCommand {}
+pub enum LogCommand {
+    /// Print every event of a log; with --json one object per line.
+    Dump {
+        file: PathBuf,
+        /// `{"event": N, "timestamp": T, "channel": "NAME", "type": "package.type_t", "message": {...}}`
+        #[arg(long)]
+        json: bool,
+    },
+    /// Record bus traffic into a log until SIGINT or SIGTERM, then flush and close it.
+    Record {
+        /// LCM URL; default `LCM_DEFAULT_URL` or udpm://239.255.76.67:7667?ttl=0.
+        #[arg(long, default_value = "")]
+        lcm_url: String,
+        /// Channels to record (a regex matching whole channel names).
+        #[arg(long, default_value = ".*")]
+        channel: String,
+        file: PathBuf,
+    },
+    /// Replay a log onto the bus with its original timing (scaled by --speed).
+    Play {
+        #[arg(long, default_value = "")]
+        lcm_url: String,
+        /// Playback speed factor; 0 plays as fast as possible.
+        #[arg(long, default_value_t = 1.0)]
+        speed: f64,
+        /// Channels to replay (a regex matching whole channel names).
+        #[arg(long, default_value = ".*")]
+        channel: String,
+        file: PathBuf,
+    },
+}
 
 pub fn run(cmd: LogCommand) -> anyhow::Result<()> {
-    match cmd {}
+    match cmd {
+        LogCommand::Dump { file, json } => {
+            let stdout = std::io::stdout();
+            let mut out = std::io::BufWriter::new(stdout.lock());
+            match dump(&file, json, &mut out).and_then(|s| Ok((s, out.flush()?))) {
+                Ok((summary, ())) => {
+                    eprintln!("{summary}");
+                    Ok(())
+                }
+                // `fluentpick log dump x | head` is fine
+                Err(e) if is_broken_pipe(&e) => Ok(()),
+                Err(e) => Err(e),
+            }
+        }
+        LogCommand::Record {
+            lcm_url,
+            channel,
+            file,
+        } => {
+            let stop = stop_on_signals()?;
+            let lcm = Lcm::new(&lcm_url).with_context(|| format!("opening bus `{lcm_url}`"))?;
+            let sub = lcm.subscribe_with_capacity(&channel, RECORD_QUEUE)?;
+            let mut w =
+                LogWriter::create(&file).with_context(|| format!("creating {}", file.display()))?;
+            eprintln!(
+                "recording channels `{channel}` from {} to {} (receive buffer {} bytes); \
+                 SIGINT or SIGTERM stops",
+                if lcm_url.is_empty() {
+                    "the default URL"
+                } else {
+                    &lcm_url
+                },
+                file.display(),
+                lcm.stats().recv_buf_bytes
+            );
+            let counts = record(&sub, &mut w, &stop)?;
+            w.sync()
+                .with_context(|| format!("closing {}", file.display()))?;
+            let s = lcm.stats();
+            eprintln!(
+                "recorded {} events ({} bytes) to {}; dropped: {} queue full, {} kernel buffer, \
+                 {} incomplete, {} bad fragments, {} bad datagrams",
+                counts.events,
+                counts.bytes,
+                file.display(),
+                s.dropped_queue_full,
+                s.dropped_kernel,
+                s.dropped_incomplete,
+                s.dropped_bad_fragment,
+                s.dropped_bad_datagram
+            );
+            Ok(())
+        }
+        LogCommand::Play {
+            lcm_url,
+            speed,
+            channel,
+            file,
+        } => {
+            if !(speed >= 0.0 && speed.is_finite()) {
+                bail!("--speed must be a finite number >= 0, got {speed}");
+            }
+            let stop = stop_on_signals()?;
+            let lcm = Lcm::new(&lcm_url).with_context(|| format!("opening bus `{lcm_url}`"))?;
+            let n = play(&lcm, &file, speed, &channel, &stop)?;
+            eprintln!("played {n} events from {}", file.display());
+            Ok(())
+        }
+    }
+}
+
+fn is_broken_pipe(e: &anyhow::Error) -> bool {
+    e.chain().any(|c| {
+        c.downcast_ref::<std::io::Error>()
+            .is_some_and(|io| io.kind() == std::io::ErrorKind::BrokenPipe)
+    })
+}
+
+/// A flag set by SIGINT/SIGTERM; a second signal while it is set exits at once.
+fn stop_on_signals() -> anyhow::Result<Arc<AtomicBool>> {
+    use signal_hook::consts::{SIGINT, SIGTERM};
+    let stop = Arc::new(AtomicBool::new(false));
+    for sig in [SIGINT, SIGTERM] {
+        signal_hook::flag::register_conditional_shutdown(sig, 130, stop.clone())?;
+        signal_hook::flag::register(sig, stop.clone())?;
+    }
+    Ok(stop)
+}
+
+/// Prints every event of `file` to `out`; returns a one-line summary (events, damage).
+pub fn dump(file: &Path, json: bool, out: &mut impl Write) -> anyhow::Result<String> {
+    let mut r = LogReader::open(file).with_context(|| format!("opening {}", file.display()))?;
+    let mut events = 0u64;
+    while let Some(rec) = r
+        .next_record()
+        .with_context(|| format!("reading {}", file.display()))?
+    {
+        match rec {
+            LogRecord::Event(e) => {
+                events += 1;
+                if json {
+                    writeln!(out, "{}", event_json(&e))?;
+                } else {
+                    writeln!(out, "{}", event_line(&e))?;
+                }
+            }
+            LogRecord::Damage(d) => tracing::warn!(log = %file.display(), "{d}"),
+        }
+    }
+    let skipped: u64 = r.damage().iter().map(|d| d.skipped).sum();
+    Ok(if r.damage().is_empty() {
+        format!("{events} events")
+    } else {
+        format!(
+            "{events} events; {} damaged stretches ({skipped} bytes) skipped",
+            r.damage().len()
+        )
+    })
+}
+
+fn fingerprint_of(data: &[u8]) -> Option<u64> {
+    data.get(..8)
+        .map(|b| u64::from_be_bytes(b.try_into().expect("8 bytes")))
+}
+
+/// `event timestamp channel size type`, one line.
+fn event_line(e: &LogEvent) -> String {
+    let ty = match fingerprint_of(&e.data) {
+        Some(fp) => match fluentpick_msgs::registry::type_by_fingerprint(fp) {
+            Some(t) => t.name.to_string(),
+            None => format!("unknown fingerprint {fp:016x}"),
+        },
+        None => "no fingerprint".to_string(),
+    };
+    format!(
+        "{:>8} {} {:<24} {:>9} bytes  {ty}",
+        e.event_number,
+        e.timestamp,
+        e.channel,
+        e.data.len()
+    )
+}
+
+/// One JSON object, keys in the documented order.
+pub fn event_json(e: &LogEvent) -> String {
+    let channel = serde_json::Value::String(e.channel.clone());
+    let head = format!(
+        "{{\"event\": {}, \"timestamp\": {}, \"channel\": {channel}",
+        e.event_number, e.timestamp
+    );
+    let Some(fp) = fingerprint_of(&e.data) else {
+        return format!("{head}, \"type\": null, \"fingerprint\": null}}");
+    };
+    match fluentpick_msgs::registry::type_by_fingerprint(fp) {
+        None => format!("{head}, \"type\": null, \"fingerprint\": \"{fp:016x}\"}}"),
+        Some(t) => {
+            let name = serde_json::Value::String(t.name.to_string());
+            match (t.decode_json)(&e.data) {
+                Ok(msg) => format!("{head}, \"type\": {name}, \"message\": {msg}}}"),
+                Err(err) => {
+                    let err = serde_json::Value::String(err.to_string());
+                    format!("{head}, \"type\": {name}, \"message\": null, \"error\": {err}}}")
+                }
+            }
+        }
+    }
+}
+
+/// What `log record` wrote.
+#[derive(Debug, Default, Clone, Copy, PartialEq, Eq)]
+pub struct RecordCounts {
+    pub events: u64,
+    pub bytes: u64,
+}
+
+/// Writes every message of `sub` to `w` until `stop` is set, then drains what is queued.
+pub fn record<W: Write>(
+    sub: &Subscription,
+    w: &mut LogWriter<W>,
+    stop: &AtomicBool,
+) -> anyhow::Result<RecordCounts> {
+    let mut counts = RecordCounts::default();
+    let mut last_flush = Instant::now();
+    let mut write =
+        |m: fluentpick_lcm::ReceivedMessage, w: &mut LogWriter<W>| -> anyhow::Result<()> {
+            w.write(m.recv_utime, &m.channel, &m.data)
+                .context("writing event")?;
+            counts.events += 1;
+            counts.bytes += m.data.len() as u64;
+            Ok(())
+        };
+    while !stop.load(Ordering::Acquire) {
+        match sub.recv_timeout(Duration::from_millis(50)) {
+            Some(m) => write(m, w)?,
+            None if sub.is_closed() => break,
+            None => {}
+        }
+        if last_flush.elapsed() >= FLUSH_INTERVAL {
+            w.flush().context("flushing log")?;
+            last_flush = Instant::now();
+        }
+    }
+    while let Some(m) = sub.try_recv() {
+        write(m, w)?;
+    }
+    w.flush().context("flushing log")?;
+    Ok(counts)
+}
+
+/// Publishes the events of `file` whose channel matches, keeping their spacing divided by
+/// `speed` (0: no waiting). Returns how many were published.
+pub fn play(
+    lcm: &Lcm,
+    file: &Path,
+    speed: f64,
+    channel: &str,
+    stop: &AtomicBool,
+) -> anyhow::Result<u64> {
+    let re = channel_regex(channel)?;
+    let mut r = LogReader::open(file).with_context(|| format!("opening {}", file.display()))?;
+    let start = Instant::now();
+    let mut first: Option<i64> = None;
+    let mut n = 0;
+    while let Some(rec) = r
+        .next_record()
+        .with_context(|| format!("reading {}", file.display()))?
+    {
+        if stop.load(Ordering::Acquire) {
+            break;
+        }
+        let e = match rec {
+            LogRecord::Event(e) => e,
+            LogRecord::Damage(d) => {
+                tracing::warn!(log = %file.display(), "{d}");
+                continue;
+            }
+        };
+        if !re.is_match(&e.channel) {
+            continue;
+        }
+        if speed > 0.0 {
+            let t0 = *first.get_or_insert(e.timestamp);
+            let due = Duration::from_secs_f64((e.timestamp - t0).max(0) as f64 / 1e6 / speed);
+            while let Some(wait) = due.checked_sub(start.elapsed()).filter(|w| !w.is_zero()) {
+                if stop.load(Ordering::Acquire) {
+                    return Ok(n);
+                }
+                std::thread::sleep(wait.min(Duration::from_millis(100)));
+            }
+        }
+        lcm.publish_raw(&e.channel, &e.data)
+            .with_context(|| format!("publishing event {} on {}", e.event_number, e.channel))?;
+        n += 1;
+    }
+    Ok(n)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use fluentpick_lcm::Message;
+
+    fn sample_log(dir: &Path) -> PathBuf {
+        let path = dir.join("a.lcm");
+        let mut w = LogWriter::create(&path).unwrap();
+        let info = fluentpick_msgs::registry::all_types()[0];
+        let teleop = fluentpick_msgs::fluentpick::Teleop::default();
+        w.write(10, "TELEOP", &teleop.encode().unwrap()).unwrap();
+        w.write(20, "RAW", &0xdead_beef_0000_0001u64.to_be_bytes())
+            .unwrap();
+        w.write(30, "SHORT", b"abc").unwrap();
+        w.write(40, "BAD", &info.fingerprint.to_be_bytes()).unwrap();
+        w.sync().unwrap();
+        path
+    }
+
+    #[test]
+    fn dump_json_lines() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = sample_log(dir.path());
+        let mut out = Vec::new();
+        let summary = dump(&path, true, &mut out).unwrap();
+        assert_eq!(summary, "4 events");
+        let text = String::from_utf8(out).unwrap();
+        let lines: Vec<&str> = text.lines().collect();
+        assert_eq!(lines.len(), 4);
+        assert!(lines[0].starts_with(
+            "{\"event\": 0, \"timestamp\": 10, \"channel\": \"TELEOP\", \"type\": \"fluentpick.teleop_t\", \"message\": {"
+        ), "{}", lines[0]);
+        let v: serde_json::Value = serde_json::from_str(lines[0]).unwrap();
+        assert_eq!(v["message"]["utime"], 0);
+        assert_eq!(
+            lines[1],
+            "{\"event\": 1, \"timestamp\": 20, \"channel\": \"RAW\", \"type\": null, \"fingerprint\": \"deadbeef00000001\"}"
+        );
+        assert_eq!(
+            lines[2],
+            "{\"event\": 2, \"timestamp\": 30, \"channel\": \"SHORT\", \"type\": null, \"fingerprint\": null}"
+        );
+        let bad: serde_json::Value = serde_json::from_str(lines[3]).unwrap();
+        assert!(
+            bad["type"].is_string() && bad["message"].is_null() && bad["error"].is_string(),
+            "{bad}"
+        );
+    }
+
+    #[test]
+    fn dump_reports_damage_and_keeps_going() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = sample_log(dir.path());
+        let mut bytes = std::fs::read(&path).unwrap();
+        bytes.truncate(bytes.len() - 2);
+        std::fs::write(&path, bytes).unwrap();
+        let mut out = Vec::new();
+        let summary = dump(&path, false, &mut out).unwrap();
+        assert!(
+            summary.starts_with("3 events; 1 damaged stretches"),
+            "{summary}"
+        );
+        assert_eq!(String::from_utf8(out).unwrap().lines().count(), 3);
+    }
+
+    #[test]
+    fn record_then_play_round_trip_over_memq() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("rec.lcm");
+        let bus = Lcm::new("memq://").unwrap();
+        let sub = bus.subscribe_with_capacity("K.*", 1000).unwrap();
+        for i in 0..100u8 {
+            bus.publish_raw(if i % 2 == 0 { "KEEP" } else { "SKIP" }, &[i; 3])
+                .unwrap();
+            bus.publish_raw("KEEP2", &[i]).unwrap();
+        }
+        let stop = AtomicBool::new(true); // already asked to stop: drains the queue and returns
+        let mut w = LogWriter::create(&path).unwrap();
+        let counts = record(&sub, &mut w, &stop).unwrap();
+        drop(w);
+        assert_eq!(
+            counts,
+            RecordCounts {
+                events: 150,
+                bytes: 50 * 3 + 100
+            }
+        );
+
+        let target = Lcm::new("memq://").unwrap();
+        let got = target.subscribe_with_capacity(".*", 1000).unwrap();
+        let n = play(&target, &path, 0.0, "KEEP", &AtomicBool::new(false)).unwrap();
+        assert_eq!(n, 50);
+        let first = got.try_recv().unwrap();
+        assert_eq!(
+            (first.channel.as_str(), first.data.as_slice()),
+            ("KEEP", &[0u8; 3][..])
+        );
+        assert_eq!(got.len(), 49);
+    }
 }
