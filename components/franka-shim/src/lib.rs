@@ -13,3 +13,7 @@ pub mod motion;
 pub use backend::{BackendError, RobotBackend, SimBackend};
 pub use config::{ConfigError, Limits, ShimConfig};
 pub use core::{Command, Counters, Mode, ShimCore, Verdict};
+pub mod node;
+
+/// The text of `config/franka-shim.toml` (equal to [`ShimConfig::default`]).
+pub const DEFAULT_CONFIG_TOML: &str = include_str!("../../../config/franka-shim.toml");

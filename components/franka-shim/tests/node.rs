@@ -1,0 +1,233 @@
+//! The node over memq in lockstep (rates, determinism, SIM_HAND / SIM_RESET) and live over
+//! udpm inside a private network namespace.
+use std::sync::atomic::AtomicBool;
+use std::time::Duration;
+
+use fluentpick_lcm::{Lcm, Message};
+use fluentpick_msgs::fluentpick as msg;
+use fluentpick_shim::node::{ShimNode, run_node};
+use fluentpick_shim::{Mode, ShimConfig};
+use fluentpick_sim::{DelayDistribution, ObjectState, Scenario};
+
+fn command(utime: i64, p: [f64; 3], kind: i8) -> msg::FrankaCommand {
+    msg::FrankaCommand {
+        utime,
+        state_utime: utime,
+        kind,
+        deadman: true,
+        attractor_position: p,
+        attractor_orientation: [0.0, 1.0, 0.0, 0.0],
+        stiffness_translational: [2000.0; 3],
+        stiffness_rotational: [30.0; 3],
+    }
+}
+
+/// A scripted pick: sweep into the bottle, close, lift. Returns every message on the bus, in
+/// order, as (channel, bytes).
+fn scripted_run(scenario: &Scenario, ms: i64) -> Vec<(String, Vec<u8>)> {
+    let lcm = Lcm::new("memq://").unwrap();
+    let all = lcm.subscribe_with_capacity(".*", 1 << 20).unwrap();
+    let mut node = ShimNode::new_sim(&ShimConfig::default(), scenario, &lcm).unwrap();
+    let mut out = Vec::new();
+    for t in 0..ms {
+        let now = t * 1000;
+        if t % 10 == 0 {
+            let s = (t as f64 * 1e-3).min(1.2);
+            let p = [
+                0.40 + 0.2 * s,
+                -0.30,
+                0.10 + if t > 1300 { 0.1 } else { 0.0 },
+            ];
+            lcm.publish("FRANKA_COMMAND", &command(now, p, 0)).unwrap();
+        }
+        if t == 600 {
+            let g = msg::GripperCommand {
+                utime: now,
+                sequence: 1,
+                action: 1,
+                width: 0.0,
+                speed: 0.1,
+                force: 5.0,
+                ..Default::default()
+            };
+            lcm.publish("FRANKA_GRIPPER_COMMAND", &g).unwrap();
+        }
+        node.step(now).unwrap();
+        while let Some(m) = all.try_recv() {
+            out.push((m.channel.clone(), m.data.clone()));
+        }
+    }
+    out
+}
+
+fn random_delay() -> Scenario {
+    let mut s = Scenario::grocery();
+    s.robot.start_position = [0.40, -0.30, 0.10];
+    s.gripper_delay = DelayDistribution::Uniform {
+        min_s: 0.1,
+        max_s: 0.5,
+    };
+    s
+}
+
+#[test]
+fn lockstep_runs_with_one_seed_are_identical() {
+    let s = random_delay();
+    let a = scripted_run(&s, 2500);
+    let b = scripted_run(&s, 2500);
+    assert!(a.len() > 2500);
+    assert!(a == b, "two runs, one seed, identical bus traffic");
+    let mut other = s.clone();
+    other.seed = 99;
+    assert!(
+        scripted_run(&other, 2500) != a,
+        "another seed draws other gripper delays"
+    );
+    // And the script did pick the bottle.
+    let last_world = a.iter().rev().find(|(c, _)| c == "SIM_WORLD").unwrap();
+    let w = msg::SimWorld::decode(&last_world.1).unwrap();
+    assert_eq!(w.states[0], msg::SimWorld::STATE_GRASPED, "{w:?}");
+}
+
+#[test]
+fn publishes_at_its_rates() {
+    let msgs = scripted_run(&random_delay(), 1000);
+    let count = |ch: &str| msgs.iter().filter(|(c, _)| c == ch).count();
+    assert_eq!(count("FRANKA_STATE"), 1000);
+    assert_eq!(count("FRANKA_GRIPPER_STATE"), 50);
+    assert_eq!(count("SIM_WORLD"), 100);
+    let states: Vec<msg::FrankaState> = msgs
+        .iter()
+        .filter(|(c, _)| c == "FRANKA_STATE")
+        .map(|(_, d)| msg::FrankaState::decode(d).unwrap())
+        .collect();
+    assert!(states.windows(2).all(|w| w[1].utime - w[0].utime == 1000));
+    let last = states.last().unwrap();
+    assert_eq!(last.mode, msg::FrankaState::MODE_IMPEDANCE);
+    assert_eq!(last.commands_accepted, 100);
+}
+
+#[test]
+fn sim_hand_guides_and_sim_reset_restores() {
+    let lcm = Lcm::new("memq://").unwrap();
+    let mut s = Scenario::grocery();
+    s.robot.start_position = [0.40, -0.30, 0.10];
+    let mut node = ShimNode::new_sim(&ShimConfig::default(), &s, &lcm).unwrap();
+    let hand = msg::SimHand {
+        utime: 0,
+        active: true,
+        target_position: [0.62, -0.30, 0.10],
+        stiffness: 8.0,
+        max_force: 20.0,
+    };
+    for t in 0..2000i64 {
+        if t % 10 == 0 {
+            lcm.publish("FRANKA_COMMAND", &command(t * 1000, [0.4, -0.3, 0.1], 2))
+                .unwrap();
+            lcm.publish("SIM_HAND", &hand).unwrap();
+        }
+        node.step(t * 1000).unwrap();
+    }
+    assert_eq!(node.core().mode(), Mode::Compliant);
+    let w = node.backend().world().unwrap();
+    assert_eq!(
+        w.states[0],
+        ObjectState::Pushed,
+        "the guided hand pushed the bottle"
+    );
+    let moved = w.positions[0];
+    // The hand lets go; the robot lifts away; the person puts the bottle back (once per sequence).
+    lcm.publish(
+        "SIM_HAND",
+        &msg::SimHand {
+            active: false,
+            ..hand
+        },
+    )
+    .unwrap();
+    for t in 2000..3000i64 {
+        if t % 10 == 0 {
+            lcm.publish("FRANKA_COMMAND", &command(t * 1000, [0.45, -0.30, 0.30], 0))
+                .unwrap();
+        }
+        node.step(t * 1000).unwrap();
+    }
+    for (i, seq) in [4, 4].into_iter().enumerate() {
+        lcm.publish(
+            "SIM_RESET",
+            &msg::SimReset {
+                utime: 0,
+                sequence: seq,
+            },
+        )
+        .unwrap();
+        node.step(3_000_000 + i as i64 * 1000).unwrap();
+    }
+    let w = node.backend().world().unwrap();
+    assert_eq!(w.states[0], ObjectState::Upright);
+    assert_ne!(w.positions[0], moved);
+}
+
+#[test]
+fn live_mode_over_memq_paces_to_wall_time() {
+    let lcm = Lcm::new("memq://").unwrap();
+    let states = lcm
+        .subscribe_typed::<msg::FrankaState>("FRANKA_STATE")
+        .unwrap();
+    let mut node = ShimNode::from_config(&ShimConfig::default(), &lcm).unwrap();
+    let stop = AtomicBool::new(false);
+    let stats = run_node(&mut node, &stop, Some(Duration::from_millis(300))).unwrap();
+    // Paced: never more cycles than wall milliseconds, and on a loaded machine the loop catches
+    // up rather than dropping cycles.
+    assert!((250..=301).contains(&stats.cycles), "{stats:?}");
+    let mut n = 0;
+    while states.try_recv().is_some() {
+        n += 1;
+    }
+    assert_eq!(n as u64, stats.cycles);
+    assert!(stats.lateness_max_us >= stats.lateness_p99_us);
+}
+
+#[test]
+fn live_mode_over_udpm_in_a_private_namespace() {
+    use fluentpick_lcm::netns::NetNs;
+    if let Some(why) = NetNs::unavailable_reason() {
+        if std::env::var("FLUENTPICK_REQUIRE_REFERENCE").as_deref() == Ok("1") {
+            panic!("network namespaces unavailable: {why}");
+        }
+        println!("skipped: {why}");
+        return;
+    }
+    let ns = NetNs::create("shim").unwrap();
+    let got = ns
+        .run(|| {
+            let url = "udpm://239.255.76.67:7667?ttl=0";
+            let lcm = Lcm::new(url).unwrap();
+            let peer = Lcm::new(url).unwrap();
+            let states = peer
+                .subscribe_typed::<msg::FrankaState>("FRANKA_STATE")
+                .unwrap();
+            let mut node = ShimNode::from_config(&ShimConfig::default(), &lcm).unwrap();
+            // A command from the peer, then 200 ms of live cycles.
+            peer.publish("FRANKA_COMMAND", &command(0, [0.35, -0.30, 0.25], 0))
+                .unwrap();
+            std::thread::sleep(Duration::from_millis(20));
+            let stop = AtomicBool::new(false);
+            let stats = run_node(&mut node, &stop, Some(Duration::from_millis(200))).unwrap();
+            std::thread::sleep(Duration::from_millis(50));
+            let mut n = 0;
+            let mut accepted = 0;
+            while let Some((_, s)) = states.try_recv() {
+                n += 1;
+                accepted = s.commands_accepted;
+            }
+            (stats.cycles, n, accepted)
+        })
+        .unwrap();
+    assert!(got.0 > 150, "{got:?}");
+    assert!(
+        got.1 as u64 > got.0 * 9 / 10,
+        "states over multicast: {got:?}"
+    );
+    assert_eq!(got.2, 1, "the command arrived over udpm");
+}
