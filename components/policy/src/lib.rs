@@ -19,6 +19,7 @@ pub use error::{PolicyError, Result};
 pub use fit::{FitOptions, FitResult, fit, lml_and_grad};
 pub use gp::{Gp, GpWorkspace, QueryStats};
 pub use kernel::{Bounds, Hyper, JITTER};
+pub mod bench_data;
 pub mod dmp;
 pub mod frames;
 pub mod muds;
@@ -29,3 +30,7 @@ pub use demo::{DemoSample, Demonstration, ResampleOptions};
 pub use dmp::{Dmp, DmpCommand, DmpConfig};
 pub use frames::{FramedPolicy, WorldCommand, convert};
 pub use muds::{AttractorMode, Correction, MudsCommand, MudsConfig, MudsPolicy};
+
+/// The pose and linear-algebra crates of the public API, re-exported so callers use the same versions.
+pub use glam;
+pub use nalgebra;
