@@ -245,7 +245,8 @@ impl AttractorCore {
     }
 
     fn deadman_held(&self, now_us: i64) -> bool {
-        let fresh = now_us - self.last_teleop_utime <= (self.cfg.teleop_timeout_s * 1e6) as i64;
+        let fresh = now_us.saturating_sub(self.last_teleop_utime)
+            <= (self.cfg.teleop_timeout_s * 1e6) as i64;
         fresh
             && self
                 .last_teleop

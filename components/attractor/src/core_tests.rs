@@ -454,3 +454,19 @@ fn each_step_message_is_one_step_however_the_ticks_fall() {
         "two messages in one tick are two steps"
     );
 }
+
+#[test]
+fn a_state_before_any_teleop_holds_with_the_deadman_released() {
+    // No TELEOP yet: the dead-man check must not overflow on "never heard".
+    let mut core = AttractorCore::new(cfg());
+    let out = core.step(
+        1_000_000,
+        Inputs {
+            state: Some(&state(1_000_000, START, DVec3::ZERO)),
+            ..Default::default()
+        },
+    );
+    let cmd = out.command.expect("a command once a state arrived");
+    assert_eq!(cmd.kind, FrankaCommand::KIND_HOLD);
+    assert!(!cmd.deadman);
+}
