@@ -2,9 +2,9 @@
 //! variance and gradient, γ, width and orientation by minimum-uncertainty inference) and of the
 //! hyper-parameter fit with 20 restarts, on the data set shared with scripts/gp_reference.py.
 
-use fluentpick_policy::{FitOptions, Hyper, bench_data, fit};
 use fluentpick_policy::glam::{DQuat, DVec3};
 use fluentpick_policy::nalgebra::DMatrix;
+use fluentpick_policy::{FitOptions, Hyper, bench_data, fit};
 use std::hint::black_box;
 use std::time::Instant;
 
@@ -27,7 +27,11 @@ fn median(mut v: Vec<f64>) -> f64 {
 }
 
 pub fn run(args: BenchPolicyArgs) -> anyhow::Result<()> {
-    let sizes = if args.points.is_empty() { vec![110, 300, 1000, 2000] } else { args.points.clone() };
+    let sizes = if args.points.is_empty() {
+        vec![110, 300, 1000, 2000]
+    } else {
+        args.points.clone()
+    };
     for &n in &sizes {
         anyhow::ensure!(n >= 2, "--points must be at least 2");
         let mut policy = bench_data::policy(n);
@@ -43,7 +47,13 @@ pub fn run(args: BenchPolicyArgs) -> anyhow::Result<()> {
         for _ in 0..3 {
             batch(&mut policy);
         }
-        let reps = if n <= 300 { 200 } else if n <= 1000 { 40 } else { 15 };
+        let reps = if n <= 300 {
+            200
+        } else if n <= 1000 {
+            40
+        } else {
+            15
+        };
         let step_ns = median((0..reps).map(|_| batch(&mut policy)).collect());
 
         let (fit_ms, lml) = if args.no_fit {
@@ -56,7 +66,12 @@ pub fn run(args: BenchPolicyArgs) -> anyhow::Result<()> {
             let mut times = Vec::new();
             let mut lml = 0.0;
             for r in 0..runs {
-                let opts = FitOptions { bounds: Default::default(), restarts: 20, seed: r, init: Hyper::authors_init(3) };
+                let opts = FitOptions {
+                    bounds: Default::default(),
+                    restarts: 20,
+                    seed: r,
+                    init: Hyper::authors_init(3),
+                };
                 let t0 = Instant::now();
                 let res = fit(&xm, &ym, &opts)?;
                 times.push(t0.elapsed().as_secs_f64() * 1e3);
@@ -65,10 +80,16 @@ pub fn run(args: BenchPolicyArgs) -> anyhow::Result<()> {
             (Some(median(times)), Some(lml))
         };
         if args.json {
-            println!("{}", serde_json::json!({"points": n, "step_ns": step_ns, "fit_ms": fit_ms, "lml": lml}));
+            println!(
+                "{}",
+                serde_json::json!({"points": n, "step_ns": step_ns, "fit_ms": fit_ms, "lml": lml})
+            );
         } else {
             let fit = fit_ms.map_or("   (skipped)".to_string(), |f| format!("{f:10.1} ms"));
-            println!("N={n:5}  step {:9.2} us   fit(20 restarts) {fit}   lml {lml:?}", step_ns / 1e3);
+            println!(
+                "N={n:5}  step {:9.2} us   fit(20 restarts) {fit}   lml {lml:?}",
+                step_ns / 1e3
+            );
         }
     }
     Ok(())

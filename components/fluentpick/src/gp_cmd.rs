@@ -58,7 +58,8 @@ pub fn run(cmd: GpCommand) -> anyhow::Result<()> {
 }
 
 fn read_table(path: &PathBuf) -> anyhow::Result<Table> {
-    let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
     Ok(Table::parse(&path.display().to_string(), &text)?)
 }
 
@@ -75,7 +76,10 @@ fn fit_cmd(a: &FitArgs) -> anyhow::Result<serde_json::Value> {
     let xcols = train.columns_with_prefix("x");
     let ycols = train.columns_with_prefix("y");
     if xcols.is_empty() || ycols.is_empty() {
-        bail!("{}:1: the header needs input columns (x...) and output columns (y...)", a.data.display());
+        bail!(
+            "{}:1: the header needs input columns (x...) and output columns (y...)",
+            a.data.display()
+        );
     }
     let x = train.matrix(&xcols);
     let y = train.matrix(&ycols);
@@ -84,22 +88,43 @@ fn fit_cmd(a: &FitArgs) -> anyhow::Result<serde_json::Value> {
         None => vec![0.1; d],
         Some([l]) => vec![*l; d],
         Some(ls) if ls.len() == d => ls.to_vec(),
-        Some(ls) => bail!("--lengthscales has {} values but the data has {d} inputs", ls.len()),
+        Some(ls) => bail!(
+            "--lengthscales has {} values but the data has {d} inputs",
+            ls.len()
+        ),
     };
-    let hyper = Hyper { sigma_f2: a.sigma_f2, lengthscales, noise: a.noise };
+    let hyper = Hyper {
+        sigma_f2: a.sigma_f2,
+        lengthscales,
+        noise: a.noise,
+    };
     if !hyper.is_valid() {
         bail!("hyper-parameters must be positive and finite");
     }
     let defaults = Bounds::default();
     let bounds = Bounds {
         sigma_f2: pair("sigma-f2-bounds", &a.sigma_f2_bounds, defaults.sigma_f2)?,
-        lengthscale: pair("lengthscale-bounds", &a.lengthscale_bounds, defaults.lengthscale)?,
+        lengthscale: pair(
+            "lengthscale-bounds",
+            &a.lengthscale_bounds,
+            defaults.lengthscale,
+        )?,
         noise: pair("noise-bounds", &a.noise_bounds, defaults.noise)?,
     };
     let hyper = if a.no_optimize {
         hyper
     } else {
-        fit(&x, &y, &FitOptions { bounds, restarts: a.restarts, seed: a.seed, init: hyper })?.hyper
+        fit(
+            &x,
+            &y,
+            &FitOptions {
+                bounds,
+                restarts: a.restarts,
+                seed: a.seed,
+                init: hyper,
+            },
+        )?
+        .hyper
     };
     let gp = Gp::new(&x, &y, hyper)?;
     let mut predictions = Vec::new();
@@ -109,7 +134,11 @@ fn fit_cmd(a: &FitArgs) -> anyhow::Result<serde_json::Value> {
         for c in xcols.iter().map(|&i| &train.columns[i]) {
             match q.columns.iter().position(|qc| qc == c) {
                 Some(i) => qcols.push(i),
-                None => bail!("{}:1: missing input column `{c}` of {}", qpath.display(), a.data.display()),
+                None => bail!(
+                    "{}:1: missing input column `{c}` of {}",
+                    qpath.display(),
+                    a.data.display()
+                ),
             }
         }
         let mut ws = gp.workspace();
@@ -161,14 +190,17 @@ mod tests {
         }
     }
 
-    const TRAIN: &str = "x0,x1,y0,y1\n0,0,0.1,0\n0.05,0.02,0.2,0.01\n0.1,0,0.15,0.02\n0.12,0.05,0.05,0\n";
+    const TRAIN: &str =
+        "x0,x1,y0,y1\n0,0,0.1,0\n0.05,0.02,0.2,0.01\n0.1,0,0.15,0.02\n0.12,0.05,0.05,0\n";
 
     #[test]
     fn prints_the_specified_fields() {
         let dir = tempfile::tempdir().unwrap();
         let v = fit_cmd(&args(dir.path(), TRAIN, Some("x1,x0\n0.01,0.02\n5,5\n"))).unwrap();
         assert_eq!(v["lengthscales"].as_array().unwrap().len(), 2);
-        assert!(v["log_marginal_likelihood"].is_f64() && v["sigma_f2"].is_f64() && v["noise"].is_f64());
+        assert!(
+            v["log_marginal_likelihood"].is_f64() && v["sigma_f2"].is_f64() && v["noise"].is_f64()
+        );
         let p = v["predictions"].as_array().unwrap();
         assert_eq!(p.len(), 2);
         assert_eq!(p[0]["mean"].as_array().unwrap().len(), 2);
@@ -196,7 +228,9 @@ mod tests {
             ("x0,y0\n1,2\n", Some("z0\n1\n"), "missing input column `x0`"),
             ("a,b\n1,2\n", None, "input columns"),
         ] {
-            let e = fit_cmd(&args(dir.path(), train, query)).unwrap_err().to_string();
+            let e = fit_cmd(&args(dir.path(), train, query))
+                .unwrap_err()
+                .to_string();
             assert!(e.contains(want), "{train:?}: {e}");
         }
     }

@@ -33,7 +33,13 @@ fn main() {
         for _ in 0..3 {
             batch();
         }
-        let reps = if n <= 300 { 200 } else if n <= 1000 { 40 } else { 15 };
+        let reps = if n <= 300 {
+            200
+        } else if n <= 1000 {
+            40
+        } else {
+            15
+        };
         let step_ns = median((0..reps).map(|_| batch()).collect());
         let (mut fit_ms, mut lml) = (None, None);
         if !no_fit {
@@ -43,7 +49,12 @@ fn main() {
             let runs = if n <= 300 { 5 } else { 1 };
             let mut times = Vec::new();
             for r in 0..runs {
-                let opts = FitOptions { bounds: Default::default(), restarts: 20, seed: r, init: Hyper::authors_init(3) };
+                let opts = FitOptions {
+                    bounds: Default::default(),
+                    restarts: 20,
+                    seed: r,
+                    init: Hyper::authors_init(3),
+                };
                 let t0 = Instant::now();
                 let res = fit(&xm, &ym, &opts).expect("fit");
                 times.push(t0.elapsed().as_secs_f64() * 1e3);
@@ -51,7 +62,10 @@ fn main() {
             }
             fit_ms = Some(median(times));
         }
-        println!("{{\"points\": {n}, \"step_ns\": {step_ns:.0}, \"fit_ms\": {}, \"lml\": {}}}",
-            fit_ms.map_or("null".into(), |v| format!("{v:.2}")), lml.map_or("null".into(), |v| format!("{v}")));
+        println!(
+            "{{\"points\": {n}, \"step_ns\": {step_ns:.0}, \"fit_ms\": {}, \"lml\": {}}}",
+            fit_ms.map_or("null".into(), |v| format!("{v:.2}")),
+            lml.map_or("null".into(), |v| format!("{v}"))
+        );
     }
 }
