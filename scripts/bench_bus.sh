@@ -41,12 +41,13 @@ inns() { ip netns exec "$ns" "$@"; }
 
 echo
 echo "== reference C publisher -> reference lcm-logger and fluentpick log record (default URL)"
-inns "$site/bin/lcm-logger" -f -q "$work/reference.lcm" & logger_pid=$!
-inns "$fp" log record "$work/fluentpick.lcm" 2>"$work/record.err" & record_pid=$!
+# `ip netns exec` execs the program, so $! is the recorder itself (not a subshell)
+ip netns exec "$ns" "$site/bin/lcm-logger" -f -q "$work/reference.lcm" & logger_pid=$!
+ip netns exec "$ns" "$fp" log record "$work/fluentpick.lcm" 2>"$work/record.err" & record_pid=$!
 sleep 2 # both subscribed (lcm-logger runs a self test first)
 inns "$work/lcm_bench_pub" "" "$n_small" 10000 "$n_large" 20
 sleep 1
-kill -INT "$logger_pid" "$record_pid"
+kill -TERM "$logger_pid" "$record_pid"
 wait "$logger_pid" || true
 wait "$record_pid" || true
 logger_pid="" record_pid=""
