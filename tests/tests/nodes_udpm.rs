@@ -1,0 +1,425 @@
+//! Every teaching node alone on a real udpm bus, inside a private network namespace: the node
+//! runs in-process through its `run_live_until` on a thread whose sockets live in the namespace,
+//! and a probe on the same bus sees its periodic output, sends it an input, sees the reaction,
+//! then sets the stop flag and checks the node returns cleanly.
+//!
+//! Needs root and `ip` (skipped otherwise, unless FLUENTPICK_REQUIRE_REFERENCE=1). Each test has
+//! its own namespace and its own group and port.
+
+use fluentpick_lcm::{Lcm, Message, TypedSubscription, now_utime};
+use fluentpick_msgs::fluentpick::{
+    ActiveFrame, Episode, FrankaCommand, FrankaState, GripperCommand, GripperState, GripperTarget,
+    MudsStatus, NamedPose, Teleop,
+};
+use fluentpick_tests::{NetNs, netns};
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+/// Sets the stop flag when the probe ends, also by a panic, so the node thread always returns.
+struct StopOnDrop<'a>(&'a AtomicBool);
+
+impl Drop for StopOnDrop<'_> {
+    fn drop(&mut self) {
+        self.0.store(true, Ordering::Relaxed);
+    }
+}
+
+/// Runs `node` (given its udpm bus, created inside the namespace) on one thread and `probe` on
+/// another, both in `ns`; returns what the probe returned once the node has stopped.
+fn live<R: Send>(
+    ns: &NetNs,
+    url: &str,
+    node: impl FnOnce(Lcm, &AtomicBool) -> Result<(), String> + Send,
+    probe: impl FnOnce(&Lcm) -> R + Send,
+) -> R {
+    let stop = AtomicBool::new(false);
+    let (node_result, probe_result, stop_latency) = std::thread::scope(|s| {
+        let stop = &stop;
+        let node_thread = s.spawn(move || {
+            ns.enter_current_thread().map_err(|e| e.to_string())?;
+            let lcm = Lcm::new(url).map_err(|e| format!("udpm bus in the namespace: {e}"))?;
+            node(lcm, stop)
+        });
+        let probe_thread = s.spawn(move || {
+            let _stop = StopOnDrop(stop);
+            ns.enter_current_thread()
+                .expect("probe enters the namespace");
+            let lcm = Lcm::new(url).expect("probe bus");
+            probe(&lcm)
+        });
+        let probe_result = probe_thread.join();
+        let stopped = Instant::now();
+        let node_result = node_thread.join();
+        (node_result, probe_result, stopped.elapsed())
+    });
+    let node_result = node_result.unwrap_or_else(|p| std::panic::resume_unwind(p));
+    let out = match probe_result {
+        Ok(r) => r,
+        Err(p) => {
+            if let Err(e) = &node_result {
+                eprintln!("the node had ended with: {e}");
+            }
+            std::panic::resume_unwind(p)
+        }
+    };
+    node_result.expect("the node returns Ok after the stop flag");
+    assert!(
+        stop_latency < Duration::from_millis(500),
+        "the node took {stop_latency:?} to stop"
+    );
+    out
+}
+
+fn sub<M: Message>(lcm: &Lcm, channel: &str) -> TypedSubscription<M> {
+    lcm.subscribe_typed(channel).expect("subscribe")
+}
+
+/// The first message within `timeout` that satisfies `pred`.
+fn wait_for<M: Message>(
+    s: &TypedSubscription<M>,
+    timeout: Duration,
+    mut pred: impl FnMut(&M) -> bool,
+) -> Option<M> {
+    let deadline = Instant::now() + timeout;
+    loop {
+        let left = deadline.saturating_duration_since(Instant::now());
+        let (_, m) = s.recv_timeout(left)?;
+        if pred(&m) {
+            return Some(m);
+        }
+    }
+}
+
+/// Everything that arrives within `d`.
+fn collect<M: Message>(s: &TypedSubscription<M>, d: Duration) -> Vec<M> {
+    let deadline = Instant::now() + d;
+    let mut out = Vec::new();
+    while let Some((_, m)) = s.recv_timeout(deadline.saturating_duration_since(Instant::now())) {
+        out.push(m);
+    }
+    out
+}
+
+fn drain<M: Message>(s: &TypedSubscription<M>) {
+    while s.try_recv().is_some() {}
+}
+
+const SEC: Duration = Duration::from_secs(1);
+
+#[test]
+fn attractor_alone_over_udpm_records_and_trains() {
+    const T: &str = "attractor_alone_over_udpm_records_and_trains";
+    let Some(ns) = netns(T, "attr") else { return };
+    let url = "udpm://239.255.77.1:7701?ttl=0";
+    let dir = tempfile::tempdir().unwrap();
+    let mut cfg = fluentpick_attractor::AttractorConfig::default();
+    cfg.muds.restarts = 2;
+    cfg.policy_dir = dir.path().to_path_buf();
+    let node = move |lcm, stop: &AtomicBool| {
+        fluentpick_attractor::run_live_until(cfg, lcm, stop).map_err(|e| e.to_string())
+    };
+    let episode = live(&ns, url, node, |lcm| {
+        let status = sub::<MudsStatus>(lcm, "MUDS_STATUS");
+        let commands = sub::<FrankaCommand>(lcm, "FRANKA_COMMAND");
+        let episodes = sub::<Episode>(lcm, "EPISODE");
+        let first = wait_for(&status, SEC, |_| true).expect("MUDS_STATUS over udpm");
+        assert_eq!((first.phase, first.points), (MudsStatus::PHASE_IDLE, 0));
+        let next = wait_for(&status, SEC, |_| true).expect("a second MUDS_STATUS");
+        let gap_ms = (next.utime - first.utime) / 1000;
+        assert!(
+            (50..=250).contains(&gap_ms),
+            "MUDS_STATUS every {gap_ms} ms"
+        );
+
+        // The teacher and the robot, over udpm: hold still, record 1 s along +x, stop.
+        let start = [0.4, 0.0, 0.3];
+        let mut seq = 0;
+        let mut teleop = |command: i8| {
+            if command != Teleop::CMD_NONE {
+                seq += 1;
+            }
+            let t = Teleop {
+                utime: now_utime(),
+                connected: true,
+                deadman: true,
+                command,
+                command_sequence: seq,
+                ..Default::default()
+            };
+            lcm.publish("TELEOP", &t).unwrap();
+        };
+        let state = |p: [f64; 3]| {
+            let s = FrankaState {
+                utime: now_utime(),
+                position: p,
+                orientation: [0.0, 1.0, 0.0, 0.0],
+                ..Default::default()
+            };
+            lcm.publish("FRANKA_STATE", &s).unwrap();
+            s.utime
+        };
+        let mut sent = Vec::new();
+        for _ in 0..20 {
+            sent.push(state(start));
+            teleop(Teleop::CMD_NONE);
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        let hold = wait_for(&commands, SEC, |c| c.kind == FrankaCommand::KIND_HOLD)
+            .expect("HOLD answering FRANKA_STATE");
+        assert_eq!(hold.attractor_position, start);
+        assert!(hold.deadman);
+        assert!(
+            sent.contains(&hold.state_utime),
+            "answers a state it was sent"
+        );
+
+        teleop(Teleop::CMD_RECORD_START);
+        for i in 0..=100 {
+            state([start[0] + 0.001 * i as f64, 0.0, 0.3]);
+            teleop(Teleop::CMD_NONE);
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        assert!(
+            wait_for(&commands, SEC, |c| c.kind == FrankaCommand::KIND_COMPLIANT).is_some(),
+            "compliant while recording"
+        );
+        drain(&status);
+        teleop(Teleop::CMD_RECORD_STOP);
+        let ep = wait_for(&episodes, 2 * SEC, |e| {
+            e.kind == Episode::KIND_DEMONSTRATION
+        })
+        .expect("EPISODE after the recording");
+        let trained = wait_for(&status, SEC, |s| s.points > 0).expect("trained status");
+        assert_eq!(trained.phase, MudsStatus::PHASE_IDLE);
+        ep
+    });
+    assert!(episode.points > 0, "{episode:?}");
+    // 1 s of motion, as the wall clock of a busy machine allows.
+    assert!(
+        (0.7..2.0).contains(&episode.duration_s),
+        "{} s",
+        episode.duration_s
+    );
+    assert!(
+        dir.path().join("world.policy.json").is_file(),
+        "autosaved after training"
+    );
+}
+
+#[test]
+fn frame_switcher_alone_over_udpm_follows_poses_and_the_grasp() {
+    const T: &str = "frame_switcher_alone_over_udpm_follows_poses_and_the_grasp";
+    let Some(ns) = netns(T, "frame") else { return };
+    let url = "udpm://239.255.77.2:7702?ttl=0";
+    let cfg = fluentpick_frame_switcher::Config::default();
+    let config_object = cfg.object.position;
+    let node = move |lcm, stop: &AtomicBool| {
+        fluentpick_frame_switcher::run_live_until(cfg, lcm, stop).map_err(|e| e.to_string())
+    };
+    live(&ns, url, node, |lcm| {
+        let frames = sub::<ActiveFrame>(lcm, "ACTIVE_FRAME");
+        wait_for(&frames, SEC, |_| true).expect("ACTIVE_FRAME over udpm");
+        let periodic = collect(&frames, Duration::from_millis(550));
+        assert!(
+            (3..=8).contains(&periodic.len()),
+            "{} ACTIVE_FRAME in 0.55 s at 10 Hz",
+            periodic.len()
+        );
+        for f in &periodic {
+            assert_eq!(f.frame, "object");
+            assert_eq!(f.position, config_object);
+            assert!(!f.arrest);
+        }
+
+        // Perception moves the object: the next ACTIVE_FRAME carries the new pose.
+        let seen = [0.42, 0.07, 0.02];
+        let pose = NamedPose {
+            utime: now_utime(),
+            name: "object".into(),
+            valid: true,
+            position: seen,
+            orientation: [1.0, 0.0, 0.0, 0.0],
+        };
+        lcm.publish("OBJECT_FRAME", &pose).unwrap();
+        wait_for(&frames, SEC, |f| f.position == seen).expect("the object pose from the bus");
+
+        // The hand reports a grasp (50 Hz): after the debounce, the goal frame.
+        let t0 = Instant::now();
+        let grasped = loop {
+            let g = GripperState {
+                utime: now_utime(),
+                width: 0.03,
+                max_width: 0.08,
+                is_grasped: true,
+                last_sequence: -1,
+                ..Default::default()
+            };
+            lcm.publish("FRANKA_GRIPPER_STATE", &g).unwrap();
+            if let Some(f) = wait_for(&frames, Duration::from_millis(20), |f| f.frame == "goal") {
+                break f;
+            }
+            assert!(t0.elapsed() < SEC, "no switch to the goal frame");
+        };
+        assert_eq!(grasped.switches, 1);
+        assert!(grasped.reason.contains("grasped"), "{}", grasped.reason);
+    });
+}
+
+#[test]
+fn gripper_scheduler_alone_over_udpm_commands_once_per_decision() {
+    const T: &str = "gripper_scheduler_alone_over_udpm_commands_once_per_decision";
+    let Some(ns) = netns(T, "grip") else { return };
+    let url = "udpm://239.255.77.3:7703?ttl=0";
+    let cfg = fluentpick_gripper_scheduler::Config::default();
+    let node = move |lcm, stop: &AtomicBool| {
+        fluentpick_gripper_scheduler::run_live_until(cfg, lcm, stop).map_err(|e| e.to_string())
+    };
+    let (close, open) = live(&ns, url, node, |lcm| {
+        let commands = sub::<GripperCommand>(lcm, "FRANKA_GRIPPER_COMMAND");
+        assert!(
+            collect(&commands, Duration::from_millis(150)).is_empty(),
+            "nothing to do without a target"
+        );
+        let target = |width: f64, for_ms: u64| {
+            let end = Instant::now() + Duration::from_millis(for_ms);
+            while Instant::now() < end {
+                let t = GripperTarget {
+                    utime: now_utime(),
+                    active: true,
+                    width,
+                    confidence: 1.0,
+                    closing_distance: -1.0,
+                    speed: 0.0,
+                };
+                lcm.publish("GRIPPER_TARGET", &t).unwrap();
+                std::thread::sleep(Duration::from_millis(10));
+            }
+            collect(&commands, Duration::from_millis(50))
+        };
+        (target(0.0, 250), target(0.08, 250))
+    });
+    assert_eq!(close.len(), 1, "one command for a held decision: {close:?}");
+    assert_eq!(close[0].action, GripperCommand::ACTION_GRASP);
+    assert_eq!(
+        (close[0].sequence, close[0].width, close[0].force),
+        (1, 0.0, 5.0)
+    );
+    assert_eq!(open.len(), 1, "{open:?}");
+    assert_eq!(open[0].action, GripperCommand::ACTION_MOVE);
+    assert_eq!((open[0].sequence, open[0].width), (2, 0.08));
+}
+
+fn teacher_config(source: fluentpick_teacher::SourceKind) -> fluentpick_teacher::Config {
+    fluentpick_teacher::Config {
+        source,
+        status_line: false,
+        ..Default::default()
+    }
+}
+
+#[test]
+fn joystick_teacher_without_a_pad_sends_a_released_deadman_at_100_hz() {
+    const T: &str = "joystick_teacher_without_a_pad_sends_a_released_deadman_at_100_hz";
+    let Some(ns) = netns(T, "nopad") else { return };
+    let url = "udpm://239.255.77.4:7704?ttl=0";
+    let cfg = teacher_config(fluentpick_teacher::SourceKind::None);
+    let node = move |lcm, stop: &AtomicBool| {
+        fluentpick_teacher::run_live_until(cfg, lcm, stop).map_err(|e| e.to_string())
+    };
+    let got = live(&ns, url, node, |lcm| {
+        let teleop = sub::<Teleop>(lcm, "TELEOP");
+        wait_for(&teleop, SEC, |_| true).expect("TELEOP over udpm");
+        collect(&teleop, Duration::from_millis(500))
+    });
+    assert!(
+        (30..=65).contains(&got.len()),
+        "{} TELEOP in 0.5 s at 100 Hz",
+        got.len()
+    );
+    assert!(
+        got.iter()
+            .all(|t| !t.deadman && !t.connected && t.command == 0)
+    );
+}
+
+#[test]
+fn joystick_teacher_plays_a_script_and_shows_the_bus_status() {
+    const T: &str = "joystick_teacher_plays_a_script_and_shows_the_bus_status";
+    let Some(ns) = netns(T, "script") else { return };
+    let url = "udpm://239.255.77.5:7705?ttl=0";
+    let dir = tempfile::tempdir().unwrap();
+    let script = dir.path().join("press.toml");
+    std::fs::write(
+        &script,
+        "[[event]]\nt = 0.1\nbutton = \"right_trigger\"\npressed = true\n\n\
+         [[event]]\nt = 0.2\ntap = \"south\"\n",
+    )
+    .unwrap();
+    let mut cfg = teacher_config(fluentpick_teacher::SourceKind::Script);
+    cfg.script = script;
+
+    // The scripted pad, through run_live_until: dead-man, then "execute" once.
+    let node_cfg = cfg.clone();
+    let node = move |lcm, stop: &AtomicBool| {
+        fluentpick_teacher::run_live_until(node_cfg, lcm, stop).map_err(|e| e.to_string())
+    };
+    let got = live(&ns, url, node, |lcm| {
+        let teleop = sub::<Teleop>(lcm, "TELEOP");
+        wait_for(&teleop, SEC, |t| t.command == Teleop::CMD_EXECUTE).expect("the scripted press");
+        collect(&teleop, Duration::from_millis(100))
+    });
+    assert!(got.len() >= 5);
+    assert!(got.iter().all(|t| t.connected && t.deadman));
+    assert!(
+        got.iter().all(|t| t.command == Teleop::CMD_NONE),
+        "a press is sent once"
+    );
+
+    // MUDS_STATUS and EPISODE over udpm reach the status line.
+    let line = Mutex::new(String::new());
+    let node = |lcm, stop: &AtomicBool| {
+        let mut n = fluentpick_teacher::TeacherNode::new(cfg, &lcm).map_err(|e| e.to_string())?;
+        while !stop.load(Ordering::Relaxed) {
+            n.step(now_utime()).map_err(|e| e.to_string())?;
+            *line.lock().unwrap() = n.status_line();
+            std::thread::sleep(Duration::from_millis(1));
+        }
+        Ok(())
+    };
+    let shown = live(&ns, url, node, |lcm| {
+        let t0 = Instant::now();
+        loop {
+            let s = MudsStatus {
+                utime: now_utime(),
+                phase: MudsStatus::PHASE_EXECUTING,
+                round: 3,
+                frame: "goal".into(),
+                gamma: 1.5,
+                ..Default::default()
+            };
+            lcm.publish("MUDS_STATUS", &s).unwrap();
+            let e = Episode {
+                utime: now_utime(),
+                round: 2,
+                kind: Episode::KIND_CORRECTION_ROUND,
+                duration_s: 2.5,
+                ..Default::default()
+            };
+            lcm.publish("EPISODE", &e).unwrap();
+            std::thread::sleep(Duration::from_millis(20));
+            let l = line.lock().unwrap().clone();
+            if l.contains("executing") && l.contains("last:") && !l.contains("last: none") {
+                break l;
+            }
+            assert!(
+                t0.elapsed() < SEC,
+                "status line never showed the bus: {l:?}"
+            );
+        }
+    });
+    assert!(
+        shown.contains("round 3") && shown.contains("goal frame") && shown.contains("2.50 s"),
+        "{shown}"
+    );
+}
