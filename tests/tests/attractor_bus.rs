@@ -482,3 +482,31 @@ fn frame_msg(name: &str, p: DVec3, arrest: bool) -> ActiveFrame {
         ..Default::default()
     }
 }
+
+/// After training, go-to-start targets the first recorded tick; after CMD_LOAD it targets the
+/// first training point (past the policy core's 5 mm start rule), 5 mm along the path.
+#[test]
+#[ignore = "known: the recorded start pose is not saved with the policies (core.rs finish_recording vs install_policies)"]
+fn go_to_start_after_load_targets_the_same_start() {
+    let mut a = World::new(|_| {});
+    a.record_demo(None);
+    let go_to_target = |w: &mut World| {
+        let from = w.now;
+        w.press(Teleop::CMD_GO_TO_START);
+        w.run_for(0.05);
+        let c = w
+            .commands_since(from)
+            .find(|c| c.kind == FrankaCommand::KIND_GO_TO)
+            .expect("GO_TO")
+            .clone();
+        (c.attractor_position, c.attractor_orientation)
+    };
+    let trained = go_to_target(&mut a);
+    let dir = a.policy_dir();
+    let mut b = World::new(|c| c.policy_dir = dir);
+    b.robot.p = END;
+    b.run_for(0.05);
+    b.press(Teleop::CMD_LOAD);
+    let loaded = go_to_target(&mut b);
+    assert_eq!(trained, loaded, "go-to-start after CMD_LOAD");
+}
