@@ -188,9 +188,8 @@ mod real {
     use std::sync::mpsc::{Sender, channel};
     use std::sync::{Arc, Mutex};
 
-    use franka::{
-        CartesianTargetControl, Gripper, RealtimeConfig, Robot, TargetControlOptions, TuningUpdate,
-    };
+    use franka::robot::target_control::TuningUpdate;
+    use franka::{CartesianTargetControl, Gripper, RealtimeConfig, Robot, TargetControlOptions};
 
     use super::{FrankaIo, RawGripper, RawState};
     use fluentpick_sim::{GripperAction, GripperCommand};
@@ -216,10 +215,12 @@ mod real {
         pub fn connect(address: &str) -> Result<Self, String> {
             let robot =
                 Arc::new(Robot::new(address, RealtimeConfig::Enforce).map_err(|e| e.to_string())?);
-            let mut options = TargetControlOptions::default();
             // Kinesthetic teaching moves the arm far from where the session started.
-            options.max_deviation = 1.5;
-            options.max_angular_deviation = std::f64::consts::PI;
+            let options = TargetControlOptions {
+                max_deviation: 1.5,
+                max_angular_deviation: std::f64::consts::PI,
+                ..TargetControlOptions::default()
+            };
             let control = robot
                 .start_cartesian_target_control(options)
                 .map_err(|e| e.to_string())?;

@@ -3,7 +3,7 @@
 //! within velocity, acceleration and jerk limits.
 
 use glam::{DQuat, DVec3};
-use ruckig::{InputParameter, OutputParameter, Ruckig};
+use ruckig::{InputParameter, Ruckig, Trajectory};
 
 use crate::config::Limits;
 
@@ -25,13 +25,21 @@ pub struct Equilibrium {
 pub struct Motion {
     ruckig: Ruckig,
     input: InputParameter,
-    output: OutputParameter,
+    /// One trajectory per target, sampled every cycle (as Ruckig's online update would, without
+    /// re-sending its whole input through the C++ boundary each millisecond).
+    trajectory: Trajectory,
+    time: f64,
+    duration: f64,
     /// Rotation coordinates are the rotation vector of q · ref⁻¹.
     reference: DQuat,
+    /// The target in the current coordinates.
+    target: [f64; 6],
+    acceleration: [f64; 6],
     pub eq: Equilibrium,
-    /// Ruckig reported an error on the last update (the equilibrium then stays put).
+    /// Ruckig reported an error on the last calculation (the equilibrium then stays put).
     pub failed: bool,
     pub finished: bool,
+    replan: bool,
 }
 
 impl std::fmt::Debug for Motion {
@@ -47,11 +55,15 @@ impl Motion {
     pub fn new(position: DVec3, orientation: DQuat) -> Self {
         let mut m = Motion {
             // Never `new_offline` (it takes the waypoint count as the cycle time) and never any
-            // intermediate positions (they call a cloud service): direct, online, one target.
+            // intermediate positions (they call a cloud service): direct, one target at a time.
             ruckig: Ruckig::new_direct(6, DT),
             input: InputParameter::new(6),
-            output: OutputParameter::new_direct(6),
+            trajectory: Trajectory::new_direct(6),
+            time: 0.0,
+            duration: 0.0,
             reference: orientation,
+            target: [0.0; 6],
+            acceleration: [0.0; 6],
             eq: Equilibrium {
                 position,
                 orientation,
@@ -60,6 +72,7 @@ impl Motion {
             },
             failed: false,
             finished: true,
+            replan: false,
         };
         m.set_limits(&Limits::FRANKA);
         m.reset(position, orientation);
@@ -80,6 +93,9 @@ impl Motion {
         self.input.max_velocity = vec![v, v, v, w, w, w];
         self.input.max_acceleration = vec![a, a, a, b, b, b];
         self.input.max_jerk = vec![j, j, j, k, k, k];
+        if !self.finished {
+            self.replan = true;
+        }
     }
 
     /// Puts the equilibrium at a pose, at rest (hold, halt, compliance).
@@ -91,67 +107,96 @@ impl Motion {
             velocity: DVec3::ZERO,
             angular_velocity: DVec3::ZERO,
         };
-        self.input.current_position = vec![position.x, position.y, position.z, 0.0, 0.0, 0.0];
-        self.input.current_velocity = vec![0.0; 6];
-        self.input.current_acceleration = vec![0.0; 6];
-        self.input.target_position = self.input.current_position.clone();
-        self.input.target_velocity = vec![0.0; 6];
-        self.input.target_acceleration = vec![0.0; 6];
+        self.acceleration = [0.0; 6];
         self.finished = true;
+        self.replan = false;
     }
 
-    /// A new target pose (reached at rest). Re-expresses the rotation coordinates around the
-    /// current equilibrium orientation so they stay small.
+    /// A new target pose (reached at rest). The current equilibrium orientation becomes the
+    /// origin of the rotation coordinates, so they stay small; rates carry over (exact for a
+    /// rotation about a fixed axis).
     pub fn set_target(&mut self, position: DVec3, orientation: DQuat) {
-        // The current orientation becomes the origin of the rotation coordinates; their rates
-        // and accelerations carry over (exact for rotation about a fixed axis).
         self.reference = self.eq.orientation;
-        self.input.current_position[3..].copy_from_slice(&[0.0, 0.0, 0.0]);
         let mut q = orientation * self.reference.inverse();
         if q.w < 0.0 {
             q = -q;
         }
         let r = q.to_scaled_axis();
-        self.input.target_position = vec![position.x, position.y, position.z, r.x, r.y, r.z];
+        self.target = [position.x, position.y, position.z, r.x, r.y, r.z];
         self.finished = false;
+        self.replan = true;
+    }
+
+    /// Plans from the current equilibrium state (position, velocity, acceleration) to the target.
+    fn plan(&mut self) {
+        let (p, v, w) = (self.eq.position, self.eq.velocity, self.eq.angular_velocity);
+        // Rotation coordinates around `reference`: the current orientation's.
+        let mut d = self.eq.orientation * self.reference.inverse();
+        if d.w < 0.0 {
+            d = -d;
+        }
+        let r = d.to_scaled_axis();
+        self.input.current_position = vec![p.x, p.y, p.z, r.x, r.y, r.z];
+        self.input.current_velocity = vec![v.x, v.y, v.z, w.x, w.y, w.z];
+        self.input.current_acceleration = self.acceleration.to_vec();
+        self.input.target_position = self.target.to_vec();
+        self.input.target_velocity = vec![0.0; 6];
+        self.input.target_acceleration = vec![0.0; 6];
+        let res = self.ruckig.calculate(&mut self.input, &mut self.trajectory);
+        self.replan = false;
+        if matches!(res, ruckig::Result::Working | ruckig::Result::Finished) {
+            self.failed = false;
+            self.time = 0.0;
+            self.duration = self.trajectory.get_duration();
+            if !self.duration.is_finite() {
+                self.fail();
+            }
+        } else {
+            self.fail();
+        }
+    }
+
+    fn fail(&mut self) {
+        self.failed = true;
+        let (p, q) = (self.eq.position, self.eq.orientation);
+        self.reset(p, q);
     }
 
     /// One control period along the trajectory.
     pub fn step(&mut self) -> Equilibrium {
+        if self.replan && !self.finished {
+            self.plan();
+        }
         if self.finished {
             return self.eq;
         }
-        let res = self.ruckig.update(&mut self.input, &mut self.output);
-        match res {
-            ruckig::Result::Working | ruckig::Result::Finished => {
-                self.failed = false;
-                self.finished = res == ruckig::Result::Finished;
-                let p = &self.output.new_position;
-                let v = &self.output.new_velocity;
-                let pos = DVec3::new(p[0], p[1], p[2]);
-                let r = DVec3::new(p[3], p[4], p[5]);
-                let q = (DQuat::from_scaled_axis(r) * self.reference).normalize();
-                let vel = DVec3::new(v[0], v[1], v[2]);
-                let w = DVec3::new(v[3], v[4], v[5]);
-                if pos.is_finite() && q.is_finite() && vel.is_finite() && w.is_finite() {
-                    self.eq = Equilibrium {
-                        position: pos,
-                        orientation: q,
-                        velocity: vel,
-                        angular_velocity: w,
-                    };
-                    self.output.pass_to_input(&mut self.input);
-                } else {
-                    self.failed = true;
-                    let (p, q) = (self.eq.position, self.eq.orientation);
-                    self.reset(p, q);
-                }
-            }
-            _ => {
-                self.failed = true;
-                let (p, q) = (self.eq.position, self.eq.orientation);
-                self.reset(p, q);
-            }
+        self.time += DT;
+        let (p, v, a) = if self.time >= self.duration {
+            self.finished = true;
+            (self.target.to_vec(), vec![0.0; 6], vec![0.0; 6])
+        } else {
+            self.trajectory.at_time(self.time)
+        };
+        let pos = DVec3::new(p[0], p[1], p[2]);
+        let r = DVec3::new(p[3], p[4], p[5]);
+        let q = (DQuat::from_scaled_axis(r) * self.reference).normalize();
+        let vel = DVec3::new(v[0], v[1], v[2]);
+        let w = DVec3::new(v[3], v[4], v[5]);
+        if pos.is_finite()
+            && q.is_finite()
+            && vel.is_finite()
+            && w.is_finite()
+            && a.iter().all(|x| x.is_finite())
+        {
+            self.eq = Equilibrium {
+                position: pos,
+                orientation: q,
+                velocity: vel,
+                angular_velocity: w,
+            };
+            self.acceleration.copy_from_slice(&a);
+        } else {
+            self.fail();
         }
         self.eq
     }
@@ -167,13 +212,14 @@ impl Motion {
         }
         for i in 0..3 {
             if c[i] != p[i] {
-                self.input.current_position[i] = c[i];
-                self.input.current_velocity[i] = 0.0;
-                self.input.current_acceleration[i] = 0.0;
                 self.eq.velocity[i] = 0.0;
+                self.acceleration[i] = 0.0;
             }
         }
         self.eq.position = c;
+        if !self.finished {
+            self.replan = true;
+        }
         true
     }
 }
