@@ -1,6 +1,6 @@
 //! Same measurement as `fluentpick bench policy`, runnable without the full binary:
 //! `cargo run --release -p fluentpick-policy --example bench_policy -- [N ...] [--no-fit]`.
-//! Prints one JSON line per N: {"points", "step_ns", "fit_ms", "lml"}.
+//! Prints one JSON line per N: {"points", "step_ns", "fit_ms", "lml", "evaluations"}.
 
 use fluentpick_policy::glam::{DQuat, DVec3};
 use fluentpick_policy::nalgebra::DMatrix;
@@ -41,7 +41,7 @@ fn main() {
             15
         };
         let step_ns = median((0..reps).map(|_| batch()).collect());
-        let (mut fit_ms, mut lml) = (None, None);
+        let (mut fit_ms, mut lml, mut evals) = (None, None, None);
         if !no_fit {
             let (x, y) = bench_data::dataset(n);
             let xm = DMatrix::from_row_slice(n, 3, &x);
@@ -59,13 +59,15 @@ fn main() {
                 let res = fit(&xm, &ym, &opts).expect("fit");
                 times.push(t0.elapsed().as_secs_f64() * 1e3);
                 lml = Some(res.log_marginal_likelihood);
+                evals = Some(res.evaluations);
             }
             fit_ms = Some(median(times));
         }
         println!(
-            "{{\"points\": {n}, \"step_ns\": {step_ns:.0}, \"fit_ms\": {}, \"lml\": {}}}",
+            "{{\"points\": {n}, \"step_ns\": {step_ns:.0}, \"fit_ms\": {}, \"lml\": {}, \"evaluations\": {}}}",
             fit_ms.map_or("null".into(), |v| format!("{v:.2}")),
-            lml.map_or("null".into(), |v| format!("{v}"))
+            lml.map_or("null".into(), |v| format!("{v}")),
+            evals.map_or("null".into(), |v| format!("{v}"))
         );
     }
 }

@@ -4,6 +4,7 @@
 
 use crate::error::{Result, invalid};
 use crate::kernel::{Bounds, Hyper, JITTER};
+use crate::linalg::dense;
 use crate::optimize::{self, Box as LogBox};
 use nalgebra::DMatrix;
 use rand::{Rng, SeedableRng};
@@ -33,55 +34,153 @@ pub struct FitResult {
 /// `theta` = [ln σf², ln l₁.., ln σn²]. `x` is n × d, `y` is n × m. Returns None if K is not
 /// positive definite at this point.
 pub fn lml_and_grad(x: &DMatrix<f64>, y: &DMatrix<f64>, theta: &[f64]) -> Option<(f64, Vec<f64>)> {
-    let h = Hyper::from_log(theta);
-    let (n, d, m) = (x.nrows(), x.ncols(), y.ncols());
-    let inv_l2: Vec<f64> = h.lengthscales.iter().map(|l| 1.0 / (l * l)).collect();
-    // Noise-free kernel Kf (symmetric).
-    let mut kf = DMatrix::<f64>::zeros(n, n);
-    for j in 0..n {
-        for i in j..n {
-            let mut r2 = 0.0;
-            for a in 0..d {
-                let t = x[(i, a)] - x[(j, a)];
-                r2 += t * t * inv_l2[a];
-            }
-            let v = h.sigma_f2 * (-0.5 * r2).exp();
-            kf[(i, j)] = v;
-            kf[(j, i)] = v;
+    let mut work = LmlWork::new(x, y);
+    let mut g = vec![0.0; x.ncols() + 2];
+    work.eval(theta, &mut g).map(|f| (f, g))
+}
+
+/// Buffers of one likelihood evaluation, allocated once per fit and reused by every evaluation.
+struct LmlWork {
+    n: usize,
+    d: usize,
+    m: usize,
+    /// inputs by dimension: d columns of n values
+    xc: Vec<f64>,
+    /// labels, n × m column-major
+    y: Vec<f64>,
+    /// noise-free kernel Kf, lower triangle, n × n column-major
+    kf: Vec<f64>,
+    /// K, then its Cholesky factor L, then K⁻¹ (lower triangles)
+    a: Vec<f64>,
+    /// K⁻¹y, n × m column-major
+    alpha: Vec<f64>,
+    /// one column of W = Σ_c α_c α_cᵀ − m K⁻¹
+    w: Vec<f64>,
+}
+
+impl LmlWork {
+    fn new(x: &DMatrix<f64>, y: &DMatrix<f64>) -> Self {
+        let (n, d, m) = (x.nrows(), x.ncols(), y.ncols());
+        Self {
+            n,
+            d,
+            m,
+            // nalgebra stores column-major already
+            xc: x.as_slice().to_vec(),
+            y: y.as_slice().to_vec(),
+            kf: vec![0.0; n * n],
+            a: vec![0.0; n * n],
+            alpha: vec![0.0; n * m],
+            w: vec![0.0; n],
         }
     }
-    let mut k = kf.clone();
-    for i in 0..n {
-        k[(i, i)] += h.noise + JITTER;
-    }
-    let chol = k.cholesky()?;
-    let alpha = chol.solve(y);
-    let logdet: f64 = chol.l_dirty().diagonal().iter().map(|v| v.ln()).sum();
-    let fit: f64 = y.iter().zip(alpha.iter()).map(|(a, b)| a * b).sum();
-    let lml = -0.5 * fit - m as f64 * (logdet + 0.5 * n as f64 * (2.0 * std::f64::consts::PI).ln());
-    if !lml.is_finite() {
-        return None;
-    }
-    // W = Σ_m α_m α_mᵀ − m K⁻¹; dLML/dθ_p = ½ Σ_ij W_ij ∂K_ij/∂θ_p.
-    let kinv = chol.inverse();
-    let mut w = &alpha * alpha.transpose();
-    w -= kinv * m as f64;
-    let mut g = vec![0.0; d + 2];
-    for j in 0..n {
-        for i in 0..n {
-            let wk = w[(i, j)] * kf[(i, j)];
-            g[0] += wk;
+
+    /// LML at `theta`, its gradient into `g`; None if K is not positive definite there.
+    /// O(n³): one Cholesky, one triangular inverse and one LᵀL, all blocked.
+    fn eval(&mut self, theta: &[f64], g: &mut [f64]) -> Option<f64> {
+        let h = Hyper::from_log(theta);
+        let (n, d, m) = (self.n, self.d, self.m);
+        let inv_l2: Vec<f64> = h.lengthscales.iter().map(|l| 1.0 / (l * l)).collect();
+        // Kf (lower) and K = Kf + (σn² + jitter) I. Distances column by column, so the
+        // inner loops run over contiguous inputs.
+        for j in 0..n {
+            let col = &mut self.kf[j * n + j..(j + 1) * n];
+            col.fill(0.0);
             for a in 0..d {
-                let t = x[(i, a)] - x[(j, a)];
-                g[1 + a] += wk * t * t * inv_l2[a];
+                let xa = &self.xc[a * n + j..(a + 1) * n];
+                let (xj, il) = (xa[0], inv_l2[a]);
+                for (c, xi) in col.iter_mut().zip(xa) {
+                    let t = xi - xj;
+                    *c += t * t * il;
+                }
+            }
+            for c in col.iter_mut() {
+                *c = h.sigma_f2 * (-0.5 * *c).exp();
+            }
+            self.a[j * n + j..(j + 1) * n].copy_from_slice(col);
+            self.a[j * n + j] += h.noise + JITTER;
+        }
+        if !dense::cholesky(&mut self.a, n) {
+            return None;
+        }
+        self.alpha.copy_from_slice(&self.y);
+        dense::solve_lower(&mut self.a, n, &mut self.alpha, m);
+        dense::solve_lower_t(&mut self.a, n, &mut self.alpha, m);
+        let logdet: f64 = (0..n).map(|i| self.a[i * n + i].ln()).sum();
+        let fit: f64 = self.y.iter().zip(&self.alpha).map(|(a, b)| a * b).sum();
+        let lml =
+            -0.5 * fit - m as f64 * (logdet + 0.5 * n as f64 * (2.0 * std::f64::consts::PI).ln());
+        if !lml.is_finite() {
+            return None;
+        }
+        dense::inverse_from_cholesky(&mut self.a, n);
+        // dLML/dθ_p = ½ Σ_ij W_ij ∂K_ij/∂θ_p over the lower triangle (off-diagonal twice):
+        // ∂K/∂ln σf² = Kf, ∂K/∂ln l_a = Kf ∘ (x_a − x_a')²/l_a², ∂K/∂ln σn² = σn² I.
+        g.iter_mut().for_each(|v| *v = 0.0);
+        for j in 0..n {
+            let w = &mut self.w[j..n];
+            for (wi, ki) in w.iter_mut().zip(&self.a[j * n + j..(j + 1) * n]) {
+                *wi = -(m as f64) * ki;
+            }
+            for c in 0..m {
+                let ac = &self.alpha[c * n..(c + 1) * n];
+                let acj = ac[j];
+                for (wi, ai) in w.iter_mut().zip(&ac[j..]) {
+                    *wi += ai * acj;
+                }
+            }
+            let wjj = w[0];
+            g[0] += wjj * h.sigma_f2;
+            g[d + 1] += wjj * h.noise;
+            // W ∘ Kf below the diagonal, doubled for the upper half.
+            let kfc = &self.kf[j * n + j + 1..(j + 1) * n];
+            let w = &mut w[1..];
+            for (wi, ki) in w.iter_mut().zip(kfc) {
+                *wi *= 2.0 * ki;
+            }
+            g[0] += sum(w);
+            for a in 0..d {
+                let xa = &self.xc[a * n + j..(a + 1) * n];
+                g[1 + a] += inv_l2[a] * sq_weighted(w, &xa[1..], xa[0]);
             }
         }
-        g[d + 1] += w[(j, j)] * h.noise;
+        for v in g.iter_mut() {
+            *v *= 0.5;
+        }
+        Some(lml)
     }
-    for v in &mut g {
-        *v *= 0.5;
+}
+
+/// Σ v with four partial sums (vectorises; the order is fixed, so results are reproducible).
+fn sum(v: &[f64]) -> f64 {
+    let mut acc = [0.0f64; 4];
+    let chunks = v.chunks_exact(4);
+    let tail: f64 = chunks.remainder().iter().sum();
+    for c in chunks {
+        for k in 0..4 {
+            acc[k] += c[k];
+        }
     }
-    Some((lml, g))
+    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
+}
+
+/// Σ wᵢ (xᵢ − x0)² with four partial sums.
+fn sq_weighted(w: &[f64], x: &[f64], x0: f64) -> f64 {
+    let n = w.len().min(x.len());
+    let (w, x) = (&w[..n], &x[..n]);
+    let mut acc = [0.0f64; 4];
+    for (wc, xc) in w.chunks_exact(4).zip(x.chunks_exact(4)) {
+        for k in 0..4 {
+            let t = xc[k] - x0;
+            acc[k] += wc[k] * t * t;
+        }
+    }
+    let mut s = (acc[0] + acc[1]) + (acc[2] + acc[3]);
+    for k in n - n % 4..n {
+        let t = x[k] - x0;
+        s += w[k] * t * t;
+    }
+    s
 }
 
 /// Bounded maximum-likelihood fit with `restarts` seeded log-uniform restarts.
@@ -110,10 +209,16 @@ pub fn fit(x: &DMatrix<f64>, y: &DMatrix<f64>, opts: &FitOptions) -> Result<FitR
     }
     let mut best: Option<(f64, Vec<f64>)> = None;
     let mut evaluations = 0;
+    let mut work = LmlWork::new(x, y);
     for s in starts {
         // Minimise −LML.
         let r = optimize::minimize(
-            |t| lml_and_grad(x, y, t).map(|(f, g)| (-f, g.into_iter().map(|v| -v).collect())),
+            |t| {
+                let mut g = vec![0.0; d + 2];
+                let f = work.eval(t, &mut g)?;
+                g.iter_mut().for_each(|v| *v = -*v);
+                Some((-f, g))
+            },
             &s,
             &bx,
         );

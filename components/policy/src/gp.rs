@@ -283,7 +283,7 @@ impl Gp {
                     k * (xi[2] - x[2]) * self.inv_l2[2],
                 ];
             }
-            linalg::solve_lower_multi::<4>(&self.chol, &mut ws.w4);
+            linalg::solve_lower4(&self.chol, &mut ws.w4);
             let mut acc = [0.0f64; 4];
             for w in &ws.w4 {
                 for c in 0..4 {

@@ -4,6 +4,8 @@
 //! exactly the arithmetic a full refactorisation would do, and the query's forward substitution
 //! streams the factor once, front to back, with contiguous dot products.
 
+pub mod dense;
+
 #[inline]
 pub fn row_start(i: usize) -> usize {
     i * (i + 1) / 2
@@ -72,36 +74,121 @@ pub fn solve_upper_t(l: &[f64], b: &mut [f64]) {
     }
 }
 
-/// Forward substitution with R right-hand sides interleaved row-major in `w` (n × R):
-/// overwrites w with L⁻¹w. One pass over the factor serves all R columns.
-pub fn solve_lower_multi<const R: usize>(l: &[f64], w: &mut [[f64; R]]) {
-    for i in 0..w.len() {
-        let r = row_start(i);
-        let row = &l[r..r + i];
-        let (done, rest) = w.split_at_mut(i);
-        let mut a0 = [0.0f64; R];
-        let mut a1 = [0.0f64; R];
-        let pairs = i / 2;
-        for p in 0..pairs {
-            let j = 2 * p;
-            let (l0, l1) = (row[j], row[j + 1]);
-            let (w0, w1) = (&done[j], &done[j + 1]);
-            for c in 0..R {
-                a0[c] += l0 * w0[c];
-                a1[c] += l1 * w1[c];
+/// Forward substitution with four right-hand sides interleaved row-major in `w` (n × 4):
+/// overwrites w with L⁻¹w. One pass over the factor serves all four columns; the factor is
+/// the bulk of the memory traffic, so rows go in groups of four sharing each load of w[j], each
+/// row with its own accumulator (independent add chains the compiler keeps in SIMD registers).
+/// Uses fused multiply-add where the CPU has it (detected at run time, not assumed at build).
+pub fn solve_lower4(l: &[f64], w: &mut [[f64; 4]]) {
+    assert!(
+        l.len() >= row_start(w.len()),
+        "factor smaller than the system"
+    );
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+        // SAFETY: the CPU supports the features this function is compiled for.
+        unsafe { solve_lower4_fma(l, w) };
+        return;
+    }
+    solve_lower4_impl::<Plain>(l, w);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn solve_lower4_fma(l: &[f64], w: &mut [[f64; 4]]) {
+    solve_lower4_impl::<Fused>(l, w);
+}
+
+/// a·b + c, rounded once (Fused, only inside `target_feature(fma)` code) or twice (Plain).
+pub(crate) trait MulAdd {
+    fn madd(a: f64, b: f64, c: f64) -> f64;
+}
+pub(crate) struct Plain;
+pub(crate) struct Fused;
+impl MulAdd for Plain {
+    #[inline(always)]
+    fn madd(a: f64, b: f64, c: f64) -> f64 {
+        a * b + c
+    }
+}
+impl MulAdd for Fused {
+    #[inline(always)]
+    fn madd(a: f64, b: f64, c: f64) -> f64 {
+        a.mul_add(b, c)
+    }
+}
+
+#[inline(always)]
+fn axpy4<M: MulAdd>(acc: &mut [f64; 4], a: f64, x: &[f64; 4]) {
+    for c in 0..4 {
+        acc[c] = M::madd(a, x[c], acc[c]);
+    }
+}
+
+#[inline(always)]
+fn solve_lower4_impl<M: MulAdd>(l: &[f64], w: &mut [[f64; 4]]) {
+    const G: usize = 4;
+    let n = w.len();
+    let mut i0 = 0;
+    while i0 < n {
+        let g = G.min(n - i0);
+        let (done, rest) = w.split_at_mut(i0);
+        let mut acc = [[0.0f64; 4]; G];
+        if g == G {
+            let r = |k: usize| {
+                let s = row_start(i0 + k);
+                &l[s..s + i0]
+            };
+            // Two accumulators per row (even and odd j): eight independent chains hide the
+            // multiply-add latency.
+            let mut odd = [[0.0f64; 4]; G];
+            let pairs = i0 / 2;
+            let (r0, r1, r2, r3) = (r(0), r(1), r(2), r(3));
+            let rows = r0.chunks_exact(2).zip(r1.chunks_exact(2));
+            let rows = rows.zip(r2.chunks_exact(2)).zip(r3.chunks_exact(2));
+            for (wj, (((a, b), c), d)) in done.chunks_exact(2).zip(rows) {
+                axpy4::<M>(&mut acc[0], a[0], &wj[0]);
+                axpy4::<M>(&mut acc[1], b[0], &wj[0]);
+                axpy4::<M>(&mut acc[2], c[0], &wj[0]);
+                axpy4::<M>(&mut acc[3], d[0], &wj[0]);
+                axpy4::<M>(&mut odd[0], a[1], &wj[1]);
+                axpy4::<M>(&mut odd[1], b[1], &wj[1]);
+                axpy4::<M>(&mut odd[2], c[1], &wj[1]);
+                axpy4::<M>(&mut odd[3], d[1], &wj[1]);
+            }
+            if i0 % 2 == 1 {
+                let j = 2 * pairs;
+                for (k, row) in [r0, r1, r2, r3].iter().enumerate() {
+                    axpy4::<M>(&mut acc[k], row[j], &done[j]);
+                }
+            }
+            for k in 0..G {
+                for c in 0..4 {
+                    acc[k][c] += odd[k][c];
+                }
+            }
+        } else {
+            for k in 0..g {
+                let s = row_start(i0 + k);
+                for (lij, wj) in l[s..s + i0].iter().zip(done.iter()) {
+                    axpy4::<M>(&mut acc[k], *lij, wj);
+                }
             }
         }
-        if i % 2 == 1 {
-            let j = i - 1;
-            for c in 0..R {
-                a0[c] += row[j] * done[j][c];
+        // The small triangle inside the group, row by row.
+        for k in 0..g {
+            let s = row_start(i0 + k);
+            for q in 0..k {
+                let wq = rest[q];
+                axpy4::<M>(&mut acc[k], l[s + i0 + q], &wq);
+            }
+            let d = l[s + i0 + k];
+            let wi = &mut rest[k];
+            for c in 0..4 {
+                wi[c] = (wi[c] - acc[k][c]) / d;
             }
         }
-        let d = l[r + i];
-        let wi = &mut rest[0];
-        for c in 0..R {
-            wi[c] = (wi[c] - (a0[c] + a1[c])) / d;
-        }
+        i0 += g;
     }
 }
 
