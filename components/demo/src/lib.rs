@@ -1,3 +1,4 @@
 //! The end-to-end teaching demo in lockstep simulation.
 
 pub mod lockstep;
+pub mod plot;

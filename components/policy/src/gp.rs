@@ -23,7 +23,7 @@ pub struct Gp {
     y: Vec<f64>,
     /// packed Cholesky factor of K = Kf + (σn² + jitter) I
     chol: Vec<f64>,
-    /// K⁻¹ y, n × outputs row-major
+    /// K⁻¹ y, column-major (outputs columns of n): each output's mean is one contiguous dot
     alpha: Vec<f64>,
     jitter: f64,
 }
@@ -209,6 +209,7 @@ impl Gp {
     }
 
     fn recompute_alpha_all(&mut self) {
+        self.alpha.clear();
         self.alpha.resize(self.y.len(), 0.0);
         for c in 0..self.outputs {
             self.recompute_alpha(c);
@@ -217,13 +218,19 @@ impl Gp {
 
     /// α[:, c] = K⁻¹ y[:, c] by two triangular solves: O(N²).
     fn recompute_alpha(&mut self, c: usize) {
-        let n = self.n();
-        let mut b: Vec<f64> = (0..n).map(|i| self.y[i * self.outputs + c]).collect();
-        linalg::solve_lower(&self.chol, &mut b);
-        linalg::solve_upper_t(&self.chol, &mut b);
-        for (i, v) in b.into_iter().enumerate() {
-            self.alpha[i * self.outputs + c] = v;
+        let (n, m) = (self.n(), self.outputs);
+        let b = &mut self.alpha[c * n..(c + 1) * n];
+        for (i, v) in b.iter_mut().enumerate() {
+            *v = self.y[i * m + c];
         }
+        linalg::solve_lower(&self.chol, b);
+        linalg::solve_upper_t(&self.chol, b);
+    }
+
+    /// α of output `c`.
+    fn alpha_col(&self, c: usize) -> &[f64] {
+        let n = self.n();
+        &self.alpha[c * n..(c + 1) * n]
     }
 
     /// Log marginal likelihood summed over outputs.
@@ -232,7 +239,13 @@ impl Gp {
         let logdet: f64 = (0..n)
             .map(|i| self.chol[linalg::row_start(i) + i].ln())
             .sum();
-        let fit: f64 = self.y.iter().zip(&self.alpha).map(|(y, a)| y * a).sum();
+        let m = self.outputs;
+        let fit: f64 = (0..m)
+            .map(|c| {
+                let a = self.alpha_col(c);
+                (0..n).map(|i| self.y[i * m + c] * a[i]).sum::<f64>()
+            })
+            .sum();
         -0.5 * fit
             - self.outputs as f64 * (logdet + 0.5 * n as f64 * (2.0 * std::f64::consts::PI).ln())
     }
@@ -249,26 +262,36 @@ impl Gp {
     pub fn query(&self, x: &[f64], ws: &mut GpWorkspace) -> QueryStats {
         let (n, d, m) = (self.n(), self.dim, self.outputs);
         ws.ensure(n, d, m);
-        let mut best = (f64::NEG_INFINITY, 0usize);
-        for i in 0..n {
-            let xi = &self.x[i * d..(i + 1) * d];
-            let mut r2 = 0.0;
-            for a in 0..d {
-                let t = x[a] - xi[a];
-                r2 += t * t * self.inv_l2[a];
+        // Squared scaled distances first (a loop without calls), then the exponentials.
+        if d == 3 {
+            let (x0, x1, x2) = (x[0], x[1], x[2]);
+            let (l0, l1, l2) = (self.inv_l2[0], self.inv_l2[1], self.inv_l2[2]);
+            for (k, xi) in ws.k.iter_mut().zip(self.x.chunks_exact(3)) {
+                let (t0, t1, t2) = (x0 - xi[0], x1 - xi[1], x2 - xi[2]);
+                *k = t0 * t0 * l0 + t1 * t1 * l1 + t2 * t2 * l2;
             }
-            let k = self.hyper.sigma_f2 * (-0.5 * r2).exp();
-            ws.k[i] = k;
+        } else {
+            for (k, xi) in ws.k.iter_mut().zip(self.x.chunks_exact(d)) {
+                let mut r2 = 0.0;
+                for a in 0..d {
+                    let t = x[a] - xi[a];
+                    r2 += t * t * self.inv_l2[a];
+                }
+                *k = r2;
+            }
+        }
+        let sf2 = self.hyper.sigma_f2;
+        for k in ws.k.iter_mut() {
+            *k = sf2 * (-0.5 * *k).exp();
+        }
+        let mut best = (f64::NEG_INFINITY, 0usize);
+        for (i, &k) in ws.k.iter().enumerate() {
             if k > best.0 {
                 best = (k, i);
             }
         }
-        ws.mean.iter_mut().for_each(|v| *v = 0.0);
-        for i in 0..n {
-            let k = ws.k[i];
-            for (mc, a) in ws.mean.iter_mut().zip(&self.alpha[i * m..(i + 1) * m]) {
-                *mc += k * a;
-            }
+        for c in 0..m {
+            ws.mean[c] = linalg::dense::dot(&ws.k, self.alpha_col(c));
         }
         // Columns: k*, then ∂k*/∂x_a = k (xᵢ − x)_a / l_a². One forward pass: w = L⁻¹[k*, J].
         let (quad, grad) = (&mut 0.0f64, &mut ws.grad);
@@ -325,18 +348,14 @@ impl Gp {
 
     /// Only the mean of output `c` at `x` (the kernel vector must be in `ws` from a query at x).
     pub fn mean_from_kstar(&self, ws: &GpWorkspace, c: usize) -> f64 {
-        let m = self.outputs;
-        ws.k.iter()
-            .enumerate()
-            .map(|(i, k)| k * self.alpha[i * m + c])
-            .sum()
+        linalg::dense::dot(&ws.k, self.alpha_col(c))
     }
 
     /// Prediction of output `c` at training sample `j` (minimum-uncertainty inference):
     /// k(ξⱼ, X)ᵀα = y − (σn² + jitter)·α, exact, O(1).
     pub fn mean_at_sample(&self, j: usize, c: usize) -> f64 {
-        let idx = j * self.outputs + c;
-        self.y[idx] - (self.hyper.noise + self.jitter) * self.alpha[idx]
+        self.y[j * self.outputs + c]
+            - (self.hyper.noise + self.jitter) * self.alpha[c * self.n() + j]
     }
 
     /// Spreads a correction `eps` on output `c` at `x`: yᵢ += eps·k(xᵢ,x)/(σf²+σn²), clipped to

@@ -206,3 +206,59 @@ pub fn solve_lower_dyn(l: &[f64], w: &mut [f64], r: usize) {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A packed factor of a well-conditioned SPD matrix, built with `append_row`.
+    fn factor(n: usize) -> Vec<f64> {
+        let mut l = Vec::new();
+        for i in 0..n {
+            let row: Vec<f64> = (0..=i)
+                .map(|j| {
+                    if i == j {
+                        2.0 + 0.1 * i as f64
+                    } else {
+                        0.3 * (-(((i - j) as f64) / 5.0).powi(2)).exp()
+                    }
+                })
+                .collect();
+            assert!(append_row(&mut l, i, &row));
+        }
+        l
+    }
+
+    #[test]
+    fn four_column_solve_matches_the_scalar_one_on_both_paths() {
+        // Sizes around the four-row groups and the even/odd split of the shared part.
+        for n in [1usize, 2, 3, 4, 5, 8, 9, 10, 11, 31, 64, 67] {
+            let l = factor(n);
+            let b: Vec<[f64; 4]> = (0..n)
+                .map(|i| std::array::from_fn(|c| ((i * 7 + c * 3) as f64 * 0.37).sin()))
+                .collect();
+            let mut want = b.clone();
+            for c in 0..4 {
+                let mut col: Vec<f64> = b.iter().map(|r| r[c]).collect();
+                solve_lower(&l, &mut col);
+                for (w, v) in want.iter_mut().zip(col) {
+                    w[c] = v;
+                }
+            }
+            let mut plain = b.clone();
+            solve_lower4_impl::<Plain>(&l, &mut plain);
+            let mut dispatched = b.clone();
+            solve_lower4(&l, &mut dispatched);
+            for i in 0..n {
+                for c in 0..4 {
+                    let e = want[i][c];
+                    assert!((plain[i][c] - e).abs() <= 1e-14 * e.abs().max(1.0), "n={n}");
+                    assert!(
+                        (dispatched[i][c] - e).abs() <= 1e-14 * e.abs().max(1.0),
+                        "n={n}"
+                    );
+                }
+            }
+        }
+    }
+}
