@@ -483,10 +483,9 @@ fn frame_msg(name: &str, p: DVec3, arrest: bool) -> ActiveFrame {
     }
 }
 
-/// After training, go-to-start targets the first recorded tick; after CMD_LOAD it targets the
-/// first training point (past the policy core's 5 mm start rule), 5 mm along the path.
+/// Go-to-start targets the first recorded tick, after training and after CMD_LOAD alike (the
+/// recorded start is saved with the policies).
 #[test]
-#[ignore = "known: the recorded start pose is not saved with the policies (core.rs finish_recording vs install_policies)"]
 fn go_to_start_after_load_targets_the_same_start() {
     let mut a = World::new(|_| {});
     a.record_demo(None);

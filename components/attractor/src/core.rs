@@ -100,6 +100,10 @@ pub struct AttractorCore {
     last_query: Option<Query>,
     /// Discrete steps received since the last tick: every TELEOP message with a step is one.
     pending_gamma_steps: i32,
+    /// The pose held while idle, latched when the generator became idle.
+    hold_pose: Option<(DVec3, DQuat)>,
+    /// An ACTIVE_FRAME has arrived (until then the frame is "world", provisionally).
+    frame_heard: bool,
     pending_gripper_steps: i32,
 }
 
@@ -149,6 +153,8 @@ impl AttractorCore {
             next_status_us: 0,
             last_query: None,
             pending_gamma_steps: 0,
+            hold_pose: None,
+            frame_heard: false,
             pending_gripper_steps: 0,
         }
     }
@@ -190,7 +196,7 @@ impl AttractorCore {
         self.start_pose = policies
             .values()
             .min_by(|a, b| a.taught_start_time().total_cmp(&b.taught_start_time()))
-            .map(|p| p.start_pose_base());
+            .map(|p| p.recording_start());
         self.policies = policies;
     }
 
@@ -218,6 +224,7 @@ impl AttractorCore {
         if let Some(frame) = inputs.frame {
             if FramePose::from_lcm(frame.position, frame.orientation).is_some() {
                 self.frame = frame.clone();
+                self.frame_heard = true;
             } else {
                 self.drop_input(DropReason::BadFrame);
             }
@@ -332,10 +339,14 @@ impl AttractorCore {
         self.phase = Phase::Training;
         let duration_s = self.recorder.motion_duration_s(0.005);
         let segments = self.recorder.segments();
+        let start = self
+            .recorder
+            .start_pose()
+            .unwrap_or((DVec3::ZERO, DQuat::IDENTITY));
         let mut trained = BTreeMap::new();
         let mut error: Option<PolicyError> = None;
         for seg in &segments {
-            match FramePolicy::train(seg, &self.cfg, self.style, self.cfg.seed) {
+            match FramePolicy::train(seg, start, &self.cfg, self.style, self.cfg.seed) {
                 Ok(p) => {
                     trained.insert(seg.frame.clone(), p);
                 }
@@ -428,15 +439,21 @@ impl AttractorCore {
         let teleop = self.last_teleop.clone().filter(|_| deadman);
         let frame_pose =
             FramePose::from_lcm(self.frame.position, self.frame.orientation).unwrap_or_default();
+        if !matches!(self.phase, Phase::Idle | Phase::Training) {
+            self.hold_pose = None;
+        }
         let gamma_steps = std::mem::take(&mut self.pending_gamma_steps);
         let gripper_steps = std::mem::take(&mut self.pending_gripper_steps);
         match self.phase {
             Phase::Idle | Phase::Training => {
+                // Hold where the robot was when it became idle: re-targeting the measured pose
+                // every tick would let a payload drag it down.
+                let (hx, hq) = *self.hold_pose.get_or_insert((x, q));
                 out.command = Some(self.command(
                     &state,
                     FrankaCommand::KIND_HOLD,
-                    x,
-                    q,
+                    hx,
+                    hq,
                     self.cfg.hold_stiffness,
                     deadman,
                 ));
@@ -460,6 +477,7 @@ impl AttractorCore {
                     gripper_width: self.taught_width,
                     frame: self.frame.frame.clone(),
                     frame_pose,
+                    provisional: !self.frame_heard,
                 });
                 out.command =
                     Some(self.command(&state, FrankaCommand::KIND_COMPLIANT, x, q, 0.0, true));
@@ -489,6 +507,15 @@ impl AttractorCore {
                     self.cfg.hold_stiffness,
                     deadman,
                 ));
+                // The start includes the hand: every demonstration begins open.
+                out.gripper_target = Some(GripperTarget {
+                    utime: now_us,
+                    active: true,
+                    width: self.cfg.open_width,
+                    confidence: 1.0,
+                    closing_distance: -1.0,
+                    speed,
+                });
             }
             Phase::Executing => {
                 let steps = (gamma_steps, gripper_steps);

@@ -300,6 +300,11 @@ fn goes_to_the_recorded_start() {
     let cmd = out.command.unwrap();
     assert_eq!(cmd.kind, FrankaCommand::KIND_GO_TO);
     assert!(DVec3::from_array(cmd.attractor_position).distance(START) < 1e-9);
+    let hand = out.gripper_target.unwrap();
+    assert!(
+        hand.active && hand.width == 0.08,
+        "the hand opens on the way to the start"
+    );
     us += 10_000;
     core.step(
         us,
@@ -469,4 +474,23 @@ fn a_state_before_any_teleop_holds_with_the_deadman_released() {
     let cmd = out.command.expect("a command once a state arrived");
     assert_eq!(cmd.kind, FrankaCommand::KIND_HOLD);
     assert!(!cmd.deadman);
+}
+
+#[test]
+fn idle_holds_a_fixed_pose_while_the_robot_sags() {
+    let mut core = AttractorCore::new(cfg());
+    let mut held = Vec::new();
+    for i in 0..5 {
+        let us = i * 10_000;
+        let sagging = START - DVec3::Z * (0.002 * i as f64);
+        let out = core.step(
+            us,
+            Inputs {
+                state: Some(&state(us, sagging, DVec3::ZERO)),
+                ..Default::default()
+            },
+        );
+        held.push(DVec3::from_array(out.command.unwrap().attractor_position));
+    }
+    assert!(held.iter().all(|&p| p == START), "{held:?}");
 }

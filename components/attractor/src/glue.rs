@@ -4,7 +4,6 @@
 //! `<frame>.meta.json` (this module's).
 
 use crate::config::{AttractorConfig, CorrectionStyle};
-use crate::frame::FramePose;
 use crate::recorder::FrameSegment;
 use fluentpick_policy::demo::{DemoSample, Demonstration};
 use fluentpick_policy::muds::{AttractorMode, MudsPolicy, col};
@@ -44,6 +43,9 @@ pub struct FrameMeta {
     /// Seconds since the recording began at the frame's first and last sample.
     pub taught_start_s: f64,
     pub taught_end_s: f64,
+    /// Where the whole demonstration began (base frame): "go to start" returns here.
+    pub recording_start_position: [f64; 3],
+    pub recording_start_orientation_wxyz: [f64; 4],
 }
 
 const META_VERSION: u32 = 1;
@@ -63,8 +65,10 @@ fn mode(style: CorrectionStyle) -> AttractorMode {
 }
 
 impl FramePolicy {
+    /// `start`: where the whole recording began, in the base frame.
     pub fn train(
         seg: &FrameSegment,
+        start: (DVec3, DQuat),
         cfg: &AttractorConfig,
         style: CorrectionStyle,
         seed: u64,
@@ -91,6 +95,8 @@ impl FramePolicy {
             demo_points: policy.points(),
             taught_start_s: demo.samples.first().map_or(0.0, |s| s.t_s),
             taught_end_s: demo.samples.last().map_or(0.0, |s| s.t_s),
+            recording_start_position: start.0.to_array(),
+            recording_start_orientation_wxyz: crate::frame::quat_to_wxyz(start.1),
         };
         Ok(Self {
             meta,
@@ -133,16 +139,11 @@ impl FramePolicy {
         self.demo_point(self.meta.demo_points.saturating_sub(1))
     }
 
-    /// Where the frame's taught motion began, in the base frame (as recorded).
-    pub fn start_pose_base(&self) -> (DVec3, DQuat) {
-        let pose = FramePose::from_lcm(self.meta.frame_position, self.meta.frame_orientation_wxyz)
-            .unwrap_or_default();
-        let p = pose.point_to_base(self.demo_point(0));
-        let s = self.policy.gp().label(0);
-        let mut sincos = [0.0; 6];
-        sincos.copy_from_slice(&s[col::SIN..col::COS + 3]);
-        let q = fluentpick_policy::orientation::from_sincos(&sincos);
-        (p, pose.rotation_to_base(q))
+    /// Where the whole demonstration began, in the base frame.
+    pub fn recording_start(&self) -> (DVec3, DQuat) {
+        let q = crate::frame::quat_from_wxyz(self.meta.recording_start_orientation_wxyz)
+            .unwrap_or(DQuat::IDENTITY);
+        (DVec3::from_array(self.meta.recording_start_position), q)
     }
 
     pub fn query(&mut self, x: DVec3, q: DQuat, style: CorrectionStyle) -> Query {
@@ -331,7 +332,7 @@ mod tests {
             .collect();
         FrameSegment {
             frame: "object".into(),
-            frame_pose: FramePose::IDENTITY,
+            frame_pose: crate::frame::FramePose::IDENTITY,
             samples,
         }
     }
@@ -339,7 +340,8 @@ mod tests {
     fn trained() -> FramePolicy {
         let mut cfg = AttractorConfig::default();
         cfg.muds.restarts = 1;
-        FramePolicy::train(&segment(), &cfg, CorrectionStyle::GammaBounded, 3).unwrap()
+        let start = (DVec3::new(0.4, 0.0, 0.2), DQuat::IDENTITY);
+        FramePolicy::train(&segment(), start, &cfg, CorrectionStyle::GammaBounded, 3).unwrap()
     }
 
     #[test]
@@ -350,7 +352,7 @@ mod tests {
         assert!((d - 0.05).abs() < 0.006, "closing distance {d}");
         assert_eq!(p.closing_distance(DVec3::new(0.54, 0.0, 0.2), 0.07), 0.0);
         assert!((p.taught_end_local() - DVec3::new(0.55, 0.0, 0.2)).length() < 1e-9);
-        assert!((p.start_pose_base().0 - DVec3::new(0.4 + 0.005, 0.0, 0.2)).length() < 0.006);
+        assert_eq!(p.recording_start().0, DVec3::new(0.4, 0.0, 0.2));
     }
 
     #[test]

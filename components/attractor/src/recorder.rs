@@ -14,6 +14,8 @@ pub struct RecordedTick {
     pub gripper_width: f64,
     pub frame: String,
     pub frame_pose: FramePose,
+    /// No ACTIVE_FRAME had been heard yet: the tick belongs to the first frame that is.
+    pub provisional: bool,
 }
 
 /// The samples of one frame, in that frame's coordinates, in time order.
@@ -42,6 +44,13 @@ impl DemoRecorder {
     pub fn record(&mut self, tick: RecordedTick) -> bool {
         if self.ticks.len() >= MAX_TICKS {
             return false;
+        }
+        if !tick.provisional {
+            for t in self.ticks.iter_mut().rev().take_while(|t| t.provisional) {
+                t.frame.clone_from(&tick.frame);
+                t.frame_pose = tick.frame_pose;
+                t.provisional = false;
+            }
         }
         self.ticks.push(tick);
         true
@@ -113,6 +122,7 @@ mod tests {
             gripper_width: 0.08,
             frame: frame.into(),
             frame_pose: pose,
+            provisional: false,
         }
     }
 
@@ -158,6 +168,26 @@ mod tests {
             ));
         }
         assert!((rec.motion_duration_s(0.005) - 0.9).abs() < 1e-9);
+    }
+
+    #[test]
+    fn ticks_before_the_first_frame_join_it() {
+        let object = FramePose {
+            position: DVec3::new(0.5, 0.0, 0.0),
+            orientation: DQuat::IDENTITY,
+        };
+        let mut rec = DemoRecorder::new();
+        for i in 0..3 {
+            rec.record(RecordedTick {
+                provisional: true,
+                ..tick(i * 10_000, 0.0, "world", FramePose::IDENTITY)
+            });
+        }
+        rec.record(tick(30_000, 0.01, "object", object));
+        let segs = rec.segments();
+        assert_eq!(segs.len(), 1);
+        assert_eq!(segs[0].samples.len(), 4);
+        assert!((segs[0].samples[0].1 - DVec3::new(-0.5, 0.0, 0.3)).length() < 1e-12);
     }
 
     #[test]

@@ -5,11 +5,17 @@ use clap::{Parser, Subcommand};
 
 mod bench_bus;
 mod bench_policy;
+mod demo_cmd;
 mod gp_cmd;
 mod log_cmd;
+mod run_cmd;
 
 #[derive(Debug, Parser)]
-#[command(name = "fluentpick", version, about = "Teach a robot arm fluent pick-and-place at non-zero velocity")]
+#[command(
+    name = "fluentpick",
+    version,
+    about = "Teach a robot arm fluent pick-and-place at non-zero velocity"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -17,6 +23,12 @@ struct Cli {
 
 #[derive(Debug, Subcommand)]
 enum Command {
+    /// The whole teaching flow in lockstep simulation: demonstration, corrections, executions.
+    Demo(demo_cmd::DemoArgs),
+    /// Run one node live (`fluentpick run attractor --lcm-url udpm://...`).
+    Run(run_cmd::RunArgs),
+    /// Run every node in one process (memq by default; a udpm URL lets lcm-spy watch).
+    Up(run_cmd::UpArgs),
     /// Read, record and replay LCM log files.
     #[command(subcommand)]
     Log(log_cmd::LogCommand),
@@ -37,9 +49,16 @@ enum BenchCommand {
 }
 
 fn main() -> std::process::ExitCode {
-    init_tracing();
     let cli = Cli::parse();
+    init_tracing(if matches!(cli.command, Command::Demo(_)) {
+        "warn"
+    } else {
+        "info"
+    });
     let result = match cli.command {
+        Command::Demo(args) => demo_cmd::run(args),
+        Command::Run(args) => run_cmd::run(args),
+        Command::Up(args) => run_cmd::up(args),
         Command::Log(cmd) => log_cmd::run(cmd),
         Command::Gp(cmd) => gp_cmd::run(cmd),
         Command::Bench(BenchCommand::Bus(args)) => bench_bus::run(args),
@@ -55,8 +74,13 @@ fn main() -> std::process::ExitCode {
 }
 
 /// Logs go to stderr, filtered by `RUST_LOG` (default `info`), so stdout stays machine-readable.
-fn init_tracing() {
+/// The demo prints its own progress, so its default level is `warn`.
+fn init_tracing(default_level: &str) {
     use tracing_subscriber::EnvFilter;
-    let filter = EnvFilter::try_from_default_env().unwrap_or_else(|_| EnvFilter::new("info"));
-    tracing_subscriber::fmt().with_env_filter(filter).with_writer(std::io::stderr).init();
+    let filter =
+        EnvFilter::try_from_default_env().unwrap_or_else(|_| EnvFilter::new(default_level));
+    tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr)
+        .init();
 }

@@ -40,6 +40,10 @@ pub struct Config {
     pub mode: Mode,
     pub grasp_debounce_s: f64,
     pub release_debounce_s: f64,
+    /// Back to the object frame when the object is released. Off by default: after a place the
+    /// motion goes on in the goal frame (the paper's heuristic); record, go-to-start and reset
+    /// always return to the object frame. An arrested switch is undone by a release either way.
+    pub return_on_release: bool,
     pub publish_rate_hz: f64,
     pub poses_from_bus: bool,
     pub confidence: ConfidenceConfig,
@@ -87,6 +91,7 @@ impl Default for Config {
             mode: Mode::ObjectGoal,
             grasp_debounce_s: 0.05,
             release_debounce_s: 0.1,
+            return_on_release: false,
             publish_rate_hz: 10.0,
             poses_from_bus: true,
             confidence: ConfidenceConfig::default(),

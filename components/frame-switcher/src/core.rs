@@ -251,7 +251,10 @@ impl FrameSwitcher {
         if self.grasped && self.frame == Frame::Object {
             self.switch_to(now_us, Frame::Goal, "grasped: goal frame".into());
             self.pending = Some(PendingCheck { since_us: now_us });
-        } else if !self.grasped && self.frame == Frame::Goal {
+        } else if !self.grasped
+            && self.frame == Frame::Goal
+            && (self.cfg.return_on_release || self.arrest)
+        {
             self.switch_to(now_us, Frame::Object, "released: object frame".into());
         }
     }

@@ -50,7 +50,10 @@ fn starts_in_the_object_frame_with_its_pose() {
 
 #[test]
 fn switches_to_goal_on_a_debounced_grasp_and_back_on_release() {
-    let mut s = switcher();
+    let mut s = FrameSwitcher::new(Config {
+        return_on_release: true,
+        ..Config::default()
+    });
     run(&mut s, 0, 10, false, &confident);
     // A 30 ms grasp blip (shorter than the 50 ms debounce) does not switch.
     let blip = run(&mut s, 100_000, 3, true, &confident);
@@ -81,6 +84,18 @@ fn switches_to_goal_on_a_debounced_grasp_and_back_on_release() {
     assert_eq!(back.utime, 2_100_000);
     assert_eq!(back.switches, 2);
     assert!(back.reason.contains("released"));
+}
+
+#[test]
+fn by_default_a_release_keeps_the_goal_frame() {
+    let mut s = switcher();
+    run(&mut s, 0, 20, true, &confident);
+    assert_eq!(s.frame(), Frame::Goal);
+    let after = run(&mut s, 1_000_000, 30, false, &confident);
+    assert!(
+        after.iter().all(|m| m.frame == Frame::Goal),
+        "placing does not switch back"
+    );
 }
 
 #[test]

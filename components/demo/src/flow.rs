@@ -1,0 +1,367 @@
+//! The whole teaching flow in one process: the shim on the simulator, the attractor generator,
+//! the frame switcher, the gripper scheduler and the scripted teacher, stepped in lockstep over
+//! one memq bus, with every message recorded to an LCM log in simulated time.
+
+use crate::lockstep::{Lockstep, Stepped};
+use crate::person::{Acts, Outcome, Person, RoundRecord, Scene, Sight, Temperament};
+use anyhow::Context;
+use fluentpick_lcm::log::LogWriter;
+use fluentpick_lcm::{Lcm, Subscription, TypedSubscription};
+use fluentpick_msgs::fluentpick::{Episode, FrankaState, GripperState, MudsStatus, SimWorld};
+use glam::DVec3;
+use std::cell::RefCell;
+use std::path::{Path, PathBuf};
+use std::rc::Rc;
+
+/// Channels the scripted teacher uses besides the nodes' own.
+pub const SIM_HAND: &str = "SIM_HAND";
+pub const SIM_RESET: &str = "SIM_RESET";
+
+/// The teacher on the bus.
+struct PersonNode {
+    person: Rc<RefCell<Person>>,
+    lcm: Lcm,
+    robot: TypedSubscription<FrankaState>,
+    world: TypedSubscription<SimWorld>,
+    gripper: TypedSubscription<GripperState>,
+    status: TypedSubscription<MudsStatus>,
+    episodes: TypedSubscription<Episode>,
+    next_us: i64,
+    last: Last,
+}
+
+#[derive(Default)]
+struct Last {
+    robot: Option<FrankaState>,
+    world: Option<SimWorld>,
+    gripper: Option<GripperState>,
+    status: Option<MudsStatus>,
+}
+
+fn latest<M: fluentpick_lcm::Message>(sub: &TypedSubscription<M>, slot: &mut Option<M>) {
+    while let Some((_, m)) = sub.try_recv() {
+        *slot = Some(m);
+    }
+}
+
+impl Stepped for PersonNode {
+    fn name(&self) -> &str {
+        "teacher"
+    }
+
+    fn step(&mut self, now_us: i64) -> anyhow::Result<()> {
+        latest(&self.robot, &mut self.last.robot);
+        latest(&self.world, &mut self.last.world);
+        latest(&self.gripper, &mut self.last.gripper);
+        latest(&self.status, &mut self.last.status);
+        let mut episodes = Vec::new();
+        while let Some((_, e)) = self.episodes.try_recv() {
+            episodes.push(e);
+        }
+        // A person acts at about 100 Hz; an episode is never missed because they queue.
+        if now_us < self.next_us && episodes.is_empty() {
+            return Ok(());
+        }
+        self.next_us = now_us + 10_000;
+        let sight = Sight {
+            robot: self.last.robot.as_ref(),
+            world: self.last.world.as_ref(),
+            gripper: self.last.gripper.as_ref(),
+            status: self.last.status.as_ref(),
+            episodes: &episodes,
+        };
+        let Acts {
+            teleop,
+            hand,
+            reset,
+        } = self.person.borrow_mut().step(now_us, &sight);
+        if let Some(r) = reset {
+            self.lcm.publish(SIM_RESET, &r)?;
+        }
+        if let Some(h) = hand {
+            self.lcm.publish(SIM_HAND, &h)?;
+        }
+        if let Some(t) = teleop {
+            self.lcm.publish("TELEOP", &t)?;
+        }
+        Ok(())
+    }
+}
+
+/// Writes every message on the bus to an LCM log, stamped with simulated time.
+struct Recorder {
+    sub: Subscription,
+    /// Every message also goes out here (e.g. udpm, for lcm-spy), when set.
+    mirror: Option<Lcm>,
+    writer: LogWriter<std::io::BufWriter<std::fs::File>>,
+    events: u64,
+}
+
+impl Stepped for Recorder {
+    fn name(&self) -> &str {
+        "recorder"
+    }
+
+    fn step(&mut self, now_us: i64) -> anyhow::Result<()> {
+        while let Some(m) = self.sub.try_recv() {
+            self.writer.write(now_us, &m.channel, &m.data)?;
+            if let Some(mirror) = &self.mirror {
+                mirror.publish_raw(&m.channel, &m.data)?;
+            }
+            self.events += 1;
+        }
+        Ok(())
+    }
+}
+
+/// What `fluentpick demo` reports: the paper's Table I columns.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Summary {
+    pub demo_time_s: f64,
+    pub rounds: usize,
+    pub feedback_time_s: f64,
+    pub training_time_s: f64,
+    pub exec_time_s: f64,
+    pub speedup: f64,
+    pub success_rate: f64,
+}
+
+impl Summary {
+    pub fn from_records(demo_time_s: f64, teaching_end_s: f64, records: &[RoundRecord]) -> Self {
+        let teaching: Vec<&RoundRecord> = records.iter().filter(|r| !r.autonomous).collect();
+        let autonomous: Vec<&RoundRecord> = records.iter().filter(|r| r.autonomous).collect();
+        let exec_time_s = if autonomous.is_empty() {
+            f64::NAN
+        } else {
+            autonomous.iter().map(|r| r.exec_time_s).sum::<f64>() / autonomous.len() as f64
+        };
+        let successes = autonomous
+            .iter()
+            .filter(|r| r.outcome == Outcome::Success)
+            .count();
+        Summary {
+            demo_time_s,
+            rounds: teaching.len(),
+            feedback_time_s: teaching.iter().map(|r| r.feedback_s).sum(),
+            training_time_s: teaching_end_s,
+            exec_time_s,
+            speedup: demo_time_s / exec_time_s,
+            success_rate: if autonomous.is_empty() {
+                0.0
+            } else {
+                successes as f64 / autonomous.len() as f64
+            },
+        }
+    }
+}
+
+/// Everything `fluentpick demo` can be asked for.
+#[derive(Debug, Clone)]
+pub struct DemoOptions {
+    pub scenario: fluentpick_sim::Scenario,
+    /// Replaces the scenario's seed (gripper delays) and the policy fit's seed.
+    pub seed: Option<u64>,
+    pub out_dir: PathBuf,
+    /// Teaching rounds before giving up on the targets.
+    pub max_rounds: usize,
+    pub autonomous_runs: usize,
+    /// Simulated time the whole flow may take.
+    pub time_limit_s: f64,
+    pub temperament: Temperament,
+    /// The gripper scheduler's early close (off by default, to reproduce the paper).
+    pub anticipation: bool,
+    /// Republish every message on this LCM URL as well (for lcm-spy).
+    pub mirror_url: Option<String>,
+}
+
+impl DemoOptions {
+    pub fn new(scenario: fluentpick_sim::Scenario, out_dir: impl Into<PathBuf>) -> Self {
+        Self {
+            scenario,
+            seed: None,
+            out_dir: out_dir.into(),
+            max_rounds: 25,
+            autonomous_runs: 10,
+            time_limit_s: 1200.0,
+            temperament: Temperament::default(),
+            anticipation: false,
+            mirror_url: None,
+        }
+    }
+}
+
+#[derive(Debug, Clone)]
+pub struct DemoReport {
+    pub summary: Summary,
+    pub records: Vec<RoundRecord>,
+    pub log_path: PathBuf,
+    pub policy_dir: PathBuf,
+    pub pictures: Vec<PathBuf>,
+    pub simulated_s: f64,
+    pub log_events: u64,
+}
+
+/// The scene as the person sees it, from the scenario's first object and goal.
+pub fn scene_of(s: &fluentpick_sim::Scenario) -> anyhow::Result<Scene> {
+    let o = s
+        .objects
+        .first()
+        .context("the scenario has no object to pick")?;
+    Ok(Scene {
+        object: DVec3::from_array(o.position),
+        object_radius: o.diameter * 0.5,
+        object_height: o.height,
+        goal: DVec3::from_array(s.goal.position),
+        goal_half_extent: DVec3::from_array(s.goal.half_extent),
+        start: s.start_position(),
+    })
+}
+
+struct Shared<T>(Rc<RefCell<T>>, &'static str);
+
+impl Stepped for Shared<fluentpick_attractor::AttractorNode> {
+    fn name(&self) -> &str {
+        self.1
+    }
+    fn step(&mut self, now_us: i64) -> anyhow::Result<()> {
+        Ok(self.0.borrow_mut().step(now_us)?)
+    }
+}
+
+struct Boxed<F: FnMut(i64) -> anyhow::Result<()>>(F, &'static str);
+
+impl<F: FnMut(i64) -> anyhow::Result<()>> Stepped for Boxed<F> {
+    fn name(&self) -> &str {
+        self.1
+    }
+    fn step(&mut self, now_us: i64) -> anyhow::Result<()> {
+        (self.0)(now_us)
+    }
+}
+
+/// Runs the whole flow; `progress` is told about every judged round.
+pub fn run_demo(
+    opts: &DemoOptions,
+    mut progress: impl FnMut(&RoundRecord),
+) -> anyhow::Result<DemoReport> {
+    std::fs::create_dir_all(&opts.out_dir)
+        .with_context(|| format!("creating {}", opts.out_dir.display()))?;
+    let mut scenario = opts.scenario.clone();
+    if let Some(seed) = opts.seed {
+        scenario.seed = seed;
+    }
+    let scene = scene_of(&scenario)?;
+    let lcm = Lcm::new("memq://")?;
+    let log_path = opts.out_dir.join("demo.lcmlog");
+    let policy_dir = opts.out_dir.join("policies");
+    // Subscribe the recorder first so it sees every message, in publish order.
+    let recorder = Recorder {
+        sub: lcm.subscribe_with_capacity(".*", 1 << 20)?,
+        mirror: opts.mirror_url.as_deref().map(Lcm::new).transpose()?,
+        writer: LogWriter::create(&log_path)
+            .with_context(|| format!("creating {}", log_path.display()))?,
+        events: 0,
+    };
+
+    let shim_cfg = fluentpick_shim::ShimConfig::default();
+    let mut shim = fluentpick_shim::node::ShimNode::new_sim(&shim_cfg, &scenario, &lcm)?;
+
+    let mut attractor_cfg = fluentpick_attractor::AttractorConfig::default();
+    attractor_cfg.policy_dir = policy_dir.clone();
+    attractor_cfg.seed = scenario.seed;
+    let attractor = Rc::new(RefCell::new(fluentpick_attractor::AttractorNode::new(
+        attractor_cfg,
+        &lcm,
+    )?));
+
+    let mut switcher_cfg = fluentpick_frame_switcher::Config::default();
+    switcher_cfg.object.position = scene.object.to_array();
+    switcher_cfg.goal.position = scene.goal.to_array();
+    let mut switcher = fluentpick_frame_switcher::FrameSwitcherNode::new(switcher_cfg, &lcm)?;
+
+    let mut scheduler_cfg = fluentpick_gripper_scheduler::Config::default();
+    scheduler_cfg.anticipation.enabled = opts.anticipation;
+    let mut scheduler =
+        fluentpick_gripper_scheduler::GripperSchedulerNode::new(scheduler_cfg, &lcm)?;
+
+    let person = Rc::new(RefCell::new(Person::new(
+        scene,
+        opts.temperament.clone(),
+        opts.max_rounds,
+        opts.autonomous_runs,
+    )));
+    let person_node = PersonNode {
+        person: person.clone(),
+        lcm: lcm.clone(),
+        robot: lcm.subscribe_typed("FRANKA_STATE")?,
+        world: lcm.subscribe_typed("SIM_WORLD")?,
+        gripper: lcm.subscribe_typed("FRANKA_GRIPPER_STATE")?,
+        status: lcm.subscribe_typed("MUDS_STATUS")?,
+        episodes: lcm.subscribe_typed("EPISODE")?,
+        next_us: 0,
+        last: Last::default(),
+    };
+
+    let mut ls = Lockstep::new(0, 1000);
+    ls.add(Box::new(Boxed(
+        move |now| Ok(shim.step(now)?),
+        "franka-shim",
+    )));
+    ls.add(Box::new(Boxed(
+        move |now| Ok(switcher.step(now).map(|_| ())?),
+        "frame-switcher",
+    )));
+    ls.add(Box::new(Shared(attractor.clone(), "attractor")));
+    ls.add(Box::new(Boxed(
+        move |now| Ok(scheduler.step(now).map(|_| ())?),
+        "gripper-scheduler",
+    )));
+    ls.add(Box::new(person_node));
+    let recorder = Rc::new(RefCell::new(recorder));
+    let rec = recorder.clone();
+    ls.add(Box::new(Boxed(
+        move |now| rec.borrow_mut().step(now),
+        "recorder",
+    )));
+
+    let limit_us = (opts.time_limit_s * 1e6) as i64;
+    let mut reported = 0;
+    let mut teaching_end_us = None;
+    let done = ls.run_until(limit_us, |now| {
+        let p = person.borrow();
+        for r in &p.records()[reported..] {
+            progress(r);
+            if !r.autonomous {
+                teaching_end_us = Some(now);
+            }
+        }
+        reported = p.records().len();
+        p.finished()
+    })?;
+    let mut rec = recorder.borrow_mut();
+    rec.step(ls.now_us())?;
+    rec.writer.flush()?;
+    anyhow::ensure!(
+        done,
+        "the teaching flow did not finish within {} s of simulated time",
+        opts.time_limit_s
+    );
+    let p = person.borrow();
+    // The paper's "total time": from the start of the demonstration to the end of teaching.
+    let teaching_end_s = teaching_end_us.unwrap_or(ls.now_us()) as f64 * 1e-6;
+    let summary = Summary::from_records(p.demo_time_s(), teaching_end_s, p.records());
+    Ok(DemoReport {
+        summary,
+        records: p.records().to_vec(),
+        log_path,
+        policy_dir,
+        pictures: Vec::new(),
+        simulated_s: ls.now_us() as f64 * 1e-6,
+        log_events: rec.events,
+    })
+}
+
+/// Where the pictures go for a given output directory.
+pub fn picture_stem(out_dir: &Path, frame: &str) -> PathBuf {
+    out_dir.join(format!("field_{frame}"))
+}

@@ -1,0 +1,712 @@
+//! The scripted teacher: a simulated person who sees what a person in the lab sees (the robot,
+//! the object, the outcome, the clock) and acts only through what a person has: their hand on
+//! the robot during the demonstration (SIM_HAND), the gamepad (TELEOP), and putting the object
+//! back between rounds (SIM_RESET). It never touches a policy.
+//!
+//! Its strategy follows the paper's account of the teaching (Sec. V-A): demonstrate slowly and
+//! stop at the object; then, round by round, speed the motion up with γ, keep it from stopping at
+//! the object with small attractor pushes, and close the gripper earlier as the speed grows.
+
+use fluentpick_msgs::fluentpick::{
+    Episode, FrankaState, GripperState, MudsStatus, SimHand, SimReset, SimWorld, Teleop,
+};
+use glam::DVec3;
+
+/// What the person knows of the scene before starting (they can see the table).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Scene {
+    /// Centre of the object's base.
+    pub object: DVec3,
+    pub object_radius: f64,
+    pub object_height: f64,
+    /// Centre of the goal region; the object's base must end inside it.
+    pub goal: DVec3,
+    pub goal_half_extent: DVec3,
+    /// Where the end effector starts.
+    pub start: DVec3,
+}
+
+/// How the person demonstrates and corrects; the defaults are a patient teacher.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Temperament {
+    /// Hand speed during the demonstration's transfers, m/s.
+    pub demo_speed: f64,
+    /// Pause at the object before closing, and how long to wait for the fingers at most.
+    pub pause_s: f64,
+    pub grasp_wait_s: f64,
+    /// The execution time to reach, s, and the speed-up over the demonstration.
+    pub target_time_s: f64,
+    pub target_speedup: f64,
+    /// Seconds between two γ presses while speeding up.
+    pub gamma_press_period_s: f64,
+    /// Keep away from the object by this much when pressing γ (m): the approach stays gentle.
+    pub gentle_radius: f64,
+    /// Below this speed near the object the person pushes the stick forward, m/s.
+    pub keep_moving_speed: f64,
+    pub push_strength: f64,
+    /// The fastest the person lets the hand meet the object, m/s.
+    pub contact_speed: f64,
+    /// A robot standing still this long (s), away from the goal, has stalled: stop the round.
+    pub stall_s: f64,
+}
+
+impl Default for Temperament {
+    fn default() -> Self {
+        Self {
+            demo_speed: 0.12,
+            pause_s: 0.8,
+            grasp_wait_s: 3.0,
+            target_time_s: 3.0,
+            target_speedup: 4.0,
+            gamma_press_period_s: 0.1,
+            gentle_radius: 0.08,
+            keep_moving_speed: 0.08,
+            push_strength: 0.35,
+            contact_speed: 0.2,
+            stall_s: 1.5,
+        }
+    }
+}
+
+/// What the person saw since the last step.
+#[derive(Debug, Default)]
+pub struct Sight<'a> {
+    pub robot: Option<&'a FrankaState>,
+    pub world: Option<&'a SimWorld>,
+    pub gripper: Option<&'a GripperState>,
+    pub status: Option<&'a MudsStatus>,
+    pub episodes: &'a [Episode],
+}
+
+#[derive(Debug, Default, Clone, PartialEq)]
+pub struct Acts {
+    pub teleop: Option<Teleop>,
+    pub hand: Option<SimHand>,
+    pub reset: Option<SimReset>,
+}
+
+/// One judged round or execution, as the person would write it down.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RoundRecord {
+    pub round: i32,
+    pub autonomous: bool,
+    pub exec_time_s: f64,
+    pub feedback_s: f64,
+    pub outcome: Outcome,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Outcome {
+    Success,
+    Toppled,
+    Dropped,
+    /// The fingers closed without the object.
+    Missed,
+    /// The robot never got there (stopped, arrested, timed out).
+    Stopped,
+}
+
+impl Outcome {
+    pub fn name(self) -> &'static str {
+        match self {
+            Outcome::Success => "success",
+            Outcome::Toppled => "toppled",
+            Outcome::Dropped => "dropped",
+            Outcome::Missed => "missed",
+            Outcome::Stopped => "stopped",
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Stage {
+    /// Hand on the robot, walking the waypoints; `leg` indexes them.
+    Demonstrate {
+        leg: usize,
+        leg_start_us: i64,
+        from: DVec3,
+    },
+    /// Waiting at the object for the fingers.
+    WaitGrasp {
+        since_us: i64,
+    },
+    /// Waiting at the goal for the fingers to open.
+    WaitRelease {
+        since_us: i64,
+    },
+    AwaitTraining,
+    /// Put the object back, bring the robot to the start.
+    Prepare {
+        since_us: i64,
+        sent_home: bool,
+    },
+    Execute {
+        since_us: i64,
+    },
+    /// The robot stopped; watch the object settle before judging.
+    Settle {
+        since_us: i64,
+        episode: (f64, f64),
+    },
+    Finished,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Leg {
+    to: DVec3,
+    /// What to do on arrival.
+    then: Arrival,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Arrival {
+    Continue,
+    Close,
+    Open,
+}
+
+/// What the person learned from the last round, and how they will correct the next.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Plan {
+    /// Press γ+ along the transfers this round.
+    speed_up: bool,
+    /// Press γ− near the object (the object fell over).
+    slow_down_near_object: bool,
+    /// Press "close" this far before reaching the object, m (0: leave the taught timing).
+    close_lead_m: f64,
+}
+
+pub struct Person {
+    scene: Scene,
+    temper: Temperament,
+    stage: Stage,
+    legs: Vec<Leg>,
+    seq: i32,
+    command: i8,
+    resets: i32,
+    demo_time_s: f64,
+    plan: Plan,
+    /// Teaching rounds allowed before giving up on the targets.
+    max_rounds: usize,
+    autonomous_runs: usize,
+    /// `None` while teaching; then how many autonomous executions are left.
+    autonomous_left: Option<usize>,
+    records: Vec<RoundRecord>,
+    last_gamma_press_us: i64,
+    pressed_close_this_round: bool,
+    round: i32,
+    grasped_seen: bool,
+    missed_seen: bool,
+    toppled_seen: bool,
+    release_seen_us: Option<i64>,
+    open_pressed: bool,
+    stop_pressed: bool,
+    still_since_us: Option<i64>,
+}
+
+impl std::fmt::Debug for Person {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Person")
+            .field("stage", &self.stage)
+            .field("rounds", &self.records.len())
+            .finish_non_exhaustive()
+    }
+}
+
+const HAND_STIFFNESS: f64 = 400.0;
+const HAND_MAX_FORCE: f64 = 40.0;
+
+impl Person {
+    pub fn new(scene: Scene, temper: Temperament, max_rounds: usize, autonomous: usize) -> Self {
+        let legs = demonstration_legs(&scene);
+        Self {
+            scene,
+            temper,
+            stage: Stage::Demonstrate {
+                leg: 0,
+                leg_start_us: 0,
+                from: scene.start,
+            },
+            legs,
+            seq: 0,
+            command: Teleop::CMD_NONE,
+            resets: 0,
+            demo_time_s: 0.0,
+            plan: Plan {
+                speed_up: true,
+                slow_down_near_object: false,
+                close_lead_m: 0.0,
+            },
+            max_rounds,
+            autonomous_runs: autonomous,
+            autonomous_left: None,
+            records: Vec::new(),
+            last_gamma_press_us: i64::MIN / 2,
+            pressed_close_this_round: false,
+            round: 0,
+            grasped_seen: false,
+            missed_seen: false,
+            toppled_seen: false,
+            release_seen_us: None,
+            open_pressed: false,
+            stop_pressed: false,
+            still_since_us: None,
+        }
+    }
+
+    pub fn finished(&self) -> bool {
+        self.stage == Stage::Finished
+    }
+
+    pub fn demo_time_s(&self) -> f64 {
+        self.demo_time_s
+    }
+
+    pub fn records(&self) -> &[RoundRecord] {
+        &self.records
+    }
+
+    pub fn teaching_rounds(&self) -> usize {
+        self.records.iter().filter(|r| !r.autonomous).count()
+    }
+
+    fn press(&mut self, command: i8) {
+        self.seq += 1;
+        self.command = command;
+    }
+
+    fn teleop(&self, now_us: i64, deadman: bool) -> Teleop {
+        Teleop {
+            utime: now_us,
+            connected: true,
+            deadman,
+            command: self.command,
+            command_sequence: self.seq,
+            ..Default::default()
+        }
+    }
+
+    fn hand(&self, now_us: i64, target: Option<DVec3>) -> SimHand {
+        SimHand {
+            utime: now_us,
+            active: target.is_some(),
+            target_position: target.unwrap_or(DVec3::ZERO).to_array(),
+            stiffness: HAND_STIFFNESS,
+            max_force: HAND_MAX_FORCE,
+        }
+    }
+
+    /// One step of the person, at any rate (the demo calls it every 10 ms).
+    pub fn step(&mut self, now_us: i64, sight: &Sight<'_>) -> Acts {
+        let mut acts = Acts::default();
+        let ee = sight.robot.map(|r| {
+            (
+                DVec3::from_array(r.position),
+                DVec3::from_array(r.linear_velocity),
+            )
+        });
+        let object_state = sight.world.and_then(|w| w.states.first().copied());
+        let object_pos = sight
+            .world
+            .and_then(|w| w.positions.first())
+            .map(|p| DVec3::from_array(*p));
+        if object_state == Some(SimWorld::STATE_GRASPED) {
+            self.grasped_seen = true;
+        }
+        if object_state == Some(SimWorld::STATE_TOPPLED) {
+            self.toppled_seen = true;
+        }
+        let mut teleop = self.teleop(now_us, true);
+        match self.stage {
+            Stage::Demonstrate {
+                leg,
+                leg_start_us,
+                from,
+            } => {
+                if leg == 0 && leg_start_us == 0 && self.seq == 0 {
+                    self.press(Teleop::CMD_RECORD_START);
+                    teleop = self.teleop(now_us, true);
+                    self.stage = Stage::Demonstrate {
+                        leg,
+                        leg_start_us: now_us.max(1),
+                        from: ee.map_or(from, |e| e.0),
+                    };
+                }
+                let Stage::Demonstrate {
+                    leg,
+                    leg_start_us,
+                    from,
+                } = self.stage
+                else {
+                    unreachable!()
+                };
+                let to = self.legs[leg].to;
+                let duration = (to.distance(from) / self.temper.demo_speed).max(0.5);
+                let s = ((now_us - leg_start_us) as f64 * 1e-6 / duration).clamp(0.0, 1.0);
+                acts.hand = Some(self.hand(now_us, Some(from.lerp(to, min_jerk(s)))));
+                // People let go as the object touches down, not after stopping: the open
+                // samples then lie at the bottom of the descent, the closed ones above.
+                if self.legs[leg].then == Arrival::Open && s >= 0.8 && !self.open_pressed {
+                    teleop.gripper_step = 1;
+                    self.open_pressed = true;
+                }
+                let arrived =
+                    s >= 1.0 && ee.is_some_and(|(p, v)| p.distance(to) < 0.01 && v.length() < 0.02);
+                if arrived {
+                    match self.legs[leg].then {
+                        Arrival::Continue => self.next_leg(leg, now_us, to),
+                        Arrival::Close => {
+                            if now_us - leg_start_us
+                                >= ((duration + self.temper.pause_s) * 1e6) as i64
+                            {
+                                teleop.gripper_step = -1;
+                                self.stage = Stage::WaitGrasp { since_us: now_us };
+                            }
+                        }
+                        Arrival::Open => self.stage = Stage::WaitRelease { since_us: now_us },
+                    }
+                }
+            }
+            Stage::WaitGrasp { since_us } => {
+                // Nobody holds perfectly still: the hand drifts on a little while the fingers
+                // close, so the closed samples lie just past the open ones.
+                let drift =
+                    ((now_us - since_us) as f64 * 1e-6 / self.temper.grasp_wait_s).min(1.0) * 0.01;
+                let touch = self.legs[self.leg_of(Arrival::Close)].to;
+                acts.hand =
+                    Some(self.hand(now_us, Some(touch + self.approach_direction() * drift)));
+                let held = sight.gripper.is_some_and(|g| g.is_grasped);
+                if (held && now_us - since_us > 300_000)
+                    || now_us - since_us > (self.temper.grasp_wait_s * 1e6) as i64
+                {
+                    let leg = self.leg_of(Arrival::Close);
+                    self.next_leg(leg, now_us, self.legs[leg].to);
+                }
+            }
+            Stage::WaitRelease { since_us } => {
+                // Once the fingers have opened, draw the hand back out of the shelf, the way the
+                // object came in (lifting would retrace the descent, where it was still closed).
+                let place = self.legs[self.legs.len() - 1].to;
+                let open = sight.gripper.is_some_and(|g| g.width > 0.075 && !g.busy);
+                let opened_for = if open { now_us - since_us } else { 0 };
+                if open && self.release_seen_us.is_none() {
+                    self.release_seen_us = Some(now_us);
+                }
+                let back = self
+                    .release_seen_us
+                    .map_or(0.0, |t| min_jerk((now_us - t) as f64 * 1e-6));
+                let retreat = DVec3::new(self.scene.start.x - place.x, 0.0, 0.0)
+                    .normalize_or(DVec3::NEG_X)
+                    * 0.06;
+                acts.hand = Some(self.hand(now_us, Some(place + retreat * back)));
+                // Then hold still a moment before stopping: the motion is taught to end here.
+                let lifted = self.release_seen_us.is_some_and(|t| now_us - t > 2_300_000);
+                if lifted || (opened_for == 0 && now_us - since_us > 4_000_000) {
+                    self.press(Teleop::CMD_RECORD_STOP);
+                    teleop = self.teleop(now_us, true);
+                    acts.hand = Some(self.hand(now_us, None));
+                    self.stage = Stage::AwaitTraining;
+                }
+            }
+            Stage::AwaitTraining => {
+                if let Some(e) = sight
+                    .episodes
+                    .iter()
+                    .find(|e| e.kind == Episode::KIND_DEMONSTRATION)
+                {
+                    self.demo_time_s = e.duration_s;
+                    self.start_round(now_us, &mut acts);
+                }
+            }
+            Stage::Prepare {
+                since_us,
+                sent_home,
+            } => {
+                if !sent_home && now_us - since_us > 200_000 {
+                    self.press(Teleop::CMD_GO_TO_START);
+                    self.stage = Stage::Prepare {
+                        since_us,
+                        sent_home: true,
+                    };
+                } else if sent_home
+                    && now_us - since_us > 1_000_000
+                    && sight
+                        .status
+                        .is_none_or(|s| s.phase == MudsStatus::PHASE_IDLE)
+                    && ee.is_some_and(|(_, v)| v.length() < 0.01)
+                    && sight.gripper.is_some_and(|g| !g.busy && g.width > 0.075)
+                {
+                    self.press(Teleop::CMD_EXECUTE);
+                    self.pressed_close_this_round = false;
+                    self.grasped_seen = false;
+                    self.missed_seen = false;
+                    self.toppled_seen = false;
+                    self.stop_pressed = false;
+                    self.still_since_us = None;
+                    self.stage = Stage::Execute { since_us: now_us };
+                }
+                teleop = self.teleop(now_us, true);
+            }
+            Stage::Execute { since_us } => {
+                // A person stops a round that has failed rather than watch it for long.
+                let failed = matches!(
+                    object_state,
+                    Some(SimWorld::STATE_TOPPLED | SimWorld::STATE_DROPPED)
+                );
+                let moving = ee.is_some_and(|(_, v)| v.length() > 0.01);
+                if moving || self.still_since_us.is_none() {
+                    self.still_since_us = Some(now_us);
+                }
+                let stalled = self
+                    .still_since_us
+                    .is_some_and(|t| now_us - t > (self.temper.stall_s * 1e6) as i64);
+                if (failed || stalled) && !self.stop_pressed {
+                    self.press(Teleop::CMD_STOP);
+                    self.stop_pressed = true;
+                }
+                teleop = self.teleop(now_us, true);
+                if let Some(e) = sight
+                    .episodes
+                    .iter()
+                    .find(|e| e.kind != Episode::KIND_DEMONSTRATION)
+                {
+                    self.stage = Stage::Settle {
+                        since_us: now_us,
+                        episode: (e.duration_s, e.feedback_s),
+                    };
+                } else if self.teaching() && now_us - since_us > 300_000 {
+                    if let Some((p, v)) = ee {
+                        self.correct(now_us, p, v, object_pos, &mut teleop);
+                    }
+                }
+            }
+            Stage::Settle { since_us, episode } => {
+                let settled = object_state.is_some_and(|s| {
+                    matches!(
+                        s,
+                        SimWorld::STATE_PLACED | SimWorld::STATE_DROPPED | SimWorld::STATE_TOPPLED
+                    )
+                });
+                if settled || now_us - since_us > 3_000_000 {
+                    self.judge(object_state, episode, sight.gripper);
+                    if self.stage != Stage::Finished {
+                        self.start_round(now_us, &mut acts);
+                    }
+                }
+            }
+            Stage::Finished => {}
+        }
+        acts.teleop = Some(teleop);
+        // A press is sent in one message; the sequence number says it was one press.
+        self.command = Teleop::CMD_NONE;
+        acts
+    }
+
+    fn teaching(&self) -> bool {
+        self.autonomous_left.is_none()
+    }
+
+    fn leg_of(&self, arrival: Arrival) -> usize {
+        self.legs
+            .iter()
+            .position(|l| l.then == arrival)
+            .unwrap_or(0)
+    }
+
+    fn next_leg(&mut self, leg: usize, now_us: i64, from: DVec3) {
+        if leg + 1 < self.legs.len() {
+            self.stage = Stage::Demonstrate {
+                leg: leg + 1,
+                leg_start_us: now_us,
+                from,
+            };
+        }
+    }
+
+    fn start_round(&mut self, now_us: i64, acts: &mut Acts) {
+        self.resets += 1;
+        acts.reset = Some(SimReset {
+            utime: now_us,
+            sequence: self.resets,
+        });
+        self.stage = Stage::Prepare {
+            since_us: now_us,
+            sent_home: false,
+        };
+    }
+
+    /// The corrections of one 10 ms step of a teaching round.
+    fn correct(
+        &mut self,
+        now_us: i64,
+        p: DVec3,
+        v: DVec3,
+        object: Option<DVec3>,
+        teleop: &mut Teleop,
+    ) {
+        let object = object.unwrap_or(self.scene.object);
+        let grasp_point = self.legs[self.leg_of(Arrival::Close)].to;
+        let to_object = DVec3::new(grasp_point.x - p.x, grasp_point.y - p.y, 0.0);
+        let near = to_object.length() < self.temper.gentle_radius && !self.grasped_seen;
+        let press_due =
+            now_us - self.last_gamma_press_us >= (self.temper.gamma_press_period_s * 1e6) as i64;
+        if press_due {
+            // Coming at the object too fast knocks it over: slow the approach down.
+            let rushing = near && v.length() > self.temper.contact_speed;
+            if rushing || (near && self.plan.slow_down_near_object) {
+                teleop.gamma_step = -1;
+                self.last_gamma_press_us = now_us;
+            } else if !near && self.plan.speed_up && v.length() > 0.02 {
+                teleop.gamma_step = 1;
+                self.last_gamma_press_us = now_us;
+            }
+        }
+        // Keep moving through the object rather than stopping at it (the demonstration stopped).
+        let touching = (p - object).truncate().length() < self.scene.object_radius + 0.03;
+        if touching && !self.grasped_seen && v.length() < self.temper.keep_moving_speed {
+            let dir = self.approach_direction();
+            teleop.attractor_correction = (dir * self.temper.push_strength).to_array();
+        }
+        // Close earlier as the motion gets faster.
+        if self.plan.close_lead_m > 0.0
+            && !self.pressed_close_this_round
+            && to_object.length() < self.plan.close_lead_m
+        {
+            teleop.gripper_step = -1;
+            self.pressed_close_this_round = true;
+        }
+    }
+
+    fn approach_direction(&self) -> DVec3 {
+        let close = self.leg_of(Arrival::Close);
+        let from = if close > 0 {
+            self.legs[close - 1].to
+        } else {
+            self.scene.start
+        };
+        (self.legs[close].to - from).normalize_or_zero()
+    }
+
+    fn judge(
+        &mut self,
+        object_state: Option<i8>,
+        (exec_time_s, feedback_s): (f64, f64),
+        gripper: Option<&GripperState>,
+    ) {
+        let outcome = match object_state {
+            Some(SimWorld::STATE_PLACED) => Outcome::Success,
+            Some(SimWorld::STATE_TOPPLED) => Outcome::Toppled,
+            Some(SimWorld::STATE_DROPPED) => Outcome::Dropped,
+            _ if !self.grasped_seen && gripper.is_some_and(|g| g.width < 0.01) => Outcome::Missed,
+            _ => Outcome::Stopped,
+        };
+        let autonomous = !self.teaching();
+        self.round += 1;
+        self.records.push(RoundRecord {
+            round: self.round,
+            autonomous,
+            exec_time_s,
+            feedback_s,
+            outcome,
+        });
+        tracing::info!(
+            round = self.round,
+            autonomous,
+            exec_time_s,
+            outcome = outcome.name(),
+            "teacher: round judged"
+        );
+        if let Some(left) = self.autonomous_left.as_mut() {
+            *left = left.saturating_sub(1);
+            if *left == 0 {
+                self.stage = Stage::Finished;
+            }
+            return;
+        }
+        let fast_enough = exec_time_s <= self.temper.target_time_s
+            && exec_time_s * self.temper.target_speedup <= self.demo_time_s;
+        if outcome == Outcome::Success && fast_enough {
+            self.begin_autonomous();
+            return;
+        }
+        if self.teaching_rounds() >= self.max_rounds {
+            tracing::warn!(
+                rounds = self.max_rounds,
+                "teacher: round limit reached; running the autonomous executions"
+            );
+            self.begin_autonomous();
+            return;
+        }
+        // Adjust the plan for the next round (the paper's order: speed, then gripper timing).
+        self.plan.speed_up = !fast_enough;
+        self.plan.slow_down_near_object = outcome == Outcome::Toppled;
+        match outcome {
+            Outcome::Missed => self.plan.close_lead_m = (self.plan.close_lead_m - 0.01).max(0.0),
+            Outcome::Stopped | Outcome::Dropped if self.grasped_seen => {}
+            Outcome::Stopped => self.plan.close_lead_m += 0.02,
+            _ => {}
+        }
+    }
+
+    /// From now on: the dead-man held, no corrections.
+    fn begin_autonomous(&mut self) {
+        self.autonomous_left = Some(self.autonomous_runs);
+        if self.autonomous_runs == 0 {
+            self.stage = Stage::Finished;
+        }
+    }
+}
+
+/// The demonstration's waypoints: over the object, down beside it, in to touch it (close),
+/// up, over the goal, down onto it (open).
+fn demonstration_legs(scene: &Scene) -> Vec<Leg> {
+    let grasp_z = scene.object.z + scene.object_height * 0.5;
+    let approach = DVec3::new(
+        scene.start.x - scene.object.x,
+        scene.start.y - scene.object.y,
+        0.0,
+    )
+    .normalize_or(DVec3::NEG_X);
+    // Stop just short of touching it, as a careful person does (the object is then between the
+    // fingers already).
+    let touch = DVec3::new(scene.object.x, scene.object.y, grasp_z)
+        + approach * (scene.object_radius + 0.012);
+    let before = touch + approach * 0.10;
+    let carry_z = scene.goal.z - scene.goal_half_extent.z + scene.object_height * 0.5 + 0.08;
+    let lift = DVec3::new(touch.x, touch.y, carry_z.max(grasp_z + 0.08));
+    let over_goal = DVec3::new(scene.goal.x, scene.goal.y, lift.z);
+    // Let go a little above the shelf: the object settles the last centimetres by itself.
+    let place = DVec3::new(
+        scene.goal.x,
+        scene.goal.y,
+        scene.goal.z - scene.goal_half_extent.z + scene.object_height * 0.5 + 0.03,
+    );
+    vec![
+        Leg {
+            to: before,
+            then: Arrival::Continue,
+        },
+        Leg {
+            to: touch,
+            then: Arrival::Close,
+        },
+        Leg {
+            to: lift,
+            then: Arrival::Continue,
+        },
+        Leg {
+            to: over_goal,
+            then: Arrival::Continue,
+        },
+        Leg {
+            to: place,
+            then: Arrival::Open,
+        },
+    ]
+}
+
+/// Minimum-jerk progress: how people move their hand from rest to rest.
+fn min_jerk(s: f64) -> f64 {
+    let s = s.clamp(0.0, 1.0);
+    s * s * s * (10.0 - 15.0 * s + 6.0 * s * s)
+}

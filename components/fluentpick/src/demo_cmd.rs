@@ -1,0 +1,110 @@
+//! `fluentpick demo`: the whole teaching flow of the paper in lockstep simulation, with a
+//! scripted teacher; prints the Table I summary and writes the log, the policies and pictures.
+
+use anyhow::Result;
+use fluentpick_demo::flow::{DemoOptions, Summary, run_demo};
+use fluentpick_demo::person::RoundRecord;
+use std::io::Write;
+use std::path::PathBuf;
+
+#[derive(Debug, clap::Args)]
+pub struct DemoArgs {
+    /// Scenario TOML (default: the built-in grocery re-shelving scenario).
+    #[arg(long)]
+    pub scenario: Option<PathBuf>,
+    /// Seed of the run (gripper delays, policy fit); default: the scenario's.
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Where the log, the policies and the pictures go.
+    #[arg(long, default_value = "out/demo")]
+    pub out: PathBuf,
+    /// Print one JSON object instead of the table.
+    #[arg(long)]
+    pub json: bool,
+    /// Also publish every message on this LCM URL (e.g. udpm://239.255.76.67:7667?ttl=0 for lcm-spy).
+    #[arg(long)]
+    pub lcm_url: Option<String>,
+    /// Teaching rounds before giving up on the targets.
+    #[arg(long, default_value_t = 25)]
+    pub max_rounds: usize,
+    /// Send the close command early by the measured gripper delay (fluentpick's addition;
+    /// off by default to reproduce the paper).
+    #[arg(long)]
+    pub anticipate: bool,
+}
+
+pub fn run(args: DemoArgs) -> Result<()> {
+    let scenario = match &args.scenario {
+        Some(path) => fluentpick_sim::Scenario::from_file(path)?,
+        None => fluentpick_sim::Scenario::grocery(),
+    };
+    let mut opts = DemoOptions::new(scenario, &args.out);
+    opts.seed = args.seed;
+    opts.max_rounds = args.max_rounds;
+    opts.anticipation = args.anticipate;
+    opts.mirror_url = args.lcm_url.clone();
+    let wall = std::time::Instant::now();
+    eprintln!(
+        "fluentpick demo: scenario {}, teaching in simulation...",
+        opts.scenario.name
+    );
+    let report = run_demo(&opts, |r: &RoundRecord| {
+        let kind = if r.autonomous { "execution" } else { "round" };
+        eprintln!(
+            "  {kind:>9} {:>2}: {:>5.2} s  feedback {:>4.2} s  {}",
+            r.round,
+            r.exec_time_s,
+            r.feedback_s,
+            r.outcome.name()
+        );
+    })?;
+    let wall_s = wall.elapsed().as_secs_f64();
+    let s = &report.summary;
+    let mut out = std::io::stdout().lock();
+    if args.json {
+        writeln!(out, "{}", serde_json::to_string(s)?)?;
+    } else {
+        print_table(&mut out, s)?;
+        writeln!(out)?;
+        writeln!(
+            out,
+            "log:      {} ({} events)",
+            report.log_path.display(),
+            report.log_events
+        )?;
+        writeln!(out, "policies: {}", report.policy_dir.display())?;
+        for p in &report.pictures {
+            writeln!(out, "picture:  {}", p.display())?;
+        }
+        writeln!(
+            out,
+            "{:.0} s simulated in {:.1} s of wall time ({:.0}x real time)",
+            report.simulated_s,
+            wall_s,
+            report.simulated_s / wall_s
+        )?;
+    }
+    Ok(())
+}
+
+fn print_table(out: &mut impl Write, s: &Summary) -> std::io::Result<()> {
+    writeln!(
+        out,
+        "| demo [s] | rounds | feedback [s] | training [s] | execution [s] | speed-up | success |"
+    )?;
+    writeln!(
+        out,
+        "|---------:|-------:|-------------:|-------------:|--------------:|---------:|--------:|"
+    )?;
+    writeln!(
+        out,
+        "| {:>8.2} | {:>6} | {:>12.2} | {:>12.1} | {:>13.2} | {:>7.2}x | {:>6.0}% |",
+        s.demo_time_s,
+        s.rounds,
+        s.feedback_time_s,
+        s.training_time_s,
+        s.exec_time_s,
+        s.speedup,
+        s.success_rate * 100.0
+    )
+}
