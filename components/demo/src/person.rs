@@ -672,14 +672,18 @@ fn demonstration_legs(scene: &Scene) -> Vec<Leg> {
     let touch = DVec3::new(scene.object.x, scene.object.y, grasp_z)
         + approach * (scene.object_radius + 0.012);
     let before = touch + approach * 0.10;
-    let carry_z = scene.goal.z - scene.goal_half_extent.z + scene.object_height * 0.5 + 0.08;
-    let lift = DVec3::new(touch.x, touch.y, carry_z.max(grasp_z + 0.08));
-    let over_goal = DVec3::new(scene.goal.x, scene.goal.y, lift.z);
+    // Carry the object clear of the shelf board, rising on the way rather than straight up.
+    let shelf = scene.goal.z - scene.goal_half_extent.z;
+    let carry_z = (shelf + scene.object_height * 0.5 + 0.05).max(grasp_z + 0.05);
+    let lift = touch
+        .lerp(DVec3::new(scene.goal.x, scene.goal.y, touch.z), 0.25)
+        .with_z(carry_z);
+    let over_goal = DVec3::new(scene.goal.x, scene.goal.y, carry_z);
     // Let go a little above the shelf: the object settles the last centimetres by itself.
     let place = DVec3::new(
         scene.goal.x,
         scene.goal.y,
-        scene.goal.z - scene.goal_half_extent.z + scene.object_height * 0.5 + 0.03,
+        shelf + scene.object_height * 0.5 + 0.03,
     );
     vec![
         Leg {

@@ -292,8 +292,12 @@ impl ShimCore {
                 self.k_target = (DVec3::ZERO, DVec3::ZERO);
             }
             _ => {
-                self.mode = Mode::Hold;
-                self.hold_here();
+                // A stream of HOLD commands holds one pose: re-anchoring on every command
+                // would let a payload drag the robot down a little each time.
+                if self.mode != Mode::Hold {
+                    self.mode = Mode::Hold;
+                    self.hold_here();
+                }
             }
         }
         self.counters.commands_accepted += 1;

@@ -328,3 +328,21 @@ proptest! {
         );
     }
 }
+
+#[test]
+fn a_stream_of_hold_commands_holds_one_pose_under_a_steady_load() {
+    let mut r = Rig::new();
+    let p0 = r.ee();
+    // A steady downward load, as a carried object: the arm sags once, then stays.
+    r.sim.world_mut().set_hand_force(DVec3::new(0.0, 0.0, -2.5));
+    for i in 0..2000 {
+        let c = (i % 10 == 0).then(|| cmd(KIND_HOLD, p0, 0.0));
+        r.cycle(c.as_ref());
+    }
+    assert_eq!(r.core.mode(), Mode::Hold);
+    let sag = p0.z - r.ee().z;
+    assert!(
+        sag > 0.0 && sag < 0.005,
+        "sagged {sag} m under 2.5 N: a static offset, not a drift"
+    );
+}
