@@ -26,7 +26,7 @@ pub struct FitOptions {
 pub struct FitResult {
     pub hyper: Hyper,
     pub log_marginal_likelihood: f64,
-    /// Likelihood evaluations over all restarts.
+    /// Likelihood evaluations over all restarts (points visited by several starts count once).
     pub evaluations: usize,
 }
 
@@ -183,6 +183,9 @@ fn sq_weighted(w: &[f64], x: &[f64], x0: f64) -> f64 {
     s
 }
 
+/// An objective value and its gradient, as the optimiser takes them.
+type Evaluated = (f64, Vec<f64>);
+
 /// Bounded maximum-likelihood fit with `restarts` seeded log-uniform restarts.
 pub fn fit(x: &DMatrix<f64>, y: &DMatrix<f64>, opts: &FitOptions) -> Result<FitResult> {
     let d = x.ncols();
@@ -210,19 +213,29 @@ pub fn fit(x: &DMatrix<f64>, y: &DMatrix<f64>, opts: &FitOptions) -> Result<FitR
     let mut best: Option<(f64, Vec<f64>)> = None;
     let mut evaluations = 0;
     let mut work = LmlWork::new(x, y);
+    // Starts often end on the same corner of the box (bit for bit, being clamped to the same
+    // bounds): each distinct point is evaluated once. Results are exactly what a new evaluation
+    // would return, so this changes the cost only.
+    let mut seen: Vec<(Vec<f64>, Option<Evaluated>)> = Vec::new();
     for s in starts {
         // Minimise −LML.
         let r = optimize::minimize(
             |t| {
+                if let Some((_, v)) = seen.iter().find(|(p, _)| p.as_slice() == t) {
+                    return v.clone();
+                }
+                evaluations += 1;
                 let mut g = vec![0.0; d + 2];
-                let f = work.eval(t, &mut g)?;
-                g.iter_mut().for_each(|v| *v = -*v);
-                Some((-f, g))
+                let v = work.eval(t, &mut g).map(|f| {
+                    g.iter_mut().for_each(|v| *v = -*v);
+                    (-f, g)
+                });
+                seen.push((t.to_vec(), v.clone()));
+                v
             },
             &s,
             &bx,
         );
-        evaluations += r.evaluations;
         if let Some((f, t)) = r.best
             && best.as_ref().is_none_or(|b| -f > b.0)
         {
@@ -236,4 +249,77 @@ pub fn fit(x: &DMatrix<f64>, y: &DMatrix<f64>, opts: &FitOptions) -> Result<FitR
         log_marginal_likelihood: lml,
         evaluations,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A smooth 1-D function with noise well inside wide bounds: the optimum is interior.
+    fn data() -> (DMatrix<f64>, DMatrix<f64>) {
+        let n = 40;
+        let x = DMatrix::from_fn(n, 1, |i, _| i as f64 / n as f64);
+        let y = DMatrix::from_fn(n, 1, |i, _| {
+            let t = x[(i, 0)];
+            0.1 * (6.0 * t).sin() + 0.01 * ((i * 37 % 11) as f64 / 11.0 - 0.5)
+        });
+        (x, y)
+    }
+
+    #[test]
+    fn interior_optimum_is_found_with_zero_gradient() {
+        let (x, y) = data();
+        let bounds = Bounds {
+            sigma_f2: (1e-4, 10.0),
+            lengthscale: (1e-3, 10.0),
+            noise: (1e-8, 1.0),
+        };
+        let res = fit(
+            &x,
+            &y,
+            &FitOptions {
+                bounds,
+                restarts: 5,
+                seed: 3,
+                init: Hyper::authors_init(1),
+            },
+        )
+        .unwrap();
+        let theta = res.hyper.to_log();
+        let (lo, hi) = bounds.log_box(1);
+        let (f, g) = lml_and_grad(&x, &y, &theta).unwrap();
+        assert_eq!(f, res.log_marginal_likelihood);
+        for p in 0..theta.len() {
+            assert!(
+                theta[p] > lo[p] + 1e-3 && theta[p] < hi[p] - 1e-3,
+                "parameter {p} on a bound: {:?}",
+                res.hyper
+            );
+            assert!(
+                g[p].abs() < 1e-6 * f.abs(),
+                "gradient {g:?} at {:?}",
+                res.hyper
+            );
+        }
+    }
+
+    #[test]
+    fn repeated_points_are_evaluated_once() {
+        // With the authors' bounds the demo-like optimum is a corner every start reaches.
+        let n = 30;
+        let x = DMatrix::from_fn(n, 3, |i, j| 0.01 * (i as f64) * (j as f64 + 1.0));
+        let y = DMatrix::from_fn(n, 1, |i, _| 0.001 * i as f64);
+        let opts = |restarts| FitOptions {
+            bounds: Bounds::default(),
+            restarts,
+            seed: 1,
+            init: Hyper::authors_init(3),
+        };
+        let one = fit(&x, &y, &opts(0)).unwrap();
+        let many = fit(&x, &y, &opts(20)).unwrap();
+        assert_eq!(one.log_marginal_likelihood, many.log_marginal_likelihood);
+        // Every start costs at least its own first evaluation; the shared end point only once.
+        assert_eq!(one.evaluations, 2, "start, then straight to the corner");
+        assert_eq!(many.evaluations, 21 + 1, "21 starts and one shared corner");
+    }
 }

@@ -1,12 +1,14 @@
 //! A small projected L-BFGS for box-constrained minimisation (a handful of variables).
 //!
 //! Each iteration fixes the variables sitting on a bound whose gradient points outward (the
-//! active set), takes the L-BFGS two-loop direction in the free variables (falling back to the
-//! steepest descent when that is not a descent direction), and backtracks along the projected
-//! path x(t) = clamp(x + t·d) with an Armijo test on the actual step. It stops when the projected
-//! gradient vanishes or the objective stops changing. The GP likelihood has few parameters and
-//! its optimum usually sits on a corner of the box, which this active-set scheme reaches in a few
-//! evaluations.
+//! active set), takes the L-BFGS two-loop direction in the free variables (its curvature pairs
+//! kept across active-set changes, restricted to the free coordinates; steepest descent when
+//! there are none or the direction is not a descent direction), and backtracks along the
+//! projected path x(t) = clamp(x + t·d) with an Armijo test on the actual step. A steepest-descent
+//! iteration first tries the far end of the projected path, where every moving variable sits on
+//! its bound. It stops when the projected gradient vanishes or the objective stops changing. The
+//! GP likelihood has few parameters and its optimum usually sits on a corner of the box, which
+//! this reaches in one step from most starts.
 
 /// Box bounds.
 #[derive(Debug, Clone)]
@@ -54,8 +56,7 @@ where
             evaluations,
         };
     };
-    let mut mem: Vec<(Vec<f64>, Vec<f64>, f64)> = Vec::new();
-    let mut prev_free: Vec<bool> = Vec::new();
+    let mut mem: Vec<(Vec<f64>, Vec<f64>)> = Vec::new();
     for _ in 0..MAX_ITER {
         let free: Vec<bool> = (0..n)
             .map(|i| !((x[i] <= bx.lo[i] && g[i] > 0.0) || (x[i] >= bx.hi[i] && g[i] < 0.0)))
@@ -67,44 +68,69 @@ where
         if pg <= PGTOL * fx.abs().max(1.0) {
             break;
         }
-        if free != prev_free {
-            mem.clear();
-            prev_free = free.clone();
-        }
+        // The curvature pairs stay valid for the coordinates that are still free: keep them
+        // across active-set changes, restricted to the free coordinates.
+        let dotf = |a: &[f64], b: &[f64]| -> f64 {
+            (0..n).filter(|&i| free[i]).map(|i| a[i] * b[i]).sum()
+        };
         let gm: Vec<f64> = (0..n).map(|i| if free[i] { g[i] } else { 0.0 }).collect();
         // Two-loop recursion.
         let mut q = gm.clone();
         let mut alphas = Vec::with_capacity(mem.len());
-        for (s, y, rho) in mem.iter().rev() {
-            let a = rho * dot(s, &q);
+        for (s, y) in mem.iter().rev() {
+            let sy = dotf(s, y);
+            if sy <= 1e-16 * dotf(y, y).max(1e-300) {
+                alphas.push(None);
+                continue;
+            }
+            let a = dotf(s, &q) / sy;
             for i in 0..n {
                 q[i] -= a * y[i];
             }
-            alphas.push(a);
+            alphas.push(Some((a, sy)));
         }
         let gamma = mem
-            .last()
-            .map(|(s, y, _)| dot(s, y) / dot(y, y))
+            .iter()
+            .rev()
+            .zip(&alphas)
+            .find_map(|((_, y), a)| a.map(|(_, sy)| sy / dotf(y, y)))
             .unwrap_or_else(|| 1.0 / gm.iter().map(|v| v.abs()).fold(1e-300, f64::max));
         for v in &mut q {
             *v *= gamma;
         }
-        for ((s, y, rho), a) in mem.iter().zip(alphas.iter().rev()) {
-            let b = rho * dot(y, &q);
-            for i in 0..n {
-                q[i] += s[i] * (a - b);
+        for ((s, y), a) in mem.iter().zip(alphas.iter().rev()) {
+            if let Some((a, sy)) = a {
+                let b = dotf(y, &q) / sy;
+                for i in 0..n {
+                    q[i] += s[i] * (a - b);
+                }
             }
         }
         let mut dir: Vec<f64> = (0..n).map(|i| if free[i] { -q[i] } else { 0.0 }).collect();
-        if dot(&dir, &gm) >= 0.0 {
+        if mem.is_empty() || dot(&dir, &gm) >= 0.0 {
             mem.clear();
             let s = 1.0 / gm.iter().map(|v| v.abs()).fold(1e-300, f64::max);
             dir = gm.iter().map(|v| -v * s).collect();
         }
-        // Projected backtracking.
-        let mut t = 1.0;
+        // Without curvature information, first try the far end of the projected path (every
+        // moving coordinate on its bound): the likelihood's optimum is usually such a corner.
+        // If that fails the sufficient-decrease test, backtrack from the unit step as usual.
+        let far = if mem.is_empty() {
+            (0..n)
+                .filter(|&i| dir[i] != 0.0)
+                .map(|i| {
+                    let b = if dir[i] > 0.0 { bx.hi[i] } else { bx.lo[i] };
+                    (b - x[i]) / dir[i]
+                })
+                .fold(0.0, f64::max)
+        } else {
+            0.0
+        };
+        let trials = std::iter::once(far)
+            .filter(|&t| t > 1.0)
+            .chain(std::iter::successors(Some(1.0f64), |t| Some(t * 0.5)).take(40));
         let mut accepted = None;
-        for _ in 0..40 {
+        for t in trials {
             let mut xn: Vec<f64> = (0..n).map(|i| x[i] + t * dir[i]).collect();
             bx.clamp(&mut xn);
             let step: Vec<f64> = (0..n).map(|i| xn[i] - x[i]).collect();
@@ -118,7 +144,6 @@ where
                 accepted = Some((xn, fnew, gnew, step));
                 break;
             }
-            t *= 0.5;
         }
         let Some((xn, fnew, gnew, s)) = accepted else {
             if mem.is_empty() {
@@ -130,7 +155,7 @@ where
         let y: Vec<f64> = (0..n).map(|i| gnew[i] - g[i]).collect();
         let sy = dot(&s, &y);
         if sy > 1e-16 * dot(&y, &y).max(1e-300) {
-            mem.push((s, y, 1.0 / sy));
+            mem.push((s, y));
             if mem.len() > MEMORY {
                 mem.remove(0);
             }

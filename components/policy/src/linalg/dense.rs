@@ -9,7 +9,7 @@
 use matrixmultiply::dgemm;
 
 /// Largest block handled by the scalar base cases.
-const BASE: usize = 32;
+const BASE: usize = 16;
 
 /// A column-major view into a matrix owned by one of the public entry points. Views derived from
 /// one entry point's `&mut [f64]` never outlive the call, and the algorithms below only ever hold
