@@ -3,7 +3,7 @@
 //! (see `optimize.rs`) from seeded log-uniform restarts.
 
 use crate::error::{Result, invalid};
-use crate::kernel::{Bounds, Hyper, JITTER};
+use crate::kernel::{self, Bounds, Hyper, JITTER};
 use crate::linalg::dense;
 use crate::optimize::{self, Box as LogBox};
 use nalgebra::DMatrix;
@@ -94,9 +94,7 @@ impl LmlWork {
                     *c += t * t * il;
                 }
             }
-            for c in col.iter_mut() {
-                *c = h.sigma_f2 * (-0.5 * *c).exp();
-            }
+            kernel::kernel_from_sq(col, h.sigma_f2);
             self.a[j * n + j..(j + 1) * n].copy_from_slice(col);
             self.a[j * n + j] += h.noise + JITTER;
         }

@@ -4,7 +4,7 @@
 //! run in a caller-owned [`GpWorkspace`] and allocate nothing.
 
 use crate::error::{PolicyError, Result, invalid};
-use crate::kernel::{Hyper, JITTER};
+use crate::kernel::{self, Hyper, JITTER};
 use crate::linalg;
 use nalgebra::DMatrix;
 
@@ -280,10 +280,7 @@ impl Gp {
                 *k = r2;
             }
         }
-        let sf2 = self.hyper.sigma_f2;
-        for k in ws.k.iter_mut() {
-            *k = sf2 * (-0.5 * *k).exp();
-        }
+        kernel::kernel_from_sq(&mut ws.k, self.hyper.sigma_f2);
         let mut best = (f64::NEG_INFINITY, 0usize);
         for (i, &k) in ws.k.iter().enumerate() {
             if k > best.0 {
