@@ -4,6 +4,7 @@
 //! `<frame>.meta.json` (this module's).
 
 use crate::config::{AttractorConfig, CorrectionStyle};
+use crate::frame::FramePose;
 use crate::recorder::FrameSegment;
 use fluentpick_policy::demo::{DemoSample, Demonstration};
 use fluentpick_policy::muds::{AttractorMode, MudsPolicy, col};
@@ -107,6 +108,12 @@ impl FramePolicy {
 
     pub fn frame(&self) -> &str {
         &self.meta.frame
+    }
+
+    /// The frame's pose (base frame) when the demonstration was recorded.
+    pub fn frame_pose(&self) -> FramePose {
+        FramePose::from_lcm(self.meta.frame_position, self.meta.frame_orientation_wxyz)
+            .unwrap_or_default()
     }
 
     pub fn points(&self) -> usize {
@@ -332,7 +339,7 @@ mod tests {
             .collect();
         FrameSegment {
             frame: "object".into(),
-            frame_pose: crate::frame::FramePose::IDENTITY,
+            frame_pose: FramePose::IDENTITY,
             samples,
         }
     }

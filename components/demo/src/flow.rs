@@ -28,6 +28,10 @@ struct PersonNode {
     episodes: TypedSubscription<Episode>,
     next_us: i64,
     last: Last,
+    /// End-effector paths for the pictures: the demonstration, and the latest execution.
+    demo_path: Rc<RefCell<Vec<DVec3>>>,
+    exec_path: Rc<RefCell<Vec<DVec3>>>,
+    was_executing: bool,
 }
 
 #[derive(Default)]
@@ -63,6 +67,20 @@ impl Stepped for PersonNode {
             return Ok(());
         }
         self.next_us = now_us + 10_000;
+        if let (Some(r), Some(s)) = (&self.last.robot, &self.last.status) {
+            let p = DVec3::from_array(r.position);
+            let executing = s.phase == MudsStatus::PHASE_EXECUTING;
+            if s.phase == MudsStatus::PHASE_RECORDING {
+                self.demo_path.borrow_mut().push(p);
+            }
+            if executing && !self.was_executing {
+                self.exec_path.borrow_mut().clear();
+            }
+            if executing {
+                self.exec_path.borrow_mut().push(p);
+            }
+            self.was_executing = executing;
+        }
         let sight = Sight {
             robot: self.last.robot.as_ref(),
             world: self.last.world.as_ref(),
@@ -266,9 +284,11 @@ pub fn run_demo(
     let shim_cfg = fluentpick_shim::ShimConfig::default();
     let mut shim = fluentpick_shim::node::ShimNode::new_sim(&shim_cfg, &scenario, &lcm)?;
 
-    let mut attractor_cfg = fluentpick_attractor::AttractorConfig::default();
-    attractor_cfg.policy_dir = policy_dir.clone();
-    attractor_cfg.seed = scenario.seed;
+    let attractor_cfg = fluentpick_attractor::AttractorConfig {
+        policy_dir: policy_dir.clone(),
+        seed: scenario.seed,
+        ..Default::default()
+    };
     let attractor = Rc::new(RefCell::new(fluentpick_attractor::AttractorNode::new(
         attractor_cfg,
         &lcm,
@@ -300,7 +320,11 @@ pub fn run_demo(
         episodes: lcm.subscribe_typed("EPISODE")?,
         next_us: 0,
         last: Last::default(),
+        demo_path: Rc::new(RefCell::new(Vec::new())),
+        exec_path: Rc::new(RefCell::new(Vec::new())),
+        was_executing: false,
     };
+    let (demo_path, exec_path) = (person_node.demo_path.clone(), person_node.exec_path.clone());
 
     let mut ls = Lockstep::new(0, 1000);
     ls.add(Box::new(Boxed(
@@ -327,8 +351,12 @@ pub fn run_demo(
     let limit_us = (opts.time_limit_s * 1e6) as i64;
     let mut reported = 0;
     let mut teaching_end_us = None;
+    let mut before = None;
     let done = ls.run_until(limit_us, |now| {
         let p = person.borrow();
+        if before.is_none() && p.demo_time_s() > 0.0 {
+            before = Some(attractor.borrow().core().policies().clone());
+        }
         for r in &p.records()[reported..] {
             progress(r);
             if !r.autonomous {
@@ -350,12 +378,23 @@ pub fn run_demo(
     // The paper's "total time": from the start of the demonstration to the end of teaching.
     let teaching_end_s = teaching_end_us.unwrap_or(ls.now_us()) as f64 * 1e-6;
     let summary = Summary::from_records(p.demo_time_s(), teaching_end_s, p.records());
+    let after = attractor.borrow().core().policies().clone();
+    let markers = [(scene.object, "object"), (scene.goal, "goal")];
+    let pictures = crate::figures::render_fields(
+        &opts.out_dir,
+        &before.unwrap_or_default(),
+        &after,
+        &demo_path.borrow(),
+        &exec_path.borrow(),
+        &markers,
+        attractor.borrow().core().style(),
+    )?;
     Ok(DemoReport {
         summary,
         records: p.records().to_vec(),
         log_path,
         policy_dir,
-        pictures: Vec::new(),
+        pictures,
         simulated_s: ls.now_us() as f64 * 1e-6,
         log_events: rec.events,
     })

@@ -48,6 +48,8 @@ pub struct Temperament {
     pub contact_speed: f64,
     /// A robot standing still this long (s), away from the goal, has stalled: stop the round.
     pub stall_s: f64,
+    /// The earliest the person will close, as distance before the object, m.
+    pub max_close_lead_m: f64,
 }
 
 impl Default for Temperament {
@@ -64,6 +66,7 @@ impl Default for Temperament {
             push_strength: 0.35,
             contact_speed: 0.2,
             stall_s: 1.5,
+            max_close_lead_m: 0.12,
         }
     }
 }
@@ -193,7 +196,9 @@ pub struct Person {
     autonomous_left: Option<usize>,
     records: Vec<RoundRecord>,
     last_gamma_press_us: i64,
-    pressed_close_this_round: bool,
+    last_gripper_press_us: i64,
+    /// The fingers were seen moving closed this round.
+    fingers_seen_closing: bool,
     round: i32,
     grasped_seen: bool,
     missed_seen: bool,
@@ -242,7 +247,8 @@ impl Person {
             autonomous_left: None,
             records: Vec::new(),
             last_gamma_press_us: i64::MIN / 2,
-            pressed_close_this_round: false,
+            last_gripper_press_us: i64::MIN / 2,
+            fingers_seen_closing: false,
             round: 0,
             grasped_seen: false,
             missed_seen: false,
@@ -315,6 +321,9 @@ impl Person {
         }
         if object_state == Some(SimWorld::STATE_TOPPLED) {
             self.toppled_seen = true;
+        }
+        if sight.gripper.is_some_and(|g| g.moving && g.width < 0.079) {
+            self.fingers_seen_closing = true;
         }
         let mut teleop = self.teleop(now_us, true);
         match self.stage {
@@ -437,7 +446,7 @@ impl Person {
                     && sight.gripper.is_some_and(|g| !g.busy && g.width > 0.075)
                 {
                     self.press(Teleop::CMD_EXECUTE);
-                    self.pressed_close_this_round = false;
+                    self.fingers_seen_closing = false;
                     self.grasped_seen = false;
                     self.missed_seen = false;
                     self.toppled_seen = false;
@@ -567,13 +576,17 @@ impl Person {
             let dir = self.approach_direction();
             teleop.attractor_correction = (dir * self.temper.push_strength).to_array();
         }
-        // Close earlier as the motion gets faster.
+        // Close earlier as the motion gets faster: hold the close button from this far out
+        // until the fingers move, so every taught point on the way learns "closed".
         if self.plan.close_lead_m > 0.0
-            && !self.pressed_close_this_round
+            && !self.grasped_seen
+            && !self.fingers_seen_closing
             && to_object.length() < self.plan.close_lead_m
+            && now_us - self.last_gripper_press_us
+                >= (self.temper.gamma_press_period_s * 1e6) as i64
         {
             teleop.gripper_step = -1;
-            self.pressed_close_this_round = true;
+            self.last_gripper_press_us = now_us;
         }
     }
 
@@ -641,9 +654,14 @@ impl Person {
         self.plan.speed_up = !fast_enough;
         self.plan.slow_down_near_object = outcome == Outcome::Toppled;
         match outcome {
-            Outcome::Missed => self.plan.close_lead_m = (self.plan.close_lead_m - 0.01).max(0.0),
-            Outcome::Stopped | Outcome::Dropped if self.grasped_seen => {}
-            Outcome::Stopped => self.plan.close_lead_m += 0.02,
+            // Closed on nothing: the fingers came too early.
+            Outcome::Missed => self.plan.close_lead_m = (self.plan.close_lead_m - 0.02).max(0.0),
+            // Picked it but slowly: the robot waited at the object for the fingers; close earlier.
+            Outcome::Success if !fast_enough => {
+                self.plan.close_lead_m =
+                    (self.plan.close_lead_m + 0.02).min(self.temper.max_close_lead_m)
+            }
+            Outcome::Stopped if !self.grasped_seen => self.plan.close_lead_m += 0.02,
             _ => {}
         }
     }
