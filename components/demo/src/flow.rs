@@ -404,3 +404,60 @@ pub fn run_demo(
 pub fn picture_stem(out_dir: &Path, frame: &str) -> PathBuf {
     out_dir.join(format!("field_{frame}"))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::person::{Outcome, RoundRecord};
+
+    fn rec(round: i32, autonomous: bool, t: f64, fb: f64, outcome: Outcome) -> RoundRecord {
+        RoundRecord {
+            round,
+            autonomous,
+            exec_time_s: t,
+            feedback_s: fb,
+            outcome,
+        }
+    }
+
+    #[test]
+    fn the_summary_has_the_table_columns_and_their_values() {
+        let records = [
+            rec(1, false, 5.0, 1.0, Outcome::Success),
+            rec(2, false, 3.0, 0.5, Outcome::Missed),
+            rec(3, true, 2.0, 0.0, Outcome::Success),
+            rec(4, true, 4.0, 0.0, Outcome::Toppled),
+        ];
+        let s = Summary::from_records(12.0, 60.0, &records);
+        assert_eq!(
+            (
+                s.rounds,
+                s.feedback_time_s,
+                s.exec_time_s,
+                s.speedup,
+                s.success_rate
+            ),
+            (2, 1.5, 3.0, 4.0, 0.5)
+        );
+        let json = serde_json::to_value(&s).unwrap();
+        let mut keys: Vec<&str> = json
+            .as_object()
+            .unwrap()
+            .keys()
+            .map(String::as_str)
+            .collect();
+        keys.sort_unstable();
+        assert_eq!(
+            keys,
+            [
+                "demo_time_s",
+                "exec_time_s",
+                "feedback_time_s",
+                "rounds",
+                "speedup",
+                "success_rate",
+                "training_time_s"
+            ]
+        );
+    }
+}

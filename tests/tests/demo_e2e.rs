@@ -1,0 +1,100 @@
+//! The whole teaching flow end to end in lockstep: the default scenario and three other seeds,
+//! and the determinism of a run.
+
+use fluentpick_demo::flow::{DemoOptions, run_demo};
+use fluentpick_demo::person::Outcome;
+use fluentpick_sim::Scenario;
+
+fn run(seed: Option<u64>) -> (fluentpick_demo::flow::DemoReport, tempfile::TempDir) {
+    let dir = tempfile::tempdir().unwrap();
+    let mut opts = DemoOptions::new(Scenario::grocery(), dir.path());
+    opts.seed = seed;
+    let report = run_demo(&opts, |_| {}).expect("the teaching flow finishes");
+    (report, dir)
+}
+
+fn check(seed: Option<u64>) {
+    let (r, dir) = run(seed);
+    let s = &r.summary;
+    eprintln!("seed {seed:?}: {s:?}");
+    // One slow demonstration, as a person gives it (the paper's average is 11 s).
+    assert!(
+        (9.0..=16.0).contains(&s.demo_time_s),
+        "demo {} s",
+        s.demo_time_s
+    );
+    assert!(s.rounds >= 1);
+    let autonomous: Vec<_> = r.records.iter().filter(|r| r.autonomous).collect();
+    assert_eq!(autonomous.len(), 10, "ten autonomous executions");
+    // The teaching made the robot several times faster than the person showed it, and it
+    // picks reliably with the stochastic gripper delay.
+    assert!(s.speedup >= 3.5, "speed-up {}", s.speedup);
+    assert!(s.exec_time_s <= 3.5, "execution {} s", s.exec_time_s);
+    assert!(s.success_rate >= 0.8, "success {}", s.success_rate);
+    let successes = autonomous
+        .iter()
+        .filter(|r| r.outcome == Outcome::Success)
+        .count();
+    assert_eq!(successes as f64 / 10.0, s.success_rate);
+    // Everything a user is promised in the output directory.
+    assert!(std::fs::metadata(&r.log_path).unwrap().len() > 1_000_000);
+    for f in [
+        "object.policy.json",
+        "object.meta.json",
+        "goal.policy.json",
+        "goal.meta.json",
+    ] {
+        assert!(r.policy_dir.join(f).exists(), "{f} saved");
+    }
+    for f in [
+        "field_object.png",
+        "field_object.svg",
+        "field_goal.png",
+        "field_goal.svg",
+    ] {
+        assert!(dir.path().join(f).exists(), "{f} drawn");
+    }
+}
+
+#[test]
+fn the_default_scenario_is_taught() {
+    check(None);
+}
+
+#[test]
+fn seed_2_is_taught() {
+    check(Some(2));
+}
+
+#[test]
+fn seed_3_is_taught() {
+    check(Some(3));
+}
+
+#[test]
+fn seed_4_is_taught() {
+    check(Some(4));
+}
+
+#[test]
+fn two_runs_with_one_seed_write_identical_logs() {
+    let short = |dir: &std::path::Path| {
+        let mut opts = DemoOptions::new(Scenario::grocery(), dir);
+        opts.max_rounds = 2;
+        opts.autonomous_runs = 1;
+        opts.seed = Some(7);
+        run_demo(&opts, |_| {}).unwrap()
+    };
+    let (a, b) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+    let (ra, rb) = (short(a.path()), short(b.path()));
+    assert_eq!(ra.summary, rb.summary);
+    let (la, lb) = (
+        std::fs::read(&ra.log_path).unwrap(),
+        std::fs::read(&rb.log_path).unwrap(),
+    );
+    assert!(la.len() > 100_000);
+    assert!(la == lb, "the logs of two runs with one seed differ");
+    let pa = std::fs::read(ra.policy_dir.join("goal.policy.json")).unwrap();
+    let pb = std::fs::read(rb.policy_dir.join("goal.policy.json")).unwrap();
+    assert_eq!(pa, pb);
+}
