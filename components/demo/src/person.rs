@@ -50,6 +50,8 @@ pub struct Temperament {
     pub stall_s: f64,
     /// The earliest the person will close, as distance before the object, m.
     pub max_close_lead_m: f64,
+    /// Fraction of the targets the teacher aims for before trusting the policy alone.
+    pub aim: f64,
 }
 
 impl Default for Temperament {
@@ -67,6 +69,7 @@ impl Default for Temperament {
             contact_speed: 0.2,
             stall_s: 1.5,
             max_close_lead_m: 0.12,
+            aim: 1.0,
         }
     }
 }
@@ -636,8 +639,11 @@ impl Person {
             }
             return;
         }
-        let fast_enough = exec_time_s <= self.temper.target_time_s
-            && exec_time_s * self.temper.target_speedup <= self.demo_time_s;
+        // A teacher aims a little under the targets, since executions vary with the gripper's
+        // delay, and stops teaching at the first round that makes it.
+        let aim = self.temper.aim;
+        let fast_enough = exec_time_s <= self.temper.target_time_s * aim
+            && exec_time_s * self.temper.target_speedup <= self.demo_time_s * aim;
         if outcome == Outcome::Success && fast_enough {
             self.begin_autonomous();
             return;

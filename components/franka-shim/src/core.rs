@@ -89,6 +89,8 @@ pub struct ShimCore {
     suppressed: [u32; 6],
     /// A hold began since the last cycle: anchor it on this cycle's measurement.
     fresh_hold: bool,
+    /// (utime, target) of the last accepted impedance command: the stream's velocity.
+    last_impedance: Option<(i64, DVec3)>,
 }
 
 fn finite(v: &[f64]) -> bool {
@@ -133,6 +135,7 @@ impl ShimCore {
             last_log_us: [i64::MIN; 6],
             suppressed: [0; 6],
             fresh_hold: false,
+            last_impedance: None,
             env,
         }
     }
@@ -272,10 +275,22 @@ impl ShimCore {
                         .slerp(q, self.env.max_rotation_distance / angle);
                     clamps.push("attractor orientation too far from the end effector's");
                 }
+                // The stream's own rate: how fast the attractor moves between commands.
+                let velocity = match self.last_impedance {
+                    Some((t0, p0))
+                        if self.mode == Mode::Impedance
+                            && c.utime > t0
+                            && c.utime - t0 <= 100_000 =>
+                    {
+                        (target - p0) / ((c.utime - t0) as f64 * 1e-6)
+                    }
+                    _ => DVec3::ZERO,
+                };
+                self.last_impedance = Some((c.utime, target));
                 if self.mode != Mode::Impedance {
                     self.motion.set_limits(&self.limits);
                 }
-                self.motion.set_target(target, tq);
+                self.motion.set_streaming_target(target, tq, velocity);
                 self.k_target = (kt, kr);
                 self.mode = Mode::Impedance;
             }

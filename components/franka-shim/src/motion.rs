@@ -34,6 +34,8 @@ pub struct Motion {
     reference: DQuat,
     /// The target in the current coordinates.
     target: [f64; 6],
+    /// The velocity to pass the target with (streamed attractors move); zero for go-to.
+    target_velocity: [f64; 6],
     acceleration: [f64; 6],
     pub eq: Equilibrium,
     /// Ruckig reported an error on the last calculation (the equilibrium then stays put).
@@ -58,6 +60,7 @@ impl Motion {
             // intermediate positions (they call a cloud service): direct, one target at a time.
             ruckig: Ruckig::new_direct(6, DT),
             input: InputParameter::new(6),
+            target_velocity: [0.0; 6],
             trajectory: Trajectory::new_direct(6),
             time: 0.0,
             duration: 0.0,
@@ -123,8 +126,24 @@ impl Motion {
         }
         let r = q.to_scaled_axis();
         self.target = [position.x, position.y, position.z, r.x, r.y, r.z];
+        self.target_velocity = [0.0; 6];
         self.finished = false;
         self.replan = true;
+    }
+
+    /// A target of a stream of moving setpoints: reached with `velocity` (the stream's own
+    /// rate, limited to 90 % of the per-axis velocity limit), so the equilibrium follows a moving
+    /// attractor instead of braking to rest at every setpoint. If the stream stops, the
+    /// trajectory brakes to rest after the target (see `step`).
+    pub fn set_streaming_target(&mut self, position: DVec3, orientation: DQuat, velocity: DVec3) {
+        self.set_target(position, orientation);
+        let vmax = 0.9 * self.input.max_velocity.first().copied().unwrap_or(0.0);
+        let v = if velocity.is_finite() {
+            velocity.clamp(DVec3::splat(-vmax), DVec3::splat(vmax))
+        } else {
+            DVec3::ZERO
+        };
+        self.target_velocity = [v.x, v.y, v.z, 0.0, 0.0, 0.0];
     }
 
     /// Plans from the current equilibrium state (position, velocity, acceleration) to the target.
@@ -140,7 +159,7 @@ impl Motion {
         self.input.current_velocity = vec![v.x, v.y, v.z, w.x, w.y, w.z];
         self.input.current_acceleration = self.acceleration.to_vec();
         self.input.target_position = self.target.to_vec();
-        self.input.target_velocity = vec![0.0; 6];
+        self.input.target_velocity = self.target_velocity.to_vec();
         self.input.target_acceleration = vec![0.0; 6];
         let res = self.ruckig.calculate(&mut self.input, &mut self.trajectory);
         self.replan = false;
@@ -171,7 +190,38 @@ impl Motion {
             return self.eq;
         }
         self.time += DT;
-        let (p, v, a) = if self.time >= self.duration {
+        let moving_end = self.target_velocity.iter().any(|v| *v != 0.0);
+        let (p, v, a) = if self.time >= self.duration && moving_end {
+            // The stream stopped at a moving target: brake to rest from where the trajectory
+            // ends, within the same limits (never a velocity step).
+            let end = self.trajectory.at_time(self.duration);
+            // The part of this cycle left after the old trajectory's end.
+            let rest = self.time - self.duration;
+            self.set_end_state(&end);
+            self.target_velocity = [0.0; 6];
+            let mut d = self.eq.orientation * self.reference.inverse();
+            if d.w < 0.0 {
+                d = -d;
+            }
+            let r = d.to_scaled_axis();
+            let ep = self.eq.position;
+            let stop =
+                |x: f64, v: f64| x + v * v.abs() / (2.0 * self.input.max_acceleration[0].max(1e-9));
+            self.target = [
+                stop(ep.x, end.1[0]),
+                stop(ep.y, end.1[1]),
+                stop(ep.z, end.1[2]),
+                r.x,
+                r.y,
+                r.z,
+            ];
+            self.plan();
+            if self.failed {
+                return self.eq;
+            }
+            self.time = rest;
+            self.trajectory.at_time(self.time.min(self.duration))
+        } else if self.time >= self.duration {
             self.finished = true;
             (self.target.to_vec(), vec![0.0; 6], vec![0.0; 6])
         } else {
@@ -199,6 +249,22 @@ impl Motion {
             self.fail();
         }
         self.eq
+    }
+
+    /// Takes a sampled trajectory state as the current equilibrium (for replanning from it).
+    fn set_end_state(&mut self, (p, v, a): &(Vec<f64>, Vec<f64>, Vec<f64>)) {
+        let pos = DVec3::new(p[0], p[1], p[2]);
+        let q =
+            (DQuat::from_scaled_axis(DVec3::new(p[3], p[4], p[5])) * self.reference).normalize();
+        if pos.is_finite() && q.is_finite() && v.iter().chain(a).all(|x| x.is_finite()) {
+            self.eq = Equilibrium {
+                position: pos,
+                orientation: q,
+                velocity: DVec3::new(v[0], v[1], v[2]),
+                angular_velocity: DVec3::new(v[3], v[4], v[5]),
+            };
+            self.acceleration.copy_from_slice(a);
+        }
     }
 
     /// Moves the equilibrium's position into the box [lo, hi], stopping the clamped axes.

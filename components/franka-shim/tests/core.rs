@@ -346,3 +346,53 @@ fn a_stream_of_hold_commands_holds_one_pose_under_a_steady_load() {
         "sagged {sag} m under 2.5 N: a static offset, not a drift"
     );
 }
+
+#[test]
+fn a_moving_attractor_stream_is_followed_at_its_own_speed_within_the_limits() {
+    let mut r = Rig::new();
+    let start = r.ee();
+    let lim = ShimConfig::default().limits;
+    let per_axis_acc = lim.max_acceleration / 3f64.sqrt();
+    // The attractor leads the robot by 3 cm and moves at 0.6 m/s along y, 100 Hz.
+    let speed = 0.6;
+    let mut eq = Vec::new();
+    for i in 0..600 {
+        let c = (i % 10 == 0).then(|| {
+            let mut c = cmd(
+                KIND_IMPEDANCE,
+                start + DVec3::Y * (0.03 + speed * i as f64 * 1e-3),
+                2000.0,
+            );
+            c.utime = i * 1000;
+            c
+        });
+        let (a, _) = r.cycle(c.as_ref());
+        eq.push(a.attractor_position);
+    }
+    let v: Vec<f64> = eq.windows(2).map(|w| (w[1].y - w[0].y) / DT).collect();
+    let late = &v[400..];
+    let mean = late.iter().sum::<f64>() / late.len() as f64;
+    assert!(
+        (mean - speed).abs() < 0.05,
+        "the equilibrium moves at {mean} m/s, the stream at {speed}"
+    );
+    let acc: Vec<f64> = v.windows(2).map(|w| ((w[1] - w[0]) / DT).abs()).collect();
+    let (at, worst) = acc
+        .iter()
+        .enumerate()
+        .fold((0, 0.0f64), |b, (i, &a)| if a > b.1 { (i, a) } else { b });
+    let near = &v[at.saturating_sub(3)..(at + 4).min(v.len())];
+    assert!(
+        worst <= per_axis_acc * 1.01,
+        "acceleration {worst} > {per_axis_acc} at cycle {at}: {near:?}"
+    );
+    // When the stream stops, the equilibrium brakes to rest instead of stopping dead.
+    let before_stop = *v.last().unwrap();
+    let (a1, _) = r.cycle(None);
+    let (a2, _) = r.cycle(None);
+    let v_after = (a2.attractor_position.y - a1.attractor_position.y) / DT;
+    assert!(
+        before_stop > 0.3 && v_after > 0.3,
+        "still moving right after the last setpoint: {v_after}"
+    );
+}
