@@ -95,11 +95,14 @@ fn config_text(node: NodeKind, path: Option<&PathBuf>) -> Result<(String, String
 }
 
 /// Runs one node until `stop`; its configuration is parsed first so errors come before any I/O.
+/// `all_in_one`: part of `fluentpick up`, where a teacher without a gamepad build listens to no pad
+/// rather than failing the whole system.
 fn run_node(
     node: NodeKind,
     config: Option<&PathBuf>,
     lcm: fluentpick_lcm::Lcm,
     stop: &AtomicBool,
+    all_in_one: bool,
 ) -> Result<()> {
     let (text, origin) = config_text(node, config)?;
     match node {
@@ -120,7 +123,17 @@ fn run_node(
             fluentpick_gripper_scheduler::run_live_until(cfg, lcm, stop)?;
         }
         NodeKind::JoystickTeacher => {
-            let cfg = fluentpick_teacher::Config::from_toml_str(&text, &origin)?;
+            let mut cfg = fluentpick_teacher::Config::from_toml_str(&text, &origin)?;
+            if all_in_one
+                && config.is_none()
+                && cfg.source == fluentpick_teacher::SourceKind::Gamepad
+                && !cfg!(feature = "gamepad")
+            {
+                tracing::warn!(
+                    "joystick-teacher: built without the `gamepad` feature; no pad (dead-man released)"
+                );
+                cfg.source = fluentpick_teacher::SourceKind::None;
+            }
             fluentpick_teacher::run_live_until(cfg, lcm, stop)?;
         }
     }
@@ -136,7 +149,7 @@ pub fn run(args: RunArgs) -> Result<()> {
         .with_context(|| format!("opening LCM {:?}", args.lcm_url))?;
     tracing::info!(node = args.node.name(), url = lcm.url(), "running");
     let stop = stop_flag()?;
-    run_node(args.node, args.config.as_ref(), lcm, &stop)
+    run_node(args.node, args.config.as_ref(), lcm, &stop, false)
 }
 
 pub fn up(args: UpArgs) -> Result<()> {
@@ -166,7 +179,7 @@ pub fn up(args: UpArgs) -> Result<()> {
             std::thread::Builder::new()
                 .name(n.name().into())
                 .spawn(move || {
-                    let r = run_node(n, p.as_ref(), lcm, &stop);
+                    let r = run_node(n, p.as_ref(), lcm, &stop, true);
                     if let Err(e) = &r {
                         tracing::error!(node = n.name(), error = %format!("{e:#}"), "node stopped");
                         stop.store(true, Ordering::Relaxed); // one node down: bring the rest down too

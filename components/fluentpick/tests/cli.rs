@@ -57,3 +57,22 @@ fn a_bad_config_is_refused_before_anything_runs_and_names_the_key() {
         "{err}"
     );
 }
+
+#[test]
+fn up_runs_every_node_until_sigterm() {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_fluentpick"))
+        .args(["up", "--lcm-url", "memq://"])
+        .env("RUST_LOG", "info")
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(1500));
+    assert!(child.try_wait().unwrap().is_none(), "still running");
+    // SAFETY: the pid is our own child's, still running.
+    unsafe { libc::kill(child.id() as i32, libc::SIGTERM) };
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    assert!(err.contains("all nodes up"), "{err}");
+    assert!(!err.contains("node stopped"), "{err}");
+}
