@@ -56,6 +56,8 @@ struct LmlWork {
     alpha: Vec<f64>,
     /// one column of W = Σ_c α_c α_cᵀ − m K⁻¹
     w: Vec<f64>,
+    /// 1/l_a² at the current point
+    inv_l2: Vec<f64>,
 }
 
 impl LmlWork {
@@ -72,15 +74,21 @@ impl LmlWork {
             a: vec![0.0; n * n],
             alpha: vec![0.0; n * m],
             w: vec![0.0; n],
+            inv_l2: vec![0.0; d],
         }
     }
 
     /// LML at `theta`, its gradient into `g`; None if K is not positive definite there.
     /// O(n³): one Cholesky, one triangular inverse and one LᵀL, all blocked.
     fn eval(&mut self, theta: &[f64], g: &mut [f64]) -> Option<f64> {
-        let h = Hyper::from_log(theta);
+        // The parameters as `Hyper::from_log` gives them, without its allocation.
+        let (sigma_f2, noise) = (theta[0].exp(), theta[theta.len() - 1].exp());
         let (n, d, m) = (self.n, self.d, self.m);
-        let inv_l2: Vec<f64> = h.lengthscales.iter().map(|l| 1.0 / (l * l)).collect();
+        for (il, t) in self.inv_l2.iter_mut().zip(&theta[1..theta.len() - 1]) {
+            let l = t.exp();
+            *il = 1.0 / (l * l);
+        }
+        let inv_l2 = &self.inv_l2;
         // Kf (lower) and K = Kf + (σn² + jitter) I. Distances column by column, so the
         // inner loops run over contiguous inputs.
         for j in 0..n {
@@ -94,9 +102,9 @@ impl LmlWork {
                     *c += t * t * il;
                 }
             }
-            kernel::kernel_from_sq(col, h.sigma_f2);
+            kernel::kernel_from_sq(col, sigma_f2);
             self.a[j * n + j..(j + 1) * n].copy_from_slice(col);
-            self.a[j * n + j] += h.noise + JITTER;
+            self.a[j * n + j] += noise + JITTER;
         }
         if !dense::cholesky(&mut self.a, n) {
             return None;
@@ -128,8 +136,8 @@ impl LmlWork {
                 }
             }
             let wjj = w[0];
-            g[0] += wjj * h.sigma_f2;
-            g[d + 1] += wjj * h.noise;
+            g[0] += wjj * sigma_f2;
+            g[d + 1] += wjj * noise;
             // W ∘ Kf below the diagonal, doubled for the upper half.
             let kfc = &self.kf[j * n + j + 1..(j + 1) * n];
             let w = &mut w[1..];
