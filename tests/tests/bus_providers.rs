@@ -102,6 +102,33 @@ fn typed_subscription_counts_bad_messages_and_never_panics() {
 }
 
 #[test]
+fn latest_decodes_only_the_newest_and_falls_back_past_a_bad_one() {
+    let lcm = Lcm::new("memq://").unwrap();
+    let sub = lcm.subscribe_typed::<Sample>("S").unwrap();
+    for i in 0..5 {
+        lcm.publish(
+            "S",
+            &Sample {
+                utime: i,
+                value: i as i32,
+            },
+        )
+        .unwrap();
+    }
+    lcm.publish_raw("S", &[1, 2, 3]).unwrap(); // the newest is corrupt
+    assert_eq!(
+        sub.latest(),
+        Some(("S".to_string(), Sample { utime: 4, value: 4 }))
+    );
+    assert_eq!(
+        sub.decode_errors(),
+        1,
+        "only the corrupt newest was decoded and failed"
+    );
+    assert!(sub.latest().is_none(), "the queue was drained");
+}
+
+#[test]
 fn file_write_then_play_back() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("bus.lcm");

@@ -60,14 +60,8 @@ impl AttractorNode {
 
     /// One tick at `now_us` (simulated or wall time): drain inputs, step, publish.
     pub fn step(&mut self, now_us: i64) -> Result<(), LcmError> {
-        let mut state = None;
-        while let Some((_, s)) = self.state.try_recv() {
-            state = Some(s);
-        }
-        let mut frame = None;
-        while let Some((_, f)) = self.frame.try_recv() {
-            frame = Some(f);
-        }
+        let state = self.state.latest().map(|(_, s)| s);
+        let frame = self.frame.latest().map(|(_, f)| f);
         self.teleop_buf.clear();
         while self.teleop_buf.len() < TELEOP_PER_TICK {
             match self.teleop.try_recv() {

@@ -43,7 +43,7 @@ struct Last {
 }
 
 fn latest<M: fluentpick_lcm::Message>(sub: &TypedSubscription<M>, slot: &mut Option<M>) {
-    while let Some((_, m)) = sub.try_recv() {
+    if let Some((_, m)) = sub.latest() {
         *slot = Some(m);
     }
 }

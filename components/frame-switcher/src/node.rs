@@ -111,7 +111,7 @@ impl FrameSwitcherNode {
         while let Some((_, g)) = self.gripper.try_recv() {
             inputs.grasped = Some(g.is_grasped);
         }
-        while let Some((_, s)) = self.state.try_recv() {
+        if let Some((_, s)) = self.state.latest() {
             inputs.ee_position = Some(DVec3::from_array(s.position));
         }
         while let Some((_, p)) = self.object.try_recv() {

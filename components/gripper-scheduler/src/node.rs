@@ -108,11 +108,7 @@ pub fn to_msg(cmd: &Command) -> GripperCommand {
 
 /// The newest decodable message queued on `sub`, if any.
 fn latest<M: fluentpick_lcm::Message>(sub: &TypedSubscription<M>) -> Option<M> {
-    let mut last = None;
-    while let Some((_, m)) = sub.try_recv() {
-        last = Some(m);
-    }
-    last
+    sub.latest().map(|(_, m)| m)
 }
 
 /// A channel name as a regex that matches exactly it.

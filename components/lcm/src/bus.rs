@@ -291,6 +291,22 @@ impl<M: Message> TypedSubscription<M> {
         }
     }
 
+    /// Drains the queue and decodes only the newest message (falling back to older ones if it is
+    /// undecodable): for state streams where only the latest value matters, so superseded
+    /// messages cost no decoding.
+    pub fn latest(&self) -> Option<(String, M)> {
+        let mut queued = Vec::new();
+        while let Some(m) = self.sub.try_recv() {
+            queued.push(m);
+        }
+        while let Some(m) = queued.pop() {
+            if let Some(v) = self.decode(m) {
+                return Some(v);
+            }
+        }
+        None
+    }
+
     /// Waits at most `timeout` for the next decodable message.
     pub fn recv_timeout(&self, timeout: Duration) -> Option<(String, M)> {
         let deadline = Instant::now() + timeout;
