@@ -76,50 +76,19 @@ impl Default for AttractorConfig {
 /// The shipped `config/attractor.toml`; `AttractorConfig::default()` equals it (tested).
 pub const DEFAULT_CONFIG_TOML: &str = include_str!("../../../config/attractor.toml");
 
-#[derive(Debug, thiserror::Error)]
-pub enum ConfigError {
-    #[error("{origin}: {source}")]
-    Read {
-        origin: String,
-        #[source]
-        source: std::io::Error,
-    },
-    /// toml's message names the line, column and key.
-    #[error("{origin}: {message}")]
-    Parse { origin: String, message: String },
-    #[error("{origin}: `{key}`: {message}")]
-    Invalid {
-        origin: String,
-        key: &'static str,
-        message: String,
-    },
-}
+pub use fluentpick_config::ConfigError;
 
 impl AttractorConfig {
     pub fn from_toml_str(text: &str, origin: &str) -> Result<Self, ConfigError> {
-        let cfg: AttractorConfig = toml::from_str(text).map_err(|e| ConfigError::Parse {
-            origin: origin.into(),
-            message: e.to_string(),
-        })?;
-        cfg.validate(origin)?;
-        Ok(cfg)
+        fluentpick_config::from_toml_str(text, origin)
     }
 
     pub fn load(path: &std::path::Path) -> Result<Self, ConfigError> {
-        let origin = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Read {
-            origin: origin.clone(),
-            source,
-        })?;
-        Self::from_toml_str(&text, &origin)
+        fluentpick_config::load(path)
     }
 
     pub fn validate(&self, origin: &str) -> Result<(), ConfigError> {
-        let bad = |key: &'static str, message: &str| ConfigError::Invalid {
-            origin: origin.into(),
-            key,
-            message: message.into(),
-        };
+        let bad = |key: &'static str, message: &str| ConfigError::invalid(origin, key, message);
         let positive = |v: f64| v.is_finite() && v > 0.0;
         if !positive(self.command_rate_hz) || self.command_rate_hz > 1000.0 {
             return Err(bad("command_rate_hz", "must be in (0, 1000]"));
@@ -154,6 +123,12 @@ impl AttractorConfig {
         self.muds
             .validate()
             .map_err(|e| bad("muds", &e.to_string()))
+    }
+}
+
+impl fluentpick_config::NodeConfig for AttractorConfig {
+    fn validate(&self, origin: &str) -> Result<(), ConfigError> {
+        AttractorConfig::validate(self, origin)
     }
 }
 

@@ -6,24 +6,7 @@ use std::path::Path;
 /// The shipped configuration file, byte for byte.
 pub const DEFAULT_CONFIG_TOML: &str = include_str!("../../../config/gripper-scheduler.toml");
 
-/// Why a configuration could not be loaded. The message names the file and the key.
-#[derive(Debug, thiserror::Error)]
-pub enum ConfigError {
-    #[error("{path}: {source}")]
-    Read {
-        path: String,
-        #[source]
-        source: std::io::Error,
-    },
-    #[error("{path}: {message}")]
-    Parse { path: String, message: String },
-    #[error("{path}: `{key}`: {message}")]
-    Invalid {
-        path: String,
-        key: &'static str,
-        message: String,
-    },
-}
+pub use fluentpick_config::ConfigError;
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -156,21 +139,11 @@ impl Default for Channels {
 impl Config {
     /// Parse and validate; `origin` names the source in errors (a path, or "<default>").
     pub fn from_toml_str(text: &str, origin: &str) -> Result<Self, ConfigError> {
-        let cfg: Config = toml::from_str(text).map_err(|e| ConfigError::Parse {
-            path: origin.to_string(),
-            message: e.to_string(),
-        })?;
-        cfg.validate(origin)?;
-        Ok(cfg)
+        fluentpick_config::from_toml_str(text, origin)
     }
 
     pub fn load(path: &Path) -> Result<Self, ConfigError> {
-        let origin = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Read {
-            path: origin.clone(),
-            source,
-        })?;
-        Self::from_toml_str(&text, &origin)
+        fluentpick_config::load(path)
     }
 
     pub fn validate(&self, origin: &str) -> Result<(), ConfigError> {
@@ -246,6 +219,12 @@ impl Config {
             }
         }
         Ok(())
+    }
+}
+
+impl fluentpick_config::NodeConfig for Config {
+    fn validate(&self, origin: &str) -> Result<(), ConfigError> {
+        Config::validate(self, origin)
     }
 }
 

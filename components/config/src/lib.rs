@@ -1,0 +1,109 @@
+//! Every node reads its configuration the same way: TOML parsed with serde (types use
+//! `deny_unknown_fields` and defaults), then checked by the node's own `validate`. Errors name
+//! the file (or `<default ...>`) and, for a bad value, the key.
+
+use serde::de::DeserializeOwned;
+use std::path::Path;
+
+/// Why a configuration could not be loaded.
+#[derive(Debug, thiserror::Error)]
+pub enum ConfigError {
+    #[error("{path}: {source}")]
+    Read {
+        path: String,
+        #[source]
+        source: std::io::Error,
+    },
+    /// toml's message names the line, the column and the key.
+    #[error("{path}: {message}")]
+    Parse { path: String, message: String },
+    #[error("{path}: `{key}`: {message}")]
+    Invalid {
+        path: String,
+        key: &'static str,
+        message: String,
+    },
+}
+
+impl ConfigError {
+    /// A value out of range: `key` is its dotted name.
+    pub fn invalid(path: &str, key: &'static str, message: impl Into<String>) -> Self {
+        ConfigError::Invalid {
+            path: path.to_string(),
+            key,
+            message: message.into(),
+        }
+    }
+}
+
+/// A node's configuration: parsed from TOML, then checked as a whole.
+pub trait NodeConfig: DeserializeOwned {
+    /// Range and consistency checks; `origin` names the source in errors.
+    fn validate(&self, origin: &str) -> Result<(), ConfigError>;
+}
+
+/// Parses and validates; `origin` names the source in errors (a path, or `<default>`).
+pub fn from_toml_str<T: NodeConfig>(text: &str, origin: &str) -> Result<T, ConfigError> {
+    let cfg: T = toml::from_str(text).map_err(|e| ConfigError::Parse {
+        path: origin.to_string(),
+        message: e.to_string(),
+    })?;
+    cfg.validate(origin)?;
+    Ok(cfg)
+}
+
+/// Reads, parses and validates a file.
+pub fn load<T: NodeConfig>(path: &Path) -> Result<T, ConfigError> {
+    let origin = path.display().to_string();
+    let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Read {
+        path: origin.clone(),
+        source,
+    })?;
+    from_toml_str(&text, &origin)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[derive(Debug, serde::Deserialize)]
+    #[serde(deny_unknown_fields)]
+    struct Rate {
+        hz: f64,
+    }
+
+    impl NodeConfig for Rate {
+        fn validate(&self, origin: &str) -> Result<(), ConfigError> {
+            if self.hz > 0.0 {
+                Ok(())
+            } else {
+                Err(ConfigError::invalid(origin, "hz", "must be positive"))
+            }
+        }
+    }
+
+    #[test]
+    fn errors_name_the_file_and_the_key() {
+        assert_eq!(
+            from_toml_str::<Rate>("hz = 10.0", "a.toml").unwrap().hz,
+            10.0
+        );
+        let bad = from_toml_str::<Rate>("hz = -1.0", "a.toml")
+            .unwrap_err()
+            .to_string();
+        assert_eq!(bad, "a.toml: `hz`: must be positive");
+        let unknown = from_toml_str::<Rate>("hz = 1.0\nhertz = 2.0", "a.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            unknown.starts_with("a.toml: ")
+                && unknown.contains("hertz")
+                && unknown.contains("line 2"),
+            "{unknown}"
+        );
+        let missing = load::<Rate>(Path::new("/nonexistent/rate.toml"))
+            .unwrap_err()
+            .to_string();
+        assert!(missing.starts_with("/nonexistent/rate.toml: "), "{missing}");
+    }
+}
