@@ -129,6 +129,21 @@ fn latest_decodes_only_the_newest_and_falls_back_past_a_bad_one() {
 }
 
 #[test]
+fn subscriptions_made_or_dropped_after_a_channel_was_seen_are_honoured() {
+    let lcm = Lcm::new("memq://").unwrap();
+    let first = lcm.subscribe("A").unwrap();
+    lcm.publish_raw("A", &[1]).unwrap(); // the channel's subscribers are now remembered
+    let second = lcm.subscribe("A|B").unwrap();
+    lcm.publish_raw("A", &[2]).unwrap();
+    drop(first);
+    lcm.publish_raw("A", &[3]).unwrap();
+    assert_eq!(second.try_recv().map(|m| m.data), Some(vec![2]));
+    assert_eq!(second.try_recv().map(|m| m.data), Some(vec![3]));
+    assert!(second.try_recv().is_none());
+    assert_eq!(lcm.stats().dropped_queue_full, 0);
+}
+
+#[test]
 fn file_write_then_play_back() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("bus.lcm");

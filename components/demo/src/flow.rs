@@ -216,6 +216,9 @@ pub struct DemoReport {
     pub policy_dir: PathBuf,
     pub pictures: Vec<PathBuf>,
     pub simulated_s: f64,
+    /// Wall time of the lockstep loop alone (every node, including the policy fits; not the
+    /// pictures).
+    pub loop_wall_s: f64,
     pub log_events: u64,
 }
 
@@ -352,6 +355,7 @@ pub fn run_demo(
     let mut reported = 0;
     let mut teaching_end_us = None;
     let mut before = None;
+    let loop_started = std::time::Instant::now();
     let done = ls.run_until(limit_us, |now| {
         let p = person.borrow();
         if before.is_none() && p.demo_time_s() > 0.0 {
@@ -366,6 +370,7 @@ pub fn run_demo(
         reported = p.records().len();
         p.finished()
     })?;
+    let loop_wall_s = loop_started.elapsed().as_secs_f64();
     let mut rec = recorder.borrow_mut();
     rec.step(ls.now_us())?;
     rec.writer.flush()?;
@@ -396,6 +401,7 @@ pub fn run_demo(
         policy_dir,
         pictures,
         simulated_s: ls.now_us() as f64 * 1e-6,
+        loop_wall_s,
         log_events: rec.events,
     })
 }

@@ -78,10 +78,11 @@ pub fn run(args: DemoArgs) -> Result<()> {
         }
         writeln!(
             out,
-            "{:.0} s simulated in {:.1} s of wall time ({:.0}x real time)",
+            "{:.0} s simulated in {:.1} s of wall time ({:.0}x real time; the lockstep loop alone {:.0}x)",
             report.simulated_s,
             wall_s,
-            report.simulated_s / wall_s
+            report.simulated_s / wall_s,
+            report.simulated_s / report.loop_wall_s
         )?;
     }
     Ok(())

@@ -218,7 +218,7 @@ impl Subscription {
 
     /// Takes a queued message without waiting.
     pub fn try_recv(&self) -> Option<ReceivedMessage> {
-        self.dispatcher.pop(&self.queue, Some(Instant::now()))
+        self.dispatcher.try_pop(&self.queue)
     }
 
     /// Messages dropped because this queue was full.

@@ -3,7 +3,7 @@
 
 use crate::ratelimit::RateLimit;
 use regex::Regex;
-use std::collections::VecDeque;
+use std::collections::{HashMap, VecDeque};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Condvar, Mutex, RwLock};
 use std::time::{Duration, Instant};
@@ -85,6 +85,10 @@ struct QueueState {
     items: VecDeque<ReceivedMessage>,
     /// The subscription was dropped: stop delivering.
     unsubscribed: bool,
+    /// Threads waiting in `pop` (for a message) and in a blocking `push` (for room): a notify
+    /// costs a system call, so it is made only when someone waits.
+    pop_waiters: usize,
+    push_waiters: usize,
 }
 
 /// The bounded queue behind one subscription.
@@ -115,8 +119,15 @@ struct Entry {
 type StartHook = Box<dyn FnOnce() + Send>;
 
 /// Subscriber registry and delivery, shared by the bus handle, its provider and subscriptions.
+/// Channel names remembered by the match cache before it starts over (a flood of distinct names
+/// cannot grow it without bound).
+const MATCH_CACHE_MAX: usize = 1024;
+
 pub(crate) struct Dispatcher {
     entries: RwLock<Vec<Entry>>,
+    /// Which queues each channel name goes to: regex matching once per channel, not per message.
+    /// Cleared whenever a subscription comes or goes (and when it grows past `MATCH_CACHE_MAX`).
+    matches: Mutex<HashMap<String, Vec<Arc<SubQueue>>>>,
     next_id: AtomicU64,
     pub stats: StatsCounters,
     /// The provider has stopped (bus dropped, or file playback finished).
@@ -143,6 +154,7 @@ impl Dispatcher {
     pub fn new() -> Arc<Self> {
         Arc::new(Dispatcher {
             entries: RwLock::new(Vec::new()),
+            matches: Mutex::new(HashMap::new()),
             next_id: AtomicU64::new(1),
             stats: StatsCounters::default(),
             closed: AtomicBool::new(false),
@@ -175,6 +187,8 @@ impl Dispatcher {
             state: Mutex::new(QueueState {
                 items: VecDeque::new(),
                 unsubscribed: false,
+                pop_waiters: 0,
+                push_waiters: 0,
             }),
             not_empty: Condvar::new(),
             not_full: Condvar::new(),
@@ -184,14 +198,17 @@ impl Dispatcher {
             pattern: pattern.to_string(),
         });
         let id = self.next_id.fetch_add(1, Ordering::Relaxed);
-        self.entries
-            .write()
+        let mut entries = self.entries.write().unwrap_or_else(|e| e.into_inner());
+        entries.push(Entry {
+            id,
+            regex,
+            queue: queue.clone(),
+        });
+        self.matches
+            .lock()
             .unwrap_or_else(|e| e.into_inner())
-            .push(Entry {
-                id,
-                regex,
-                queue: queue.clone(),
-            });
+            .clear();
+        drop(entries);
         (id, queue)
     }
 
@@ -199,6 +216,10 @@ impl Dispatcher {
         let mut entries = self.entries.write().unwrap_or_else(|e| e.into_inner());
         if let Some(pos) = entries.iter().position(|e| e.id == id) {
             let e = entries.remove(pos);
+            self.matches
+                .lock()
+                .unwrap_or_else(|e| e.into_inner())
+                .clear();
             let mut st = e.queue.state.lock().unwrap_or_else(|e| e.into_inner());
             st.unsubscribed = true;
             e.queue.not_full.notify_all();
@@ -225,18 +246,32 @@ impl Dispatcher {
     }
 
     /// Delivers one complete message to every matching subscription.
-    pub fn dispatch(&self, channel: &str, data: Vec<u8>, recv_utime: i64, when_full: WhenFull) {
-        bump(&self.stats.received, 1);
-        // Collect the queues and release the registry before pushing: a blocked (file playback)
-        // push must not hold the lock that unsubscribing needs.
-        let matching: Vec<Arc<SubQueue>> = self
-            .entries
-            .read()
-            .unwrap_or_else(|e| e.into_inner())
+    /// The queues `channel` goes to, from the cache or by matching every subscription.
+    fn matching(&self, channel: &str) -> Vec<Arc<SubQueue>> {
+        // The registry's read lock is taken first, as `add` and `remove` take it before the
+        // cache: the cache never outlives a change of the registry.
+        let entries = self.entries.read().unwrap_or_else(|e| e.into_inner());
+        let mut cache = self.matches.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some(m) = cache.get(channel) {
+            return m.clone();
+        }
+        let m: Vec<Arc<SubQueue>> = entries
             .iter()
             .filter(|e| e.regex.is_match(channel))
             .map(|e| e.queue.clone())
             .collect();
+        if cache.len() >= MATCH_CACHE_MAX {
+            cache.clear();
+        }
+        cache.insert(channel.to_string(), m.clone());
+        m
+    }
+
+    pub fn dispatch(&self, channel: &str, data: Vec<u8>, recv_utime: i64, when_full: WhenFull) {
+        bump(&self.stats.received, 1);
+        // Collect the queues and release the registry before pushing: a blocked (file playback)
+        // push must not hold the lock that unsubscribing needs.
+        let matching = self.matching(channel);
         let mut data = Some(data);
         for (i, q) in matching.iter().enumerate() {
             let payload = if i + 1 == matching.len() {
@@ -257,7 +292,9 @@ impl Dispatcher {
         let mut st = q.state.lock().unwrap_or_else(|e| e.into_inner());
         if when_full == WhenFull::Block {
             while st.items.len() >= q.capacity && !st.unsubscribed && !self.is_closed() {
+                st.push_waiters += 1;
                 st = q.not_full.wait(st).unwrap_or_else(|e| e.into_inner());
+                st.push_waiters -= 1;
             }
             if st.unsubscribed || self.is_closed() {
                 return;
@@ -280,9 +317,25 @@ impl Dispatcher {
             return;
         }
         st.items.push_back(msg);
+        let waiting = st.pop_waiters > 0;
         drop(st);
         bump(&self.stats.delivered, 1);
-        q.not_empty.notify_one();
+        if waiting {
+            q.not_empty.notify_one();
+        }
+    }
+
+    /// Takes the next message if one is queued, without waiting (and without reading a clock).
+    pub fn try_pop(&self, q: &SubQueue) -> Option<ReceivedMessage> {
+        self.run_start_hook();
+        let mut st = q.state.lock().unwrap_or_else(|e| e.into_inner());
+        let m = st.items.pop_front()?;
+        let waiting = st.push_waiters > 0;
+        drop(st);
+        if waiting {
+            q.not_full.notify_one();
+        }
+        Some(m)
     }
 
     /// Takes the next message, waiting until `deadline` (`None`: forever, `Some(now)`: no wait).
@@ -292,25 +345,34 @@ impl Dispatcher {
         let mut st = q.state.lock().unwrap_or_else(|e| e.into_inner());
         loop {
             if let Some(m) = st.items.pop_front() {
+                let waiting = st.push_waiters > 0;
                 drop(st);
-                q.not_full.notify_one();
+                if waiting {
+                    q.not_full.notify_one();
+                }
                 return Some(m);
             }
             if self.is_closed() {
                 return None;
             }
             match deadline {
-                None => st = q.not_empty.wait(st).unwrap_or_else(|e| e.into_inner()),
+                None => {
+                    st.pop_waiters += 1;
+                    st = q.not_empty.wait(st).unwrap_or_else(|e| e.into_inner());
+                    st.pop_waiters -= 1;
+                }
                 Some(d) => {
                     let now = Instant::now();
                     if now >= d {
                         return None;
                     }
+                    st.pop_waiters += 1;
                     st = q
                         .not_empty
                         .wait_timeout(st, d - now)
                         .unwrap_or_else(|e| e.into_inner())
                         .0;
+                    st.pop_waiters -= 1;
                 }
             }
         }
