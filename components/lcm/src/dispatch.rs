@@ -4,7 +4,7 @@
 use crate::ratelimit::RateLimit;
 use regex::Regex;
 use std::collections::{HashMap, VecDeque};
-use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 use std::sync::{Arc, Condvar, Mutex, RwLock};
 use std::time::{Duration, Instant};
 
@@ -98,6 +98,8 @@ pub(crate) struct SubQueue {
     not_empty: Condvar,
     not_full: Condvar,
     capacity: usize,
+    /// Messages queued, readable without the lock: an empty poll takes no lock.
+    queued: AtomicUsize,
     dropped: AtomicU64,
     warn: RateLimit,
     pattern: String,
@@ -169,7 +171,10 @@ impl Dispatcher {
     }
 
     fn run_start_hook(&self) {
-        if self.has_start_hook.swap(false, Ordering::AcqRel) {
+        // A plain load first: the hook is set once, and every receive call passes here.
+        if self.has_start_hook.load(Ordering::Acquire)
+            && self.has_start_hook.swap(false, Ordering::AcqRel)
+        {
             let hook = self
                 .start_hook
                 .lock()
@@ -193,6 +198,7 @@ impl Dispatcher {
             not_empty: Condvar::new(),
             not_full: Condvar::new(),
             capacity: capacity.max(1),
+            queued: AtomicUsize::new(0),
             dropped: AtomicU64::new(0),
             warn: RateLimit::new(Duration::from_secs(1)),
             pattern: pattern.to_string(),
@@ -317,6 +323,7 @@ impl Dispatcher {
             return;
         }
         st.items.push_back(msg);
+        q.queued.store(st.items.len(), Ordering::Release);
         let waiting = st.pop_waiters > 0;
         drop(st);
         bump(&self.stats.delivered, 1);
@@ -328,8 +335,12 @@ impl Dispatcher {
     /// Takes the next message if one is queued, without waiting (and without reading a clock).
     pub fn try_pop(&self, q: &SubQueue) -> Option<ReceivedMessage> {
         self.run_start_hook();
+        if q.queued.load(Ordering::Acquire) == 0 {
+            return None;
+        }
         let mut st = q.state.lock().unwrap_or_else(|e| e.into_inner());
         let m = st.items.pop_front()?;
+        q.queued.store(st.items.len(), Ordering::Release);
         let waiting = st.push_waiters > 0;
         drop(st);
         if waiting {
@@ -345,6 +356,7 @@ impl Dispatcher {
         let mut st = q.state.lock().unwrap_or_else(|e| e.into_inner());
         loop {
             if let Some(m) = st.items.pop_front() {
+                q.queued.store(st.items.len(), Ordering::Release);
                 let waiting = st.push_waiters > 0;
                 drop(st);
                 if waiting {
