@@ -1,4 +1,4 @@
-//! The encoding itself: the REFERENCE.md example_t vector, length checks, hostile input.
+//! The encoding itself: the LCM tutorial's example_t vector, length checks, hostile input.
 
 use fluentpick_lcm::{DecodeError, EncodeError, Message};
 use fluentpick_msgs::conformance::{self, sub};

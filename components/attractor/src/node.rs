@@ -7,7 +7,7 @@ use crate::glue::{load_policies, save_policies};
 use fluentpick_lcm::{Lcm, LcmError, TypedSubscription};
 use fluentpick_msgs::fluentpick::{ActiveFrame, FrankaState, Teleop};
 
-/// Channel names (DESIGN.md's data flow).
+/// Channel names (the data flow of docs/ARCHITECTURE.md).
 pub mod channels {
     pub const FRANKA_STATE: &str = "FRANKA_STATE";
     pub const FRANKA_COMMAND: &str = "FRANKA_COMMAND";

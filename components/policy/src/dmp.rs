@@ -1,5 +1,5 @@
 //! The DMP baseline of the paper's Sec. V-B (Kastritsi et al. 2018, reconstructed from its text;
-//! REFERENCE.md sec. 2, unverified): per axis τż = α_z(β_z(g − y) − z) + f(s)(g − y₀), τẏ = z,
+//! a reconstruction of Kastritsi et al. 2018, see docs/POLICY.md): per axis τż = α_z(β_z(g − y) − z) + f(s)(g − y₀), τẏ = z,
 //! τṡ = −α_s s, f = Σψᵢwᵢs/Σψᵢ, with the temporal coupling τ̇ = −γ_τ (p − p_d)ᵀṗ_d saturated
 //! to [τ_min, τ_max]. Driven by the same correction input as MUDS: the attractor is p_d + ε,
 //! ε = bound·u (dead-zone), and the robot's lag behind or ahead of p_d adapts τ.

@@ -17,7 +17,7 @@ pub struct Hyper {
 }
 
 impl Hyper {
-    /// The authors' initial values (REFERENCE.md sec. 1) for `dim` inputs.
+    /// The authors' initial values (their ILoSA code; docs/POLICY.md) for `dim` inputs.
     pub fn authors_init(dim: usize) -> Self {
         Self {
             sigma_f2: 0.01,
@@ -82,7 +82,7 @@ pub struct Bounds {
 }
 
 impl Default for Bounds {
-    /// The authors' bounds (REFERENCE.md sec. 1).
+    /// The authors' bounds (their ILoSA code; docs/POLICY.md).
     fn default() -> Self {
         Self {
             sigma_f2: (5e-4, 0.04),

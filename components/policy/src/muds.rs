@@ -36,7 +36,7 @@ pub enum AttractorMode {
     AttractorOnly,
 }
 
-/// Every parameter of training and control. Defaults are the authors' figures (REFERENCE.md).
+/// Every parameter of training and control. Defaults are the authors' figures (docs/POLICY.md).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct MudsConfig {

@@ -1,4 +1,4 @@
-//! Fingerprints against lcm-gen's own output (REFERENCE.md section 3 test vectors).
+//! Fingerprints against lcm-gen's own output (test vectors from lcm-gen 1.5).
 
 use lcm_codegen::{Generator, Schema};
 
