@@ -127,6 +127,7 @@ impl AttractorConfig {
 }
 
 impl fluentpick_config::NodeConfig for AttractorConfig {
+    type Error = ConfigError;
     fn validate(&self, origin: &str) -> Result<(), ConfigError> {
         AttractorConfig::validate(self, origin)
     }

@@ -38,12 +38,14 @@ impl ConfigError {
 
 /// A node's configuration: parsed from TOML, then checked as a whole.
 pub trait NodeConfig: DeserializeOwned {
+    /// [`ConfigError`], or a node's own error that can carry one (e.g. with a nested file's).
+    type Error: From<ConfigError>;
     /// Range and consistency checks; `origin` names the source in errors.
-    fn validate(&self, origin: &str) -> Result<(), ConfigError>;
+    fn validate(&self, origin: &str) -> Result<(), Self::Error>;
 }
 
 /// Parses and validates; `origin` names the source in errors (a path, or `<default>`).
-pub fn from_toml_str<T: NodeConfig>(text: &str, origin: &str) -> Result<T, ConfigError> {
+pub fn from_toml_str<T: NodeConfig>(text: &str, origin: &str) -> Result<T, T::Error> {
     let cfg: T = toml::from_str(text).map_err(|e| ConfigError::Parse {
         path: origin.to_string(),
         message: e.to_string(),
@@ -53,7 +55,7 @@ pub fn from_toml_str<T: NodeConfig>(text: &str, origin: &str) -> Result<T, Confi
 }
 
 /// Reads, parses and validates a file.
-pub fn load<T: NodeConfig>(path: &Path) -> Result<T, ConfigError> {
+pub fn load<T: NodeConfig>(path: &Path) -> Result<T, T::Error> {
     let origin = path.display().to_string();
     let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Read {
         path: origin.clone(),
@@ -73,6 +75,7 @@ mod tests {
     }
 
     impl NodeConfig for Rate {
+        type Error = ConfigError;
         fn validate(&self, origin: &str) -> Result<(), ConfigError> {
             if self.hz > 0.0 {
                 Ok(())

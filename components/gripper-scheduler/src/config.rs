@@ -223,6 +223,7 @@ impl Config {
 }
 
 impl fluentpick_config::NodeConfig for Config {
+    type Error = ConfigError;
     fn validate(&self, origin: &str) -> Result<(), ConfigError> {
         Config::validate(self, origin)
     }

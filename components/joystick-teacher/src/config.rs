@@ -8,22 +8,11 @@ use std::path::{Path, PathBuf};
 /// The shipped configuration file, byte for byte.
 pub const DEFAULT_CONFIG_TOML: &str = include_str!("../../../config/joystick-teacher.toml");
 
+/// The shared configuration error (file, key), or one from the gamepad mapping it names.
 #[derive(Debug, thiserror::Error)]
 pub enum ConfigError {
-    #[error("{path}: {source}")]
-    Read {
-        path: String,
-        #[source]
-        source: std::io::Error,
-    },
-    #[error("{path}: {message}")]
-    Parse { path: String, message: String },
-    #[error("{path}: `{key}`: {message}")]
-    Invalid {
-        path: String,
-        key: &'static str,
-        message: String,
-    },
+    #[error(transparent)]
+    File(#[from] fluentpick_config::ConfigError),
     #[error("`mapping`: {0}")]
     Mapping(#[from] MappingError),
 }
@@ -86,28 +75,18 @@ impl Default for Channels {
 
 impl Config {
     pub fn from_toml_str(text: &str, origin: &str) -> Result<Self, ConfigError> {
-        let cfg: Config = toml::from_str(text).map_err(|e| ConfigError::Parse {
-            path: origin.to_string(),
-            message: e.to_string(),
-        })?;
-        cfg.validate(origin)?;
-        Ok(cfg)
+        fluentpick_config::from_toml_str(text, origin)
     }
 
     pub fn load(path: &Path) -> Result<Self, ConfigError> {
-        let origin = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Read {
-            path: origin.clone(),
-            source,
-        })?;
-        Self::from_toml_str(&text, &origin)
+        fluentpick_config::load(path)
     }
 
     pub fn validate(&self, origin: &str) -> Result<(), ConfigError> {
-        let bad = |key: &'static str, message: String| ConfigError::Invalid {
-            path: origin.to_string(),
-            key,
-            message,
+        let bad = |key: &'static str, message: String| {
+            ConfigError::File(fluentpick_config::ConfigError::invalid(
+                origin, key, message,
+            ))
         };
         for (key, v) in [
             ("publish_rate_hz", self.publish_rate_hz),
@@ -155,6 +134,13 @@ impl Config {
             command_hold_s: self.command_hold_s,
             corrections_need_deadman: self.corrections_need_deadman,
         }
+    }
+}
+
+impl fluentpick_config::NodeConfig for Config {
+    type Error = ConfigError;
+    fn validate(&self, origin: &str) -> Result<(), ConfigError> {
+        Config::validate(self, origin)
     }
 }
 
