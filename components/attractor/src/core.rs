@@ -435,6 +435,7 @@ impl AttractorCore {
         };
         let x = DVec3::from_array(state.position);
         let q = quat_from_wxyz(state.orientation).unwrap_or(DQuat::IDENTITY);
+        let speed = DVec3::from_array(state.linear_velocity).length();
         let deadman = self.deadman_held(now_us);
         let teleop = self.last_teleop.clone().filter(|_| deadman);
         let frame_pose =
@@ -487,14 +488,13 @@ impl AttractorCore {
                     width: self.taught_width,
                     confidence: 1.0,
                     closing_distance: -1.0,
-                    speed: DVec3::from_array(state.linear_velocity).length(),
+                    speed,
                 });
             }
             Phase::GoingToStart => {
                 let Some((p, r)) = self.start_pose else {
                     return;
                 };
-                let speed = DVec3::from_array(state.linear_velocity).length();
                 if (x - p).length() < self.cfg.start_tolerance_m && speed < self.cfg.goal_speed_m_s
                 {
                     self.phase = Phase::Idle;
@@ -610,10 +610,10 @@ impl AttractorCore {
             corrected = true;
         }
         let query = policy.query(x_local, q_local, style);
+        let speed = DVec3::from_array(state.linear_velocity).length();
         let reached = self.final_frame.as_deref() == Some(frame_name.as_str())
             && (x_local - policy.taught_end_local()).length() < self.cfg.goal_tolerance_m
-            && DVec3::from_array(state.linear_velocity).length() < self.cfg.goal_speed_m_s;
-        let speed = DVec3::from_array(state.linear_velocity).length();
+            && speed < self.cfg.goal_speed_m_s;
         let closing_distance = policy.closing_distance(x_local, self.cfg.close_threshold);
         let target_p = frame_pose.point_to_base(query.position);
         let target_q = frame_pose.rotation_to_base(query.orientation);
