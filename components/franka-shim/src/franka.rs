@@ -56,7 +56,16 @@ pub struct FrankaBackend<Io: FrankaIo> {
     sequence: i32,
     command_us: i64,
     now_us: i64,
+    /// The last polled finger width, and the width when the last command went out: the real
+    /// hand does not report when its fingers start, so the backend sees it in the width.
+    polled_width: Option<f64>,
+    width_at_command: Option<f64>,
+    motion_start_us: i64,
 }
+
+/// Finger travel (m) that counts as the fingers having started: above the width's noise, and
+/// 5 ms of travel at the hand's top speed.
+const MOTION_START_TRAVEL_M: f64 = 0.0005;
 
 impl<Io: FrankaIo> FrankaBackend<Io> {
     pub fn new(io: Io) -> Self {
@@ -69,6 +78,9 @@ impl<Io: FrankaIo> FrankaBackend<Io> {
             sequence: -1,
             command_us: 0,
             now_us: 0,
+            polled_width: None,
+            width_at_command: None,
+            motion_start_us: 0,
         }
     }
     pub fn io(&self) -> &Io {
@@ -159,11 +171,21 @@ impl<Io: FrankaIo> RobotBackend for FrankaBackend<Io> {
     fn gripper_command(&mut self, sequence: i32, cmd: &GripperCommand) -> Result<(), BackendError> {
         self.sequence = sequence;
         self.command_us = self.now_us;
+        self.width_at_command = self.polled_width;
+        self.motion_start_us = 0;
         self.io.gripper(cmd).map_err(BackendError::Gripper)
     }
 
     fn gripper_state(&mut self) -> Result<GripperStatus, BackendError> {
         let g = self.io.gripper_state().map_err(BackendError::Gripper)?;
+        if self.sequence >= 0 && self.motion_start_us == 0 {
+            // The first poll after a command is the reference when none came before it.
+            let from = *self.width_at_command.get_or_insert(g.width);
+            if (g.width - from).abs() > MOTION_START_TRAVEL_M {
+                self.motion_start_us = self.now_us;
+            }
+        }
+        self.polled_width = Some(g.width);
         Ok(GripperStatus {
             width: g.width,
             max_width: g.max_width,
@@ -172,8 +194,8 @@ impl<Io: FrankaIo> RobotBackend for FrankaBackend<Io> {
             moving: g.busy,
             last_sequence: self.sequence,
             last_command_utime: self.command_us,
-            // The real hand does not report when its fingers started moving.
-            motion_start_utime: 0,
+            // Seen in the width, so up to one poll late.
+            motion_start_utime: self.motion_start_us,
         })
     }
 }

@@ -77,6 +77,11 @@ fn contract<B: RobotBackend>(mut b: B, mut tick: impl FnMut(&mut B)) {
     tick(&mut b);
     let g = b.gripper_state().unwrap();
     assert!(g.busy && g.last_sequence == 0);
+    assert_eq!(
+        g.motion_start_utime, 0,
+        "the fingers are still in their delay"
+    );
+    let mut started = 0;
     for _ in 0..1500 {
         b.apply(&Actuation {
             attractor_position: goal,
@@ -85,9 +90,20 @@ fn contract<B: RobotBackend>(mut b: B, mut tick: impl FnMut(&mut B)) {
         })
         .unwrap();
         tick(&mut b);
+        // The start is reported exactly (sim) or seen in the width within 5 ms (franka).
+        let g = b.gripper_state().unwrap();
+        if started == 0 && g.motion_start_utime > 0 {
+            started = g.motion_start_utime;
+        }
     }
     let g = b.gripper_state().unwrap();
     assert!((g.width - 0.02).abs() < 1e-9 && !g.busy, "{g:?}");
+    let delay_s = (started - g.last_command_utime) as f64 * 1e-6;
+    assert!(
+        (0.199..0.206).contains(&delay_s),
+        "measured delay {delay_s} s"
+    );
+    assert_eq!(g.motion_start_utime, started, "the start stays put");
 }
 
 #[test]

@@ -103,6 +103,7 @@ pub struct GripperStatus {
 #[derive(Debug, Clone)]
 struct Pending {
     start_us: i64,
+    sequence: i32,
     cmd: GripperCommand,
 }
 
@@ -121,6 +122,8 @@ pub struct Hand {
     last_sequence: i32,
     last_command_us: i64,
     motion_start_us: i64,
+    /// Sequence of the command whose motion started at `motion_start_us`.
+    started_sequence: i32,
 }
 
 impl Hand {
@@ -137,6 +140,7 @@ impl Hand {
             last_sequence: -1,
             last_command_us: 0,
             motion_start_us: 0,
+            started_sequence: -1,
         }
     }
 
@@ -146,7 +150,11 @@ impl Hand {
         if let Some(last) = self.pending.back() {
             start_us = start_us.max(last.start_us);
         }
-        self.pending.push_back(Pending { start_us, cmd });
+        self.pending.push_back(Pending {
+            start_us,
+            sequence,
+            cmd,
+        });
         self.last_sequence = sequence;
         self.last_command_us = now_us;
     }
@@ -156,6 +164,7 @@ impl Hand {
     pub fn step(&mut self, now_us: i64, dt_s: f64, stop_at: Option<f64>) {
         while self.pending.front().is_some_and(|p| p.start_us <= now_us) {
             let p = self.pending.pop_front().expect("front exists");
+            self.started_sequence = p.sequence;
             self.start(now_us, p.cmd);
         }
         let before = self.width;
@@ -241,7 +250,46 @@ impl Hand {
             moving: self.moving,
             last_sequence: self.last_sequence,
             last_command_utime: self.last_command_us,
-            motion_start_utime: self.motion_start_us,
+            // The start belongs to the last received command only once that one has started;
+            // a receiver pairs the two to measure the delay.
+            motion_start_utime: if self.started_sequence == self.last_sequence {
+                self.motion_start_us
+            } else {
+                0
+            },
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn run(hand: &mut Hand, from_us: i64, to_us: i64) {
+        for t in (from_us..=to_us).step_by(1000) {
+            hand.step(t, 0.001, None);
+        }
+    }
+
+    #[test]
+    fn motion_start_is_reported_for_the_last_received_command_only() {
+        let mut hand = Hand::new(&HandSpec::default());
+        hand.command(0, 1, GripperCommand::grasp(0.0, 0.1, 5.0), 0.5);
+        run(&mut hand, 0, 400_000);
+        assert_eq!(
+            hand.status(false).motion_start_utime,
+            0,
+            "still in its delay"
+        );
+        run(&mut hand, 401_000, 600_000);
+        let s = hand.status(false);
+        assert_eq!((s.last_sequence, s.motion_start_utime), (1, 500_000));
+        // A new command: the old start is not its start.
+        hand.command(700_000, 2, GripperCommand::move_to(0.08, 0.1), 0.8);
+        run(&mut hand, 700_000, 1_400_000);
+        let s = hand.status(false);
+        assert_eq!((s.last_sequence, s.motion_start_utime), (2, 0));
+        run(&mut hand, 1_401_000, 1_600_000);
+        assert_eq!(hand.status(false).motion_start_utime, 1_500_000);
     }
 }
