@@ -26,11 +26,12 @@ fn check(seed: Option<u64>) {
     assert!(s.rounds >= 1);
     let autonomous: Vec<_> = r.records.iter().filter(|r| r.autonomous).collect();
     assert_eq!(autonomous.len(), 10, "ten autonomous executions");
-    // The teaching made the robot several times faster than the person showed it, and it
-    // picks reliably with the stochastic gripper delay.
-    assert!(s.speedup >= 3.5, "speed-up {}", s.speedup);
-    assert!(s.exec_time_s <= 3.5, "execution {} s", s.exec_time_s);
-    assert!(s.success_rate >= 0.8, "success {}", s.success_rate);
+    // The teaching made the robot at least 4x faster than the person showed it, and it picks
+    // every time despite the stochastic gripper delay (the target is 95 %: ten of ten). The
+    // execution time is the target's 3 s with a little room: it varies with the delay.
+    assert!(s.speedup >= 4.0, "speed-up {}", s.speedup);
+    assert!(s.exec_time_s <= 3.2, "execution {} s", s.exec_time_s);
+    assert!(s.success_rate >= 0.95, "success {}", s.success_rate);
     let successes = autonomous
         .iter()
         .filter(|r| r.outcome == Outcome::Success)

@@ -48,9 +48,19 @@ pub struct Temperament {
     pub contact_speed: f64,
     /// A robot standing still this long (s), away from the goal, has stalled: stop the round.
     pub stall_s: f64,
-    /// The earliest the person will close, as distance before the object, m.
-    pub max_close_lead_m: f64,
-    /// Fraction of the targets the teacher aims for before trusting the policy alone.
+    /// How long before the object reaches the hand the person presses close, s: a little under
+    /// the shortest gripper delay they have seen (the paper measured 0.56-1.54 s), so the
+    /// fingers never start before the object is between them. Timing by the time to contact
+    /// rather than by distance moves the closing point out as the motion speeds up.
+    pub close_lead_s: f64,
+    /// The earliest the person will close, s before contact.
+    pub max_close_lead_s: f64,
+    /// Presses of "close" per round: one gesture, enough steps to cross the closing
+    /// threshold. Every press also lowers the taught width around it, so a person holding the
+    /// button down until the fingers move would spread "closed" back to the start.
+    pub close_presses: u32,
+    /// Fraction of the targets a corrected round must reach before the person tries the policy
+    /// hands-off: corrections make a round faster than the policy alone.
     pub aim: f64,
 }
 
@@ -66,10 +76,12 @@ impl Default for Temperament {
             gentle_radius: 0.08,
             keep_moving_speed: 0.08,
             push_strength: 0.35,
-            contact_speed: 0.2,
+            contact_speed: 0.25,
             stall_s: 1.5,
-            max_close_lead_m: 0.12,
-            aim: 1.0,
+            close_lead_s: 0.5,
+            max_close_lead_s: 0.8,
+            close_presses: 2,
+            aim: 0.95,
         }
     }
 }
@@ -141,10 +153,13 @@ enum Stage {
         since_us: i64,
     },
     AwaitTraining,
-    /// Put the object back, bring the robot to the start.
+    /// Bring the robot to the start, then put the object back (not before: a robot still
+    /// coming to rest near the object would knock it over again).
     Prepare {
         since_us: i64,
         sent_home: bool,
+        /// When the object was put back.
+        reset_us: Option<i64>,
     },
     Execute {
         since_us: i64,
@@ -178,8 +193,10 @@ struct Plan {
     speed_up: bool,
     /// Press γ− near the object (the object fell over).
     slow_down_near_object: bool,
-    /// Press "close" this far before reaching the object, m (0: leave the taught timing).
-    close_lead_m: f64,
+    /// Press "close" this long before reaching the object, s.
+    close_lead_s: f64,
+    /// Hands off this round: see what the policy does alone.
+    trial: bool,
 }
 
 pub struct Person {
@@ -200,6 +217,8 @@ pub struct Person {
     records: Vec<RoundRecord>,
     last_gamma_press_us: i64,
     last_gripper_press_us: i64,
+    /// Gripper presses given this round.
+    gripper_presses: u32,
     /// The fingers were seen moving closed this round.
     fingers_seen_closing: bool,
     round: i32,
@@ -227,6 +246,7 @@ const HAND_MAX_FORCE: f64 = 40.0;
 impl Person {
     pub fn new(scene: Scene, temper: Temperament, max_rounds: usize, autonomous: usize) -> Self {
         let legs = demonstration_legs(&scene);
+        let close_lead_s = temper.close_lead_s;
         Self {
             scene,
             temper,
@@ -243,7 +263,8 @@ impl Person {
             plan: Plan {
                 speed_up: true,
                 slow_down_near_object: false,
-                close_lead_m: 0.0,
+                close_lead_s,
+                trial: false,
             },
             max_rounds,
             autonomous_runs: autonomous,
@@ -251,6 +272,7 @@ impl Person {
             records: Vec::new(),
             last_gamma_press_us: i64::MIN / 2,
             last_gripper_press_us: i64::MIN / 2,
+            gripper_presses: 0,
             fingers_seen_closing: false,
             round: 0,
             grasped_seen: false,
@@ -427,29 +449,44 @@ impl Person {
                     .find(|e| e.kind == Episode::KIND_DEMONSTRATION)
                 {
                     self.demo_time_s = e.duration_s;
-                    self.start_round(now_us, &mut acts);
+                    self.start_round(now_us);
                 }
             }
             Stage::Prepare {
                 since_us,
                 sent_home,
+                reset_us,
             } => {
-                if !sent_home && now_us - since_us > 200_000 {
-                    self.press(Teleop::CMD_GO_TO_START);
-                    self.stage = Stage::Prepare {
-                        since_us,
-                        sent_home: true,
-                    };
-                } else if sent_home
+                let home = sent_home
                     && now_us - since_us > 1_000_000
                     && sight
                         .status
                         .is_none_or(|s| s.phase == MudsStatus::PHASE_IDLE)
                     && ee.is_some_and(|(_, v)| v.length() < 0.01)
-                    && sight.gripper.is_some_and(|g| !g.busy && g.width > 0.075)
-                {
+                    && sight.gripper.is_some_and(|g| !g.busy && g.width > 0.075);
+                let object_ready = object_state.is_none_or(|s| s == SimWorld::STATE_UPRIGHT);
+                if !sent_home && now_us - since_us > 200_000 {
+                    self.press(Teleop::CMD_GO_TO_START);
+                    self.stage = Stage::Prepare {
+                        since_us,
+                        sent_home: true,
+                        reset_us,
+                    };
+                } else if home && reset_us.is_none() {
+                    self.resets += 1;
+                    acts.reset = Some(SimReset {
+                        utime: now_us,
+                        sequence: self.resets,
+                    });
+                    self.stage = Stage::Prepare {
+                        since_us,
+                        sent_home,
+                        reset_us: Some(now_us),
+                    };
+                } else if home && object_ready && reset_us.is_some_and(|t| now_us - t > 300_000) {
                     self.press(Teleop::CMD_EXECUTE);
                     self.fingers_seen_closing = false;
+                    self.gripper_presses = 0;
                     self.grasped_seen = false;
                     self.missed_seen = false;
                     self.toppled_seen = false;
@@ -486,7 +523,7 @@ impl Person {
                         since_us: now_us,
                         episode: (e.duration_s, e.feedback_s),
                     };
-                } else if self.teaching() && now_us - since_us > 300_000 {
+                } else if self.teaching() && !self.plan.trial && now_us - since_us > 300_000 {
                     if let Some((p, v)) = ee {
                         self.correct(now_us, p, v, object_pos, &mut teleop);
                     }
@@ -502,7 +539,7 @@ impl Person {
                 if settled || now_us - since_us > 3_000_000 {
                     self.judge(object_state, episode, sight.gripper);
                     if self.stage != Stage::Finished {
-                        self.start_round(now_us, &mut acts);
+                        self.start_round(now_us);
                     }
                 }
             }
@@ -535,15 +572,11 @@ impl Person {
         }
     }
 
-    fn start_round(&mut self, now_us: i64, acts: &mut Acts) {
-        self.resets += 1;
-        acts.reset = Some(SimReset {
-            utime: now_us,
-            sequence: self.resets,
-        });
+    fn start_round(&mut self, now_us: i64) {
         self.stage = Stage::Prepare {
             since_us: now_us,
             sent_home: false,
+            reset_us: None,
         };
     }
 
@@ -565,10 +598,17 @@ impl Person {
         if press_due {
             // Coming at the object too fast knocks it over: slow the approach down.
             let rushing = near && v.length() > self.temper.contact_speed;
+            // Creeping up to it wastes the time the fingers have to close on it.
+            let touching = (p - object).truncate().length() < self.scene.object_radius + 0.03;
+            let creeping = near
+                && !touching
+                && self.plan.speed_up
+                && !self.plan.slow_down_near_object
+                && v.length() < 0.8 * self.temper.contact_speed;
             if rushing || (near && self.plan.slow_down_near_object) {
                 teleop.gamma_step = -1;
                 self.last_gamma_press_us = now_us;
-            } else if !near && self.plan.speed_up && v.length() > 0.02 {
+            } else if creeping || (!near && self.plan.speed_up && v.length() > 0.02) {
                 teleop.gamma_step = 1;
                 self.last_gamma_press_us = now_us;
             }
@@ -579,17 +619,28 @@ impl Person {
             let dir = self.approach_direction();
             teleop.attractor_correction = (dir * self.temper.push_strength).to_array();
         }
-        // Close earlier as the motion gets faster: hold the close button from this far out
-        // until the fingers move, so every taught point on the way learns "closed".
-        if self.plan.close_lead_m > 0.0
-            && !self.grasped_seen
-            && !self.fingers_seen_closing
-            && to_object.length() < self.plan.close_lead_m
-            && now_us - self.last_gripper_press_us
-                >= (self.temper.gamma_press_period_s * 1e6) as i64
+        // Close a fixed time before contact, which moves the closing point out as the motion
+        // gets faster: hold the close button from then until the fingers move, so every taught
+        // point on the way learns "closed".
+        let closing_speed = v.truncate().dot(to_object.truncate().normalize_or_zero());
+        let time_to_contact = if closing_speed > 0.02 {
+            to_object.length() / closing_speed
+        } else {
+            f64::INFINITY
+        };
+        let gripper_due =
+            now_us - self.last_gripper_press_us >= (self.temper.gamma_press_period_s * 1e6) as i64;
+        if self.grasped_seen
+            || self.fingers_seen_closing
+            || !gripper_due
+            || self.gripper_presses >= self.temper.close_presses
         {
+            return;
+        }
+        if time_to_contact < self.plan.close_lead_s || to_object.length() < 0.005 {
             teleop.gripper_step = -1;
             self.last_gripper_press_us = now_us;
+            self.gripper_presses += 1;
         }
     }
 
@@ -639,13 +690,18 @@ impl Person {
             }
             return;
         }
-        // A teacher aims a little under the targets, since executions vary with the gripper's
-        // delay, and stops teaching at the first round that makes it.
-        let aim = self.temper.aim;
+        // A corrected round that makes the targets (with a margin) earns a hands-off trial; a
+        // trial that makes them ends the teaching.
+        let trial = std::mem::take(&mut self.plan.trial);
+        let aim = if trial { 1.0 } else { self.temper.aim };
         let fast_enough = exec_time_s <= self.temper.target_time_s * aim
             && exec_time_s * self.temper.target_speedup <= self.demo_time_s * aim;
         if outcome == Outcome::Success && fast_enough {
-            self.begin_autonomous();
+            if trial {
+                self.begin_autonomous();
+            } else {
+                self.plan.trial = true;
+            }
             return;
         }
         if self.teaching_rounds() >= self.max_rounds {
@@ -661,13 +717,12 @@ impl Person {
         self.plan.slow_down_near_object = outcome == Outcome::Toppled;
         match outcome {
             // Closed on nothing: the fingers came too early.
-            Outcome::Missed => self.plan.close_lead_m = (self.plan.close_lead_m - 0.02).max(0.0),
-            // Picked it but slowly: the robot waited at the object for the fingers; close earlier.
-            Outcome::Success if !fast_enough => {
-                self.plan.close_lead_m =
-                    (self.plan.close_lead_m + 0.02).min(self.temper.max_close_lead_m)
+            Outcome::Missed => self.plan.close_lead_s = (self.plan.close_lead_s - 0.1).max(0.1),
+            // The object slipped away before the fingers came: close earlier.
+            Outcome::Stopped if !self.grasped_seen => {
+                self.plan.close_lead_s =
+                    (self.plan.close_lead_s + 0.1).min(self.temper.max_close_lead_s)
             }
-            Outcome::Stopped if !self.grasped_seen => self.plan.close_lead_m += 0.02,
             _ => {}
         }
     }

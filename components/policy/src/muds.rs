@@ -334,12 +334,11 @@ impl MudsPolicy {
         } else {
             1.0
         };
-        // Minimum-uncertainty inference: width and orientation at the most correlated sample.
+        // Minimum-uncertainty inference at the most correlated sample: its width label (as the
+        // authors' code; the GP's smoothing towards its zero prior would shade the open width
+        // towards closed where the data ends, at the start of the motion) and its orientation.
         let j = s.most_correlated;
-        let width = self
-            .gp
-            .mean_at_sample(j, col::WIDTH)
-            .clamp(c.width_range.0, c.width_range.1);
+        let width = self.gp.label(j)[col::WIDTH].clamp(c.width_range.0, c.width_range.1);
         let mut sc = [0.0; 6];
         for (k, v) in sc.iter_mut().enumerate() {
             *v = self.gp.mean_at_sample(j, col::SIN + k);
@@ -365,7 +364,8 @@ impl MudsPolicy {
         let s = self.gp.query(p, &mut self.ws);
         let mut l = [0.0; col::COUNT];
         l[..col::WIDTH].copy_from_slice(&self.ws.mean()[..col::WIDTH]);
-        for (c, v) in l.iter_mut().enumerate().skip(col::WIDTH) {
+        l[col::WIDTH] = self.gp.label(s.most_correlated)[col::WIDTH];
+        for (c, v) in l.iter_mut().enumerate().skip(col::WIDTH + 1) {
             *v = self.gp.mean_at_sample(s.most_correlated, c);
         }
         (l, s.epistemic)

@@ -198,9 +198,7 @@ fn minimum_uncertainty_inference_uses_the_most_correlated_sample() {
     ] {
         let c = p.query(x, DQuat::IDENTITY);
         let j = c.most_correlated;
-        assert!(
-            (c.gripper_width - p.gp().mean_at_sample(j, col::WIDTH).clamp(0.0, 0.08)).abs() < 1e-15
-        );
+        assert!((c.gripper_width - p.gp().label(j)[col::WIDTH].clamp(0.0, 0.08)).abs() < 1e-15);
         assert!(
             (c.gripper_width - want_w).abs() < 1e-2,
             "{x}: {}",
@@ -214,6 +212,22 @@ fn minimum_uncertainty_inference_uses_the_most_correlated_sample() {
             c.orientation.angle_between(taught)
         );
     }
+}
+
+#[test]
+fn the_width_is_the_taught_label_even_where_the_data_ends() {
+    let mut p = policy(1.0, &config());
+    // At the start of the demonstration the GP's prediction shrinks towards its zero prior; the
+    // command must still be the taught open width, or the hand would close at the start.
+    let start = DVec3::new(0.5, 0.0, 0.3);
+    let c = p.query(start, DQuat::IDENTITY);
+    let j = c.most_correlated;
+    assert_eq!(c.gripper_width, 0.08);
+    assert!(
+        p.gp().mean_at_sample(j, col::WIDTH) < 0.08 - 1e-4,
+        "the smoothed prediction differs there: {}",
+        p.gp().mean_at_sample(j, col::WIDTH)
+    );
 }
 
 #[test]
