@@ -62,6 +62,8 @@ pub struct Temperament {
     /// Fraction of the targets a corrected round must reach before the person tries the policy
     /// hands-off: corrections make a round faster than the policy alone.
     pub aim: f64,
+    /// ... and the fraction a hands-off trial must reach to end the teaching.
+    pub trial_aim: f64,
 }
 
 impl Default for Temperament {
@@ -82,6 +84,7 @@ impl Default for Temperament {
             max_close_lead_s: 0.8,
             close_presses: 2,
             aim: 0.95,
+            trial_aim: 0.97,
         }
     }
 }
@@ -691,9 +694,14 @@ impl Person {
             return;
         }
         // A corrected round that makes the targets (with a margin) earns a hands-off trial; a
-        // trial that makes them ends the teaching.
+        // trial that makes them, a little under since it is one draw of the gripper's delay,
+        // ends the teaching.
         let trial = std::mem::take(&mut self.plan.trial);
-        let aim = if trial { 1.0 } else { self.temper.aim };
+        let aim = if trial {
+            self.temper.trial_aim
+        } else {
+            self.temper.aim
+        };
         let fast_enough = exec_time_s <= self.temper.target_time_s * aim
             && exec_time_s * self.temper.target_speedup <= self.demo_time_s * aim;
         if outcome == Outcome::Success && fast_enough {
