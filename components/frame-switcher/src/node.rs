@@ -3,7 +3,7 @@
 
 use crate::config::Config;
 use crate::core::{ActiveFrame, Confidence, FrameSwitcher, Inputs, Pose, PoseUpdate};
-use fluentpick_lcm::{Lcm, LcmError, Message, TypedSubscription};
+use fluentpick_lcm::{Lcm, LcmError, Message, TypedSubscription, literal_channel};
 use fluentpick_msgs::fluentpick::{
     ActiveFrame as ActiveFrameMsg, FrankaState, GripperState, MudsStatus, NamedPose, Teleop,
 };
@@ -67,7 +67,7 @@ impl std::fmt::Debug for FrameSwitcherNode {
 }
 
 fn sub<M: Message>(lcm: &Lcm, channel: &str) -> Result<TypedSubscription<M>, LcmError> {
-    lcm.subscribe_typed(&regex::escape(channel))
+    lcm.subscribe_typed(&literal_channel(channel))
 }
 
 impl FrameSwitcherNode {

@@ -8,7 +8,7 @@
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-use fluentpick_lcm::{Lcm, LcmError, TypedSubscription};
+use fluentpick_lcm::{Lcm, LcmError, TypedSubscription, literal_channel};
 use fluentpick_msgs::fluentpick as msg;
 use fluentpick_sim::{GripperAction, GripperCommand, HandSpring, Scenario, ScenarioError};
 use glam::{DQuat, DVec3};
@@ -74,10 +74,10 @@ impl ShimNode {
         let ch = &cfg.channels;
         Ok(ShimNode {
             core: ShimCore::new(cfg, &start),
-            commands: lcm.subscribe_typed(&exact(&ch.command))?,
-            gripper_commands: lcm.subscribe_typed(&exact(&ch.gripper_command))?,
-            hands: lcm.subscribe_typed(&exact(&ch.sim_hand))?,
-            resets: lcm.subscribe_typed(&exact(&ch.sim_reset))?,
+            commands: lcm.subscribe_typed(&literal_channel(&ch.command))?,
+            gripper_commands: lcm.subscribe_typed(&literal_channel(&ch.gripper_command))?,
+            hands: lcm.subscribe_typed(&literal_channel(&ch.sim_hand))?,
+            resets: lcm.subscribe_typed(&literal_channel(&ch.sim_reset))?,
             cfg: cfg.clone(),
             lcm: lcm.clone(),
             backend,
@@ -256,18 +256,6 @@ impl ShimNode {
         self.steps += 1;
         Ok(())
     }
-}
-
-/// An exact-match channel regex.
-fn exact(channel: &str) -> String {
-    let mut s = String::with_capacity(channel.len() + 2);
-    for c in channel.chars() {
-        if !c.is_ascii_alphanumeric() && c != '_' {
-            s.push('\\');
-        }
-        s.push(c);
-    }
-    s
 }
 
 /// The next time a `hz` publication is due, on a fixed grid from the first one.

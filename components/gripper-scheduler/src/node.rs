@@ -3,7 +3,7 @@
 
 use crate::config::Config;
 use crate::core::{Action, Command, DelayEstimate, GripperScheduler, HandState, Inputs, Target};
-use fluentpick_lcm::{Lcm, LcmError, TypedSubscription};
+use fluentpick_lcm::{Lcm, LcmError, TypedSubscription, literal_channel};
 use fluentpick_msgs::fluentpick::{FrankaState, GripperCommand, GripperState, GripperTarget};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
@@ -23,9 +23,9 @@ impl GripperSchedulerNode {
     pub fn new(cfg: Config, lcm: &Lcm) -> Result<Self, LcmError> {
         let ch = &cfg.channels;
         Ok(Self {
-            target: lcm.subscribe_typed(&regex_literal(&ch.target))?,
-            hand: lcm.subscribe_typed(&regex_literal(&ch.gripper_state))?,
-            state: lcm.subscribe_typed(&regex_literal(&ch.franka_state))?,
+            target: lcm.subscribe_typed(&literal_channel(&ch.target))?,
+            hand: lcm.subscribe_typed(&literal_channel(&ch.gripper_state))?,
+            state: lcm.subscribe_typed(&literal_channel(&ch.franka_state))?,
             lcm: lcm.clone(),
             core: GripperScheduler::new(cfg),
             commands_sent: 0,
@@ -109,11 +109,6 @@ pub fn to_msg(cmd: &Command) -> GripperCommand {
 /// The newest decodable message queued on `sub`, if any.
 fn latest<M: fluentpick_lcm::Message>(sub: &TypedSubscription<M>) -> Option<M> {
     sub.latest().map(|(_, m)| m)
-}
-
-/// A channel name as a regex that matches exactly it.
-fn regex_literal(channel: &str) -> String {
-    regex::escape(channel)
 }
 
 /// Runs the node on wall time until the process ends.

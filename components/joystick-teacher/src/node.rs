@@ -7,7 +7,7 @@ use crate::events::PadEvent;
 use crate::script::{ScriptError, ScriptSource};
 use crate::source::{GamepadSource, NoSource};
 use crate::status::{EpisodeView, StatusView, status_line, tty_frame};
-use fluentpick_lcm::{Lcm, LcmError, TypedSubscription};
+use fluentpick_lcm::{Lcm, LcmError, TypedSubscription, literal_channel};
 use fluentpick_msgs::fluentpick::{Episode, MudsStatus, Teleop as TeleopMsg};
 use std::io::{IsTerminal, Write};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -90,8 +90,8 @@ impl TeacherNode {
             core: TeacherCore::new(mapping, cfg.timing()),
             source,
             lcm: lcm.clone(),
-            status_sub: lcm.subscribe_typed(&regex::escape(&cfg.channels.muds_status))?,
-            episode_sub: lcm.subscribe_typed(&regex::escape(&cfg.channels.episode))?,
+            status_sub: lcm.subscribe_typed(&literal_channel(&cfg.channels.muds_status))?,
+            episode_sub: lcm.subscribe_typed(&literal_channel(&cfg.channels.episode))?,
             channel_out: cfg.channels.teleop,
             status: None,
             last_episode: None,

@@ -5,7 +5,7 @@ use crate::ratelimit::RateLimit;
 use crate::udpm::wire::MAX_CHANNEL_LEN;
 use crate::url::{FileMode, Url};
 use crate::{LcmError, Message, file, udpm};
-use regex::Regex;
+use regex_lite::Regex;
 use std::marker::PhantomData;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -65,6 +65,11 @@ pub fn channel_regex(pattern: &str) -> Result<Regex, LcmError> {
         pattern: pattern.to_string(),
         source: Box::new(e),
     })
+}
+
+/// The channel pattern that matches exactly the channel `name`.
+pub fn literal_channel(name: &str) -> String {
+    regex_lite::escape(name)
 }
 
 fn check_channel(channel: &str) -> Result<(), LcmError> {

@@ -2,7 +2,7 @@
 //! which copies them into the bounded queue of each subscription whose regex matches.
 
 use crate::ratelimit::RateLimit;
-use regex::Regex;
+use regex_lite::Regex;
 use std::collections::{HashMap, VecDeque};
 use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 use std::sync::{Arc, Condvar, Mutex, RwLock};

@@ -11,7 +11,7 @@ pub enum LcmError {
     InvalidRegex {
         pattern: String,
         #[source]
-        source: Box<regex::Error>,
+        source: Box<regex_lite::Error>,
     },
     #[error("invalid channel name `{channel}`: {why}")]
     InvalidChannel { channel: String, why: &'static str },

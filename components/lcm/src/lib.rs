@@ -22,7 +22,8 @@ mod ratelimit;
 mod url;
 
 pub use bus::{
-    DEFAULT_QUEUE_CAPACITY, Lcm, Subscription, TypedSubscription, channel_regex, now_utime,
+    DEFAULT_QUEUE_CAPACITY, Lcm, Subscription, TypedSubscription, channel_regex, literal_channel,
+    now_utime,
 };
 pub use codec::{DecodeError, EncodeError, Message, Reader};
 pub use dispatch::{BusStats, ReceivedMessage};
