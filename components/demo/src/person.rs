@@ -801,3 +801,6 @@ fn min_jerk(s: f64) -> f64 {
     let s = s.clamp(0.0, 1.0);
     s * s * s * (10.0 - 15.0 * s + 6.0 * s * s)
 }
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,191 @@
+//! The teacher's rules one at a time, on hand-made sights.
+
+use super::*;
+
+fn scene() -> Scene {
+    Scene {
+        object: DVec3::new(0.55, -0.30, 0.0),
+        object_radius: 0.0325,
+        object_height: 0.20,
+        goal: DVec3::new(0.50, 0.30, 0.16),
+        goal_half_extent: DVec3::new(0.10, 0.08, 0.06),
+        start: DVec3::new(0.35, -0.30, 0.25),
+    }
+}
+
+fn person() -> Person {
+    let mut p = Person::new(scene(), Temperament::default(), 25, 10);
+    p.demo_time_s = 13.0;
+    p
+}
+
+fn robot(p: DVec3, v: DVec3) -> FrankaState {
+    FrankaState {
+        position: p.to_array(),
+        linear_velocity: v.to_array(),
+        ..Default::default()
+    }
+}
+
+fn world(state: i8) -> SimWorld {
+    SimWorld {
+        num_objects: 1,
+        names: vec!["bottle".into()],
+        positions: vec![scene().object.to_array()],
+        orientations: vec![[1.0, 0.0, 0.0, 0.0]],
+        states: vec![state],
+        ..Default::default()
+    }
+}
+
+fn open_hand() -> GripperState {
+    GripperState {
+        width: 0.08,
+        max_width: 0.08,
+        ..Default::default()
+    }
+}
+
+fn idle() -> MudsStatus {
+    MudsStatus {
+        phase: MudsStatus::PHASE_IDLE,
+        ..Default::default()
+    }
+}
+
+fn press(acts: &Acts) -> i8 {
+    acts.teleop.as_ref().map_or(Teleop::CMD_NONE, |t| t.command)
+}
+
+#[test]
+fn the_object_goes_back_only_once_the_robot_rests_at_home() {
+    let mut p = person();
+    p.start_round(0);
+    let (w_toppled, w_upright) = (
+        world(SimWorld::STATE_TOPPLED),
+        world(SimWorld::STATE_UPRIGHT),
+    );
+    let (hand, status) = (open_hand(), idle());
+    let home = scene().start;
+    let step = |p: &mut Person, t_ms: i64, v: f64, w: &SimWorld| {
+        let r = robot(home, DVec3::new(v, 0.0, 0.0));
+        p.step(
+            t_ms * 1000,
+            &Sight {
+                robot: Some(&r),
+                world: Some(w),
+                gripper: Some(&hand),
+                status: Some(&status),
+                episodes: &[],
+            },
+        )
+    };
+    assert_eq!(
+        press(&step(&mut p, 300, 0.3, &w_toppled)),
+        Teleop::CMD_GO_TO_START
+    );
+    // Still coming home: the toppled object stays where it is.
+    let a = step(&mut p, 1200, 0.2, &w_toppled);
+    assert!(a.reset.is_none());
+    // At rest at home: put it back, then wait for it to be standing before executing.
+    let a = step(&mut p, 1300, 0.0, &w_toppled);
+    assert!(a.reset.is_some());
+    assert_eq!(
+        press(&step(&mut p, 1500, 0.0, &w_upright)),
+        Teleop::CMD_NONE
+    );
+    assert_eq!(
+        press(&step(&mut p, 1700, 0.0, &w_toppled)),
+        Teleop::CMD_NONE
+    );
+    assert_eq!(
+        press(&step(&mut p, 1710, 0.0, &w_upright)),
+        Teleop::CMD_EXECUTE
+    );
+    assert!(matches!(p.stage, Stage::Execute { .. }));
+}
+
+/// Drives the approach along +x at `speed` through `x0..` and returns (time, x, teleop) of
+/// every step of an execution round.
+fn approach(p: &mut Person, speed: f64) -> Vec<(i64, f64, Teleop)> {
+    let (w, hand) = (world(SimWorld::STATE_UPRIGHT), open_hand());
+    p.stage = Stage::Execute { since_us: 0 };
+    let mut out = Vec::new();
+    for k in 0..100 {
+        let t_us = 400_000 + k * 10_000;
+        let x = 0.30 + speed * (t_us - 400_000) as f64 * 1e-6;
+        let r = robot(DVec3::new(x, -0.30, 0.10), DVec3::new(speed, 0.0, 0.0));
+        let acts = p.step(
+            t_us,
+            &Sight {
+                robot: Some(&r),
+                world: Some(&w),
+                gripper: Some(&hand),
+                status: None,
+                episodes: &[],
+            },
+        );
+        out.push((t_us, x, acts.teleop.unwrap()));
+    }
+    out
+}
+
+#[test]
+fn close_is_one_gesture_a_fixed_time_before_contact() {
+    let mut p = person();
+    let steps = approach(&mut p, 0.2);
+    let presses: Vec<_> = steps.iter().filter(|s| s.2.gripper_step == -1).collect();
+    assert_eq!(presses.len(), 2, "one gesture of two steps");
+    // The touch point is the object's surface plus 12 mm: 0.5055 m. At 0.2 m/s, 0.5 s before
+    // contact is 10 cm before it.
+    let touch = 0.55 - (0.0325 + 0.012);
+    let lead_s = (touch - presses[0].1) / 0.2;
+    assert!(
+        (0.45..=0.5).contains(&lead_s),
+        "first press {lead_s} s before contact"
+    );
+    assert_eq!(presses[1].0 - presses[0].0, 100_000, "one press per 0.1 s");
+    // Twice as fast: the same time before contact, twice as far out.
+    let mut p = person();
+    let steps = approach(&mut p, 0.4);
+    let first = steps.iter().find(|s| s.2.gripper_step == -1).unwrap();
+    let lead_s = (touch - first.1) / 0.4;
+    assert!(
+        (0.45..=0.5).contains(&lead_s),
+        "first press {lead_s} s before contact"
+    );
+}
+
+#[test]
+fn a_hands_off_trial_decides_the_end_of_the_teaching() {
+    let mut p = person();
+    let upright = Some(SimWorld::STATE_PLACED);
+    // A corrected round under 95 % of 3 s earns a trial; it gives no corrections at all.
+    p.judge(upright, (2.8, 1.0), None);
+    assert!(p.plan.trial && p.teaching());
+    let steps = approach(&mut p, 0.2);
+    assert!(steps.iter().all(|(_, _, t)| t.gamma_step == 0
+        && t.gripper_step == 0
+        && t.attractor_correction == [0.0; 3]));
+    // A trial above 97 % of 3 s sends the teacher back to correcting, faster.
+    p.judge(upright, (2.95, 0.0), None);
+    assert!(!p.plan.trial && p.plan.speed_up && p.teaching());
+    assert!(approach(&mut p, 0.2).iter().any(|s| s.2.gripper_step == -1));
+    // Another good round and a good trial: the policy is trusted alone.
+    p.judge(upright, (2.7, 1.0), None);
+    p.judge(upright, (2.9, 0.0), None);
+    assert!(!p.teaching());
+    assert_eq!(p.teaching_rounds(), 4);
+}
+
+#[test]
+fn a_corrected_round_alone_never_ends_the_teaching() {
+    let mut p = person();
+    for _ in 0..3 {
+        p.judge(Some(SimWorld::STATE_PLACED), (2.0, 1.0), None);
+        assert!(p.teaching());
+        // The trial fails: the object fell over.
+        p.judge(Some(SimWorld::STATE_TOPPLED), (2.0, 0.0), None);
+        assert!(p.teaching() && p.plan.slow_down_near_object);
+    }
+}
