@@ -3,12 +3,13 @@
 //! the file (or `<default ...>`) and, for a bad value, the key.
 
 use serde::de::DeserializeOwned;
+use std::borrow::Cow;
 use std::path::Path;
 
 /// Why a configuration could not be loaded.
 #[derive(Debug, thiserror::Error)]
 pub enum ConfigError {
-    #[error("{path}: {source}")]
+    #[error("{path}: cannot read: {source}")]
     Read {
         path: String,
         #[source]
@@ -20,17 +21,22 @@ pub enum ConfigError {
     #[error("{path}: `{key}`: {message}")]
     Invalid {
         path: String,
-        key: &'static str,
+        /// Usually a literal; owned where it is built, e.g. `objects[2].mass`.
+        key: Cow<'static, str>,
         message: String,
     },
 }
 
 impl ConfigError {
-    /// A value out of range: `key` is its dotted name.
-    pub fn invalid(path: &str, key: &'static str, message: impl Into<String>) -> Self {
+    /// A value out of range: `key` is its dotted name (`&'static str` or `String`).
+    pub fn invalid(
+        path: &str,
+        key: impl Into<Cow<'static, str>>,
+        message: impl Into<String>,
+    ) -> Self {
         ConfigError::Invalid {
             path: path.to_string(),
-            key,
+            key: key.into(),
             message: message.into(),
         }
     }
@@ -107,6 +113,27 @@ mod tests {
         let missing = load::<Rate>(Path::new("/nonexistent/rate.toml"))
             .unwrap_err()
             .to_string();
-        assert!(missing.starts_with("/nonexistent/rate.toml: "), "{missing}");
+        assert!(
+            missing.starts_with("/nonexistent/rate.toml: cannot read: "),
+            "{missing}"
+        );
+        let dir = std::env::temp_dir().join(format!("fluentpick-config-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let (bad_value, bad_syntax) = (dir.join("bad-value.toml"), dir.join("bad-syntax.toml"));
+        std::fs::write(&bad_value, "hz = 0.0\n").unwrap();
+        std::fs::write(&bad_syntax, "hz = 1.0\n\nhz = = 2.0\n").unwrap();
+        let value = load::<Rate>(&bad_value).unwrap_err().to_string();
+        let syntax = load::<Rate>(&bad_syntax).unwrap_err().to_string();
+        std::fs::remove_dir_all(&dir).unwrap();
+        assert_eq!(
+            value,
+            format!("{}: `hz`: must be positive", bad_value.display())
+        );
+        assert!(
+            syntax.starts_with(&format!("{}: ", bad_syntax.display())) && syntax.contains("line 3"),
+            "{syntax}"
+        );
+        let built = ConfigError::invalid("a.toml", format!("rates[{}].hz", 2), "must be positive");
+        assert_eq!(built.to_string(), "a.toml: `rates[2].hz`: must be positive");
     }
 }

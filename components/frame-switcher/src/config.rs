@@ -135,11 +135,7 @@ impl Config {
     }
 
     pub fn validate(&self, origin: &str) -> Result<(), ConfigError> {
-        let bad = |key: &'static str, message: String| ConfigError::Invalid {
-            path: origin.to_string(),
-            key,
-            message,
-        };
+        let bad = |key: &'static str, message: String| ConfigError::invalid(origin, key, message);
         for (key, v) in [
             ("grasp_debounce_s", self.grasp_debounce_s),
             ("release_debounce_s", self.release_debounce_s),

@@ -3,27 +3,9 @@
 use std::path::Path;
 
 use serde::Deserialize;
-use thiserror::Error;
 
-/// Why the configuration could not be loaded.
-#[derive(Debug, Error)]
-pub enum ConfigError {
-    #[error("{file}: cannot read: {source}")]
-    Io {
-        file: String,
-        #[source]
-        source: std::io::Error,
-    },
-    /// toml's message names the key and shows its line.
-    #[error("{file}: {message}")]
-    Parse { file: String, message: String },
-    #[error("{file}: `{key}` {why}")]
-    Invalid {
-        file: String,
-        key: String,
-        why: String,
-    },
-}
+/// Read, parse and validation errors name the file, and for a bad value the dotted key.
+pub use fluentpick_config::ConfigError;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -191,37 +173,25 @@ impl Default for Envelope {
 }
 
 impl ShimConfig {
+    /// Parses and validates; `file` names the source in errors.
     pub fn from_toml_str(text: &str, file: &str) -> Result<ShimConfig, ConfigError> {
-        let c: ShimConfig = toml::from_str(text).map_err(|e| ConfigError::Parse {
-            file: file.to_string(),
-            message: e.to_string(),
-        })?;
-        c.validate(file)?;
-        Ok(c)
+        fluentpick_config::from_toml_str(text, file)
     }
 
     pub fn from_file(path: &Path) -> Result<ShimConfig, ConfigError> {
-        let file = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Io {
-            file: file.clone(),
-            source,
-        })?;
-        ShimConfig::from_toml_str(&text, &file)
+        fluentpick_config::load(path)
     }
 
     /// Every number positive and finite where it must be, the box non-empty.
     pub fn validate(&self, file: &str) -> Result<(), ConfigError> {
-        let bad = |key: &str, why: &str| {
-            Err(ConfigError::Invalid {
-                file: file.to_string(),
-                key: key.to_string(),
-                why: why.to_string(),
-            })
-        };
+        let bad = |key: &'static str, why: &str| Err(ConfigError::invalid(file, key, why));
         let e = &self.envelope;
         for i in 0..3 {
             if !(e.workspace_min[i].is_finite() && e.workspace_max[i].is_finite()) {
-                return bad("envelope.workspace_min", "and workspace_max must be finite");
+                return bad(
+                    "envelope.workspace_min",
+                    "must be finite, as must envelope.workspace_max",
+                );
             }
             if e.workspace_min[i] >= e.workspace_max[i] {
                 return bad(
@@ -299,13 +269,21 @@ impl ShimConfig {
                 ),
             ] {
                 if !(v.is_finite() && v > 0.0 && v <= max) {
-                    return bad(
-                        &format!("{table}.{key}"),
-                        &format!("must be within (0, {max}] (Franka's limit)"),
-                    );
+                    return Err(ConfigError::invalid(
+                        file,
+                        format!("{table}.{key}"),
+                        format!("must be within (0, {max}] (Franka's limit)"),
+                    ));
                 }
             }
         }
         Ok(())
+    }
+}
+
+impl fluentpick_config::NodeConfig for ShimConfig {
+    type Error = ConfigError;
+    fn validate(&self, origin: &str) -> Result<(), ConfigError> {
+        ShimConfig::validate(self, origin)
     }
 }

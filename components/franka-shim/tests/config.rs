@@ -43,8 +43,22 @@ fn errors_name_the_key() {
     let e = ShimConfig::from_toml_str(&text, "c.toml")
         .unwrap_err()
         .to_string();
+    assert_eq!(
+        e,
+        "c.toml: `limits.max_velocity`: must be within (0, 1.7] (Franka's limit)"
+    );
+    let e = ShimConfig::from_toml_str(
+        "[envelope]\nmax_force = 150.0\nmax_torque = = 3\n",
+        "c.toml",
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.starts_with("c.toml: ") && e.contains("line 3"), "{e}");
+    let e = ShimConfig::from_file(std::path::Path::new("/nonexistent/shim.toml"))
+        .unwrap_err()
+        .to_string();
     assert!(
-        e.contains("`limits.max_velocity`") && e.contains("Franka"),
+        e.starts_with("/nonexistent/shim.toml: cannot read: "),
         "{e}"
     );
     let e = ShimConfig::from_toml_str("[envelope]\nworkspace_min = [0.0, 0.0, 1.0]\n", "c.toml")

@@ -147,11 +147,7 @@ impl Config {
     }
 
     pub fn validate(&self, origin: &str) -> Result<(), ConfigError> {
-        let bad = |key: &'static str, message: String| ConfigError::Invalid {
-            path: origin.to_string(),
-            key,
-            message,
-        };
+        let bad = |key: &'static str, message: String| ConfigError::invalid(origin, key, message);
         let width = 0.0..=0.08;
         if !(self.close_below_m.is_finite() && self.open_above_m.is_finite())
             || self.close_below_m > self.open_above_m

@@ -13,8 +13,9 @@ pub const DEFAULT_CONFIG_TOML: &str = include_str!("../../../config/joystick-tea
 pub enum ConfigError {
     #[error(transparent)]
     File(#[from] fluentpick_config::ConfigError),
+    /// The mapping file's own error (the same type), behind the key that names the file.
     #[error("`mapping`: {0}")]
-    Mapping(#[from] MappingError),
+    Mapping(#[source] MappingError),
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -123,9 +124,10 @@ impl Config {
     /// The mapping this config names: `builtin:f710` or a mapping file.
     pub fn load_mapping(&self) -> Result<Mapping, ConfigError> {
         match self.mapping.as_str() {
-            "builtin:f710" => Ok(Mapping::from_toml_str(F710_MAPPING_TOML, "builtin:f710")?),
-            path => Ok(Mapping::load(Path::new(path))?),
+            "builtin:f710" => Mapping::from_toml_str(F710_MAPPING_TOML, "builtin:f710"),
+            path => Mapping::load(Path::new(path)),
         }
+        .map_err(ConfigError::Mapping)
     }
 
     pub fn timing(&self) -> TeleopTiming {
@@ -173,7 +175,8 @@ mod tests {
         };
         let e = cfg.load_mapping().unwrap_err();
         assert!(
-            e.to_string().contains("`mapping`: /nonexistent/pad.toml"),
+            e.to_string()
+                .starts_with("`mapping`: /nonexistent/pad.toml: cannot read: "),
             "{e}"
         );
     }

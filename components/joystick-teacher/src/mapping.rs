@@ -8,23 +8,8 @@ use std::path::Path;
 /// The shipped F710 mapping, byte for byte.
 pub const F710_MAPPING_TOML: &str = include_str!("../../../config/gamepad/f710.toml");
 
-#[derive(Debug, thiserror::Error)]
-pub enum MappingError {
-    #[error("{path}: {source}")]
-    Read {
-        path: String,
-        #[source]
-        source: std::io::Error,
-    },
-    #[error("{path}: {message}")]
-    Parse { path: String, message: String },
-    #[error("{path}: `{key}`: {message}")]
-    Invalid {
-        path: String,
-        key: String,
-        message: String,
-    },
-}
+/// Why a mapping could not be loaded: the shared configuration error (file, line or dotted key).
+pub type MappingError = fluentpick_config::ConfigError;
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -186,29 +171,16 @@ impl Mapping {
     }
 
     pub fn from_toml_str(text: &str, origin: &str) -> Result<Self, MappingError> {
-        let m: Mapping = toml::from_str(text).map_err(|e| MappingError::Parse {
-            path: origin.to_string(),
-            message: e.to_string(),
-        })?;
-        m.validate(origin)?;
-        Ok(m)
+        fluentpick_config::from_toml_str(text, origin)
     }
 
     pub fn load(path: &Path) -> Result<Self, MappingError> {
-        let origin = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|source| MappingError::Read {
-            path: origin.clone(),
-            source,
-        })?;
-        Self::from_toml_str(&text, &origin)
+        fluentpick_config::load(path)
     }
 
     pub fn validate(&self, origin: &str) -> Result<(), MappingError> {
-        let bad = |key: &str, message: String| MappingError::Invalid {
-            path: origin.to_string(),
-            key: key.to_string(),
-            message,
-        };
+        let bad =
+            |key: &str, message: String| MappingError::invalid(origin, key.to_string(), message);
         if !(0.0..0.5).contains(&self.dead_zone) {
             return Err(bad(
                 "dead_zone",
@@ -257,6 +229,13 @@ impl Mapping {
     }
 }
 
+impl fluentpick_config::NodeConfig for Mapping {
+    type Error = MappingError;
+    fn validate(&self, origin: &str) -> Result<(), MappingError> {
+        Mapping::validate(self, origin)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -293,7 +272,15 @@ mod tests {
         );
         let e =
             Mapping::from_toml_str("[axes.x]\naxis = \"left_trigger\"\n", "m.toml").unwrap_err();
-        assert!(e.to_string().contains("`axes.x.axis`"), "{e}");
+        assert_eq!(
+            e.to_string(),
+            "m.toml: `axes.x.axis`: left_trigger is a trigger, not a stick"
+        );
+        let e = Mapping::from_toml_str("name = \"pad\"\n\n[steps\n", "m.toml").unwrap_err();
+        assert!(
+            e.to_string().starts_with("m.toml: ") && e.to_string().contains("line 3"),
+            "{e}"
+        );
         let e = Mapping::from_toml_str("deadzone = 0.1\n", "m.toml").unwrap_err();
         assert!(e.to_string().contains("deadzone"), "{e}");
     }

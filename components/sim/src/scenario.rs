@@ -9,31 +9,14 @@ use std::path::Path;
 
 use glam::{DQuat, DVec3};
 use serde::Deserialize;
-use thiserror::Error;
 
 /// The built-in default: the paper's grocery re-shelving set-up (Fig. 3).
 pub const GROCERY_TOML: &str = include_str!("../../../config/scenarios/grocery.toml");
 
-/// Why a scenario could not be loaded.
-#[derive(Debug, Error)]
-pub enum ScenarioError {
-    #[error("{file}: cannot read: {source}")]
-    Io {
-        file: String,
-        #[source]
-        source: std::io::Error,
-    },
-    /// Syntax errors, unknown keys, missing keys and wrong types; toml's message names the key
-    /// and shows the line.
-    #[error("{file}: {message}")]
-    Parse { file: String, message: String },
-    #[error("{file}: `{key}` {why}")]
-    Invalid {
-        file: String,
-        key: String,
-        why: String,
-    },
-}
+/// Why a scenario could not be loaded: the shared configuration error. Syntax errors, unknown,
+/// missing and mistyped keys name the file, the line and the key; a nonsense value names the
+/// file and its dotted path (`objects[0].mass`).
+pub type ScenarioError = fluentpick_config::ConfigError;
 
 /// A complete simulated set-up.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
@@ -241,32 +224,16 @@ impl Scenario {
 
     /// Parses and validates; `file` only labels errors.
     pub fn from_toml_str(text: &str, file: &str) -> Result<Scenario, ScenarioError> {
-        let s: Scenario = toml::from_str(text).map_err(|e| ScenarioError::Parse {
-            file: file.to_string(),
-            message: e.to_string(),
-        })?;
-        s.validate(file)?;
-        Ok(s)
+        fluentpick_config::from_toml_str(text, file)
     }
 
     pub fn from_file(path: &Path) -> Result<Scenario, ScenarioError> {
-        let file = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Io {
-            file: file.clone(),
-            source,
-        })?;
-        Scenario::from_toml_str(&text, &file)
+        fluentpick_config::load(path)
     }
 
     /// Physical sanity of every value, naming the key that is wrong.
     pub fn validate(&self, file: &str) -> Result<(), ScenarioError> {
-        let bad = |key: &str, why: &str| {
-            Err(ScenarioError::Invalid {
-                file: file.to_string(),
-                key: key.to_string(),
-                why: why.to_string(),
-            })
-        };
+        let bad = |key: &str, why: &str| Err(ScenarioError::invalid(file, key.to_string(), why));
         let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
         let r = &self.robot;
         if !finite(&r.start_position) {
@@ -415,5 +382,12 @@ impl Scenario {
 
     pub fn start_orientation(&self) -> DQuat {
         quat_wxyz(self.robot.start_orientation).normalize()
+    }
+}
+
+impl fluentpick_config::NodeConfig for Scenario {
+    type Error = ScenarioError;
+    fn validate(&self, origin: &str) -> Result<(), ScenarioError> {
+        Scenario::validate(self, origin)
     }
 }

@@ -104,6 +104,12 @@ fn missing_and_mistyped_keys_are_named() {
         "distribution = \"gamma\"",
     ));
     assert!(e.contains("gamma"), "{e}");
+    let e = err("name = \"x\"\nseed = 1\n[robot\n");
+    assert!(e.starts_with("x.toml: ") && e.contains("line 3"), "{e}");
+    let e = Scenario::from_file(std::path::Path::new("/nonexistent/s.toml"))
+        .unwrap_err()
+        .to_string();
+    assert!(e.starts_with("/nonexistent/s.toml: cannot read: "), "{e}");
 }
 
 #[test]
@@ -113,6 +119,10 @@ fn nonsense_values_are_named_by_their_path() {
     assert!(
         matches!(&e, ScenarioError::Invalid { key, .. } if key == "objects[0].mass"),
         "{e}"
+    );
+    assert_eq!(
+        e.to_string(),
+        "x.toml: `objects[0].mass`: must be a positive number"
     );
     let e = err(&grocery_with("max_s = 1.54", "max_s = 0.1"));
     assert!(e.contains("`gripper_delay.max_s`"), "{e}");
