@@ -56,7 +56,7 @@ fn collect(sub: &Subscription, n: usize, timeout: Duration) -> BTreeMap<String, 
         let Some(m) = sub.recv_timeout(left) else {
             break;
         };
-        got.insert(m.channel, m.data);
+        got.insert(m.channel.to_string(), m.data.to_vec());
     }
     got
 }

@@ -42,19 +42,31 @@ fn memq_delivers_synchronously_with_full_match_regex() {
     lcm.publish_raw("STATE_ARM", b"c").unwrap();
     lcm.publish_raw("XSTATE_ARM", b"d").unwrap();
     // no waiting: delivery happened inside publish
-    assert_eq!(pose.try_recv().unwrap().data, b"a");
+    assert_eq!(&*pose.try_recv().unwrap().data, b"a");
     assert!(pose.try_recv().is_none());
     let m = any_state.try_recv().unwrap();
-    assert_eq!(
-        (m.channel.as_str(), m.data.as_slice()),
-        ("STATE_ARM", &b"c"[..])
-    );
+    assert_eq!((&*m.channel, &*m.data), ("STATE_ARM", &b"c"[..]));
     assert!(any_state.try_recv().is_none());
     // clones share the instance
     let clone = lcm.clone();
     clone.publish_raw("POSE", b"e").unwrap();
-    assert_eq!(pose.try_recv().unwrap().data, b"e");
+    assert_eq!(&*pose.try_recv().unwrap().data, b"e");
     assert!(Lcm::new("memq://").unwrap().subscribe("(").is_err());
+}
+
+#[test]
+fn subscribers_of_one_message_share_its_payload() {
+    let lcm = Lcm::new("memq://").unwrap();
+    let (a, b) = (
+        lcm.subscribe("POSE").unwrap(),
+        lcm.subscribe("PO.*").unwrap(),
+    );
+    lcm.publish_raw("POSE", &[7u8; 4096]).unwrap();
+    let (ma, mb) = (a.try_recv().unwrap(), b.try_recv().unwrap());
+    assert_eq!(ma, mb);
+    // One buffer and one channel name for both, not a copy each.
+    assert!(std::sync::Arc::ptr_eq(&ma.data, &mb.data));
+    assert!(std::sync::Arc::ptr_eq(&ma.channel, &mb.channel));
 }
 
 #[test]
@@ -91,11 +103,11 @@ fn typed_subscription_counts_bad_messages_and_never_panics() {
     lcm.publish("S", &Sample { utime: 3, value: 4 }).unwrap();
     assert_eq!(
         sub.try_recv(),
-        Some(("S".to_string(), Sample { utime: 1, value: 2 }))
+        Some(("S".into(), Sample { utime: 1, value: 2 }))
     );
     assert_eq!(
         sub.recv_timeout(Duration::from_millis(10)),
-        Some(("S".to_string(), Sample { utime: 3, value: 4 }))
+        Some(("S".into(), Sample { utime: 3, value: 4 }))
     );
     assert_eq!(sub.decode_errors(), 3);
     assert!(sub.try_recv().is_none());
@@ -118,7 +130,7 @@ fn latest_decodes_only_the_newest_and_falls_back_past_a_bad_one() {
     lcm.publish_raw("S", &[1, 2, 3]).unwrap(); // the newest is corrupt
     assert_eq!(
         sub.latest(),
-        Some(("S".to_string(), Sample { utime: 4, value: 4 }))
+        Some(("S".into(), Sample { utime: 4, value: 4 }))
     );
     assert_eq!(
         sub.decode_errors(),
@@ -137,8 +149,8 @@ fn subscriptions_made_or_dropped_after_a_channel_was_seen_are_honoured() {
     lcm.publish_raw("A", &[2]).unwrap();
     drop(first);
     lcm.publish_raw("A", &[3]).unwrap();
-    assert_eq!(second.try_recv().map(|m| m.data), Some(vec![2]));
-    assert_eq!(second.try_recv().map(|m| m.data), Some(vec![3]));
+    assert_eq!(second.try_recv().map(|m| m.data.to_vec()), Some(vec![2]));
+    assert_eq!(second.try_recv().map(|m| m.data.to_vec()), Some(vec![3]));
     assert!(second.try_recv().is_none());
     assert_eq!(lcm.stats().dropped_queue_full, 0);
 }
@@ -248,11 +260,8 @@ fn udpm_self_delivery_and_hostile_datagrams_in_namespace() {
     other.publish_raw("BIG", &big).unwrap();
     let a = sub.recv_timeout(Duration::from_secs(5)).unwrap();
     let b = sub.recv_timeout(Duration::from_secs(5)).unwrap();
-    assert_eq!(
-        (a.channel.as_str(), a.data.as_slice()),
-        ("SELF", &b"hello"[..])
-    );
-    assert!(b.channel == "BIG" && b.data == big);
+    assert_eq!((&*a.channel, &*a.data), ("SELF", &b"hello"[..]));
+    assert!(&*b.channel == "BIG" && *b.data == *big);
     assert!(a.recv_utime > 1_600_000_000_000_000);
 
     // hostile datagrams: garbage, lying fragments (huge sizes, bad numbers, long channel)
@@ -279,7 +288,7 @@ fn udpm_self_delivery_and_hostile_datagrams_in_namespace() {
     }
     lcm.publish_raw("AFTER", b"still fine").unwrap();
     let c = sub.recv_timeout(Duration::from_secs(5)).unwrap();
-    assert_eq!(c.channel, "AFTER");
+    assert_eq!(&*c.channel, "AFTER");
     let s = lcm.stats();
     assert_eq!(s.dropped_bad_datagram, 2, "{s:?}");
     assert_eq!(s.dropped_bad_fragment, 4, "{s:?}");

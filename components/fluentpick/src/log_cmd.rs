@@ -399,10 +399,7 @@ mod tests {
         let n = play(&target, &path, 0.0, "KEEP", &AtomicBool::new(false)).unwrap();
         assert_eq!(n, 50);
         let first = got.try_recv().unwrap();
-        assert_eq!(
-            (first.channel.as_str(), first.data.as_slice()),
-            ("KEEP", &[0u8; 3][..])
-        );
+        assert_eq!((&*first.channel, &*first.data), ("KEEP", &[0u8; 3][..]));
         assert_eq!(got.len(), 49);
     }
 }

@@ -54,7 +54,7 @@ fn scripted_run(scenario: &Scenario, ms: i64) -> Vec<(String, Vec<u8>)> {
         }
         node.step(now).unwrap();
         while let Some(m) = all.try_recv() {
-            out.push((m.channel.clone(), m.data.clone()));
+            out.push((m.channel.to_string(), m.data.to_vec()));
         }
     }
     out

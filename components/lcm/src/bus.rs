@@ -266,7 +266,7 @@ impl<M: Message> TypedSubscription<M> {
         }
     }
 
-    fn decode(&self, m: ReceivedMessage) -> Option<(String, M)> {
+    fn decode(&self, m: ReceivedMessage) -> Option<(Arc<str>, M)> {
         match M::decode(&m.data) {
             Ok(v) => Some((m.channel, v)),
             Err(e) => {
@@ -287,7 +287,7 @@ impl<M: Message> TypedSubscription<M> {
     }
 
     /// Takes the next decodable queued message without waiting.
-    pub fn try_recv(&self) -> Option<(String, M)> {
+    pub fn try_recv(&self) -> Option<(Arc<str>, M)> {
         loop {
             let m = self.sub.try_recv()?;
             if let Some(v) = self.decode(m) {
@@ -299,7 +299,7 @@ impl<M: Message> TypedSubscription<M> {
     /// Drains the queue and decodes only the newest message (falling back to older ones if it is
     /// undecodable): for state streams where only the latest value matters, so superseded
     /// messages cost no decoding.
-    pub fn latest(&self) -> Option<(String, M)> {
+    pub fn latest(&self) -> Option<(Arc<str>, M)> {
         let mut queued = Vec::new();
         while let Some(m) = self.sub.try_recv() {
             queued.push(m);
@@ -313,7 +313,7 @@ impl<M: Message> TypedSubscription<M> {
     }
 
     /// Waits at most `timeout` for the next decodable message.
-    pub fn recv_timeout(&self, timeout: Duration) -> Option<(String, M)> {
+    pub fn recv_timeout(&self, timeout: Duration) -> Option<(Arc<str>, M)> {
         let deadline = Instant::now() + timeout;
         loop {
             let m = self.sub.dispatcher.pop(&self.sub.queue, Some(deadline))?;
@@ -324,7 +324,7 @@ impl<M: Message> TypedSubscription<M> {
     }
 
     /// Waits for the next decodable message; `None` once the bus has closed and drained.
-    pub fn recv(&self) -> Option<(String, M)> {
+    pub fn recv(&self) -> Option<(Arc<str>, M)> {
         loop {
             let m = self.sub.recv()?;
             if let Some(v) = self.decode(m) {

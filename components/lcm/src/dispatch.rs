@@ -1,5 +1,6 @@
 //! Subscriber queues and delivery: every provider hands complete messages to a [`Dispatcher`],
-//! which copies them into the bounded queue of each subscription whose regex matches.
+//! which puts them into the bounded queue of each subscription whose regex matches. The channel
+//! name and payload are shared between those queues, not copied per subscriber.
 
 use crate::ratelimit::RateLimit;
 use regex_lite::Regex;
@@ -8,11 +9,12 @@ use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 use std::sync::{Arc, Condvar, Mutex, RwLock};
 use std::time::{Duration, Instant};
 
-/// One message as a subscriber receives it.
+/// One message as a subscriber receives it. Every subscriber of a message shares its channel
+/// name and payload (a clone is two reference-count increments).
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct ReceivedMessage {
-    pub channel: String,
-    pub data: Vec<u8>,
+    pub channel: Arc<str>,
+    pub data: Arc<[u8]>,
     /// Wall-clock receive time, microseconds since the Unix epoch (file playback: the event's
     /// timestamp), as LCM's `recv_utime`.
     pub recv_utime: i64,
@@ -129,7 +131,7 @@ pub(crate) struct Dispatcher {
     entries: RwLock<Vec<Entry>>,
     /// Which queues each channel name goes to: regex matching once per channel, not per message.
     /// Cleared whenever a subscription comes or goes (and when it grows past `MATCH_CACHE_MAX`).
-    matches: Mutex<HashMap<String, Vec<Arc<SubQueue>>>>,
+    matches: Mutex<HashMap<String, Arc<[Arc<SubQueue>]>>>,
     next_id: AtomicU64,
     pub stats: StatsCounters,
     /// The provider has stopped (bus dropped, or file playback finished).
@@ -253,7 +255,7 @@ impl Dispatcher {
 
     /// Delivers one complete message to every matching subscription.
     /// The queues `channel` goes to, from the cache or by matching every subscription.
-    fn matching(&self, channel: &str) -> Vec<Arc<SubQueue>> {
+    fn matching(&self, channel: &str) -> Arc<[Arc<SubQueue>]> {
         // The registry's read lock is taken first, as `add` and `remove` take it before the
         // cache: the cache never outlives a change of the registry.
         let entries = self.entries.read().unwrap_or_else(|e| e.into_inner());
@@ -261,7 +263,7 @@ impl Dispatcher {
         if let Some(m) = cache.get(channel) {
             return m.clone();
         }
-        let m: Vec<Arc<SubQueue>> = entries
+        let m: Arc<[Arc<SubQueue>]> = entries
             .iter()
             .filter(|e| e.regex.is_match(channel))
             .map(|e| e.queue.clone())
@@ -278,19 +280,16 @@ impl Dispatcher {
         // Collect the queues and release the registry before pushing: a blocked (file playback)
         // push must not hold the lock that unsubscribing needs.
         let matching = self.matching(channel);
-        let mut data = Some(data);
-        for (i, q) in matching.iter().enumerate() {
-            let payload = if i + 1 == matching.len() {
-                data.take().unwrap_or_default()
-            } else {
-                data.clone().unwrap_or_default()
-            };
-            let msg = ReceivedMessage {
-                channel: channel.to_string(),
-                data: payload,
-                recv_utime,
-            };
-            self.push(q, msg, when_full);
+        if matching.is_empty() {
+            return;
+        }
+        let msg = ReceivedMessage {
+            channel: channel.into(),
+            data: data.into(),
+            recv_utime,
+        };
+        for q in matching.iter() {
+            self.push(q, msg.clone(), when_full);
         }
     }
 

@@ -523,7 +523,7 @@ impl Replay {
             if GripperTarget::decode(&m.data).is_ok_and(|g| !g.active) {
                 continue;
             }
-            got.push(m.data);
+            got.push(m.data.to_vec());
         }
         got
     }
