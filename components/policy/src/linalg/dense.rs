@@ -114,20 +114,24 @@ fn half(n: usize) -> usize {
     if h > 16 { h & !7 } else { h }
 }
 
-// ------------------------------------------------------------------------------ Cholesky
-
-fn potrf(a: M) -> bool {
-    let n = a.r;
-    if n <= BASE {
-        return potrf_base(a);
-    }
-    let n1 = half(n);
-    let n2 = n - n1;
-    let (a11, a21, a22) = (
+/// The recursion's split of a square matrix: [A11 ·; A21 A22] at [`half`] of its order.
+fn lower_blocks(a: M) -> (M, M, M) {
+    let n1 = half(a.r);
+    let n2 = a.r - n1;
+    (
         a.sub(0, 0, n1, n1),
         a.sub(n1, 0, n2, n1),
         a.sub(n1, n1, n2, n2),
-    );
+    )
+}
+
+// ------------------------------------------------------------------------------ Cholesky
+
+fn potrf(a: M) -> bool {
+    if a.r <= BASE {
+        return potrf_base(a);
+    }
+    let (a11, a21, a22) = lower_blocks(a);
     if !potrf(a11) {
         return false;
     }
@@ -247,23 +251,16 @@ fn trmm_llt(b: M, l: M) {
 
 /// In place L ← L⁻¹ (lower).
 fn trtri(a: M) {
-    let n = a.r;
-    if n <= BASE {
+    if a.r <= BASE {
         trtri_base(a);
         return;
     }
-    let n1 = half(n);
-    let n2 = n - n1;
-    let (a11, a21, a22) = (
-        a.sub(0, 0, n1, n1),
-        a.sub(n1, 0, n2, n1),
-        a.sub(n1, n1, n2, n2),
-    );
+    let (a11, a21, a22) = lower_blocks(a);
     // [L11 0; L21 L22]⁻¹ = [L11⁻¹ 0; −L22⁻¹·L21·L11⁻¹ L22⁻¹]
     trtri(a11);
     trmm_rl(a21, a11);
     trsm_ll(a21, a22);
-    for j in 0..n1 {
+    for j in 0..a11.c {
         for v in a21.col(j, 0) {
             *v = -*v;
         }
@@ -273,18 +270,11 @@ fn trtri(a: M) {
 
 /// In place lower(A) ← Lᵀ·L for the lower-triangular L in A.
 fn lauum(a: M) {
-    let n = a.r;
-    if n <= BASE {
+    if a.r <= BASE {
         lauum_base(a);
         return;
     }
-    let n1 = half(n);
-    let n2 = n - n1;
-    let (a11, a21, a22) = (
-        a.sub(0, 0, n1, n1),
-        a.sub(n1, 0, n2, n1),
-        a.sub(n1, n1, n2, n2),
-    );
+    let (a11, a21, a22) = lower_blocks(a);
     // LᵀL = [L11ᵀL11 + L21ᵀL21, ·; L22ᵀL21, L22ᵀL22]
     lauum(a11);
     syrk_lt(a11, a21, 1.0);
