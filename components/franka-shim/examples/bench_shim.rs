@@ -26,8 +26,8 @@ fn attractor(t: f64) -> DVec3 {
     )
 }
 
-fn command(t: f64) -> fluentpick_shim::Command {
-    fluentpick_shim::Command {
+fn command(t: f64) -> msg::FrankaCommand {
+    msg::FrankaCommand {
         utime: (t * 1e6) as i64,
         state_utime: 0,
         kind: 0,
@@ -82,7 +82,10 @@ fn main() {
         let now = i as i64 * 1000;
         let m = b.read_state().unwrap();
         if i % 10 == 0 {
-            core.on_command(now, &command(i as f64 * 1e-3));
+            core.on_command(
+                now,
+                &fluentpick_shim::Command::from(&command(i as f64 * 1e-3)),
+            );
         }
         let a = core.tick(now, &m);
         b.apply(&a).unwrap();
@@ -99,17 +102,7 @@ fn main() {
     for i in 0..n {
         let now = i as i64 * 1000;
         if i % 10 == 0 {
-            let c = command(i as f64 * 1e-3);
-            let m = msg::FrankaCommand {
-                utime: c.utime,
-                state_utime: c.state_utime,
-                kind: c.kind,
-                deadman: c.deadman,
-                attractor_position: c.attractor_position,
-                attractor_orientation: c.attractor_orientation,
-                stiffness_translational: c.stiffness_translational,
-                stiffness_rotational: c.stiffness_rotational,
-            };
+            let m = command(i as f64 * 1e-3);
             lcm.publish("FRANKA_COMMAND", &m).unwrap();
         }
         node.step(now).unwrap();

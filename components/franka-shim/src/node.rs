@@ -134,17 +134,7 @@ impl ShimNode {
     pub fn step(&mut self, now_us: i64) -> Result<(), NodeError> {
         let measured = self.backend.read_state()?;
         while let Some((_, c)) = self.commands.try_recv() {
-            let cmd = Command {
-                utime: c.utime,
-                state_utime: c.state_utime,
-                kind: c.kind,
-                deadman: c.deadman,
-                attractor_position: c.attractor_position,
-                attractor_orientation: c.attractor_orientation,
-                stiffness_translational: c.stiffness_translational,
-                stiffness_rotational: c.stiffness_rotational,
-            };
-            self.core.on_command(now_us, &cmd);
+            self.core.on_command(now_us, &Command::from(&c));
         }
         while let Some((_, g)) = self.gripper_commands.try_recv() {
             let action = match g.action {
@@ -255,6 +245,21 @@ impl ShimNode {
         self.backend.advance(DT)?;
         self.steps += 1;
         Ok(())
+    }
+}
+
+impl From<&msg::FrankaCommand> for Command {
+    fn from(c: &msg::FrankaCommand) -> Self {
+        Command {
+            utime: c.utime,
+            state_utime: c.state_utime,
+            kind: c.kind,
+            deadman: c.deadman,
+            attractor_position: c.attractor_position,
+            attractor_orientation: c.attractor_orientation,
+            stiffness_translational: c.stiffness_translational,
+            stiffness_rotational: c.stiffness_rotational,
+        }
     }
 }
 
