@@ -596,13 +596,13 @@ impl Person {
         let grasp_point = self.legs[self.leg_of(Arrival::Close)].to;
         let to_object = DVec3::new(grasp_point.x - p.x, grasp_point.y - p.y, 0.0);
         let near = to_object.length() < self.temper.gentle_radius && !self.grasped_seen;
+        let touching = (p - object).truncate().length() < self.scene.object_radius + 0.03;
         let press_due =
             now_us - self.last_gamma_press_us >= (self.temper.gamma_press_period_s * 1e6) as i64;
         if press_due {
             // Coming at the object too fast knocks it over: slow the approach down.
             let rushing = near && v.length() > self.temper.contact_speed;
             // Creeping up to it wastes the time the fingers have to close on it.
-            let touching = (p - object).truncate().length() < self.scene.object_radius + 0.03;
             let creeping = near
                 && !touching
                 && self.plan.speed_up
@@ -617,14 +617,12 @@ impl Person {
             }
         }
         // Keep moving through the object rather than stopping at it (the demonstration stopped).
-        let touching = (p - object).truncate().length() < self.scene.object_radius + 0.03;
         if touching && !self.grasped_seen && v.length() < self.temper.keep_moving_speed {
             let dir = self.approach_direction();
             teleop.attractor_correction = (dir * self.temper.push_strength).to_array();
         }
         // Close a fixed time before contact, which moves the closing point out as the motion
-        // gets faster: hold the close button from then until the fingers move, so every taught
-        // point on the way learns "closed".
+        // gets faster: one gesture of `close_presses` steps, once per round.
         let closing_speed = v.truncate().dot(to_object.truncate().normalize_or_zero());
         let time_to_contact = if closing_speed > 0.02 {
             to_object.length() / closing_speed
