@@ -37,6 +37,11 @@ fn check(seed: Option<u64>) {
         .filter(|r| r.outcome == Outcome::Success)
         .count();
     assert_eq!(successes as f64 / 10.0, s.success_rate);
+    // The pick analysis, read back from the log, saw the same ten executions take hold of the
+    // object (a placed object was held).
+    assert_eq!(r.picks.executions, 10, "{:?}", r.picks);
+    assert!(r.picks.grasped >= successes, "{:?}", r.picks);
+    assert!(r.picks.on_the_move <= r.picks.grasped);
     // Everything a user is promised in the output directory.
     assert!(std::fs::metadata(&r.log_path).unwrap().len() > 1_000_000);
     for f in [

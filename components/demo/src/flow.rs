@@ -211,6 +211,8 @@ impl DemoOptions {
 #[derive(Debug, Clone)]
 pub struct DemoReport {
     pub summary: Summary,
+    /// How the autonomous executions took hold of the object (from the log).
+    pub picks: crate::picks::PickSummary,
     pub records: Vec<RoundRecord>,
     pub log_path: PathBuf,
     pub policy_dir: PathBuf,
@@ -394,8 +396,12 @@ pub fn run_demo(
         &markers,
         attractor.borrow().core().style(),
     )?;
+    // Read back from the log, as from a lab's: was each pick made on the move?
+    let (picks, _) = crate::picks::picks_in_log(&log_path, Default::default())?;
     Ok(DemoReport {
         summary,
+        picks: picks
+            .summary(|_, round| p.records().iter().any(|r| r.autonomous && r.round == round)),
         records: p.records().to_vec(),
         log_path,
         policy_dir,

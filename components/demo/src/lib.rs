@@ -4,4 +4,5 @@ pub mod figures;
 pub mod flow;
 pub mod lockstep;
 pub mod person;
+pub mod picks;
 pub mod plot;

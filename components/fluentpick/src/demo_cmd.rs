@@ -65,6 +65,13 @@ pub fn run(args: DemoArgs) -> Result<()> {
         writeln!(out, "{}", serde_json::to_string(s)?)?;
     } else {
         print_table(&mut out, s)?;
+        let k = &report.picks;
+        writeln!(
+            out,
+            "picks:    the hand kept moving while the fingers closed in {} of {} executions \
+             (speed at grasp {:.3} m/s on average; `fluentpick log picks` tells each)",
+            k.on_the_move, k.executions, k.mean_speed_at_grasp
+        )?;
         writeln!(out)?;
         writeln!(
             out,

@@ -24,6 +24,14 @@ pub enum LogCommand {
         #[arg(long)]
         json: bool,
     },
+    /// For every round and execution in a log: the hand's speed when the fingers took hold of
+    /// the object and its slowest speed while they closed (was the pick made on the move?).
+    Picks {
+        file: PathBuf,
+        /// One JSON object per episode, then one with the executions' summary.
+        #[arg(long)]
+        json: bool,
+    },
     /// Record bus traffic into a log until SIGINT or SIGTERM, then flush and close it.
     Record {
         /// LCM URL; default `LCM_DEFAULT_URL` or udpm://239.255.76.67:7667?ttl=0.
@@ -61,6 +69,13 @@ pub fn run(cmd: LogCommand) -> anyhow::Result<()> {
                 // `fluentpick log dump x | head` is fine
                 Err(e) if is_broken_pipe(&e) => Ok(()),
                 Err(e) => Err(e),
+            }
+        }
+        LogCommand::Picks { file, json } => {
+            let mut out = std::io::stdout().lock();
+            match picks(&file, json, &mut out) {
+                Err(e) if is_broken_pipe(&e) => Ok(()),
+                r => r,
             }
         }
         LogCommand::Record {
@@ -167,6 +182,63 @@ pub fn dump(file: &Path, json: bool, out: &mut impl Write) -> anyhow::Result<Str
             r.damage().len()
         )
     })
+}
+
+/// Prints the pick analysis of `file` (see `fluentpick_demo::picks`).
+pub fn picks(file: &Path, json: bool, out: &mut impl Write) -> anyhow::Result<()> {
+    use fluentpick_demo::picks::{STILL_SPEED, picks_in_log};
+    use fluentpick_msgs::fluentpick::Episode;
+    let (a, undecodable) = picks_in_log(file, Default::default())?;
+    let kind = |k: i8| match k {
+        Episode::KIND_DEMONSTRATION => "demonstration",
+        Episode::KIND_CORRECTION_ROUND => "round",
+        _ => "execution (hands-off)",
+    };
+    let s = a.executions();
+    if json {
+        for p in a.picks() {
+            writeln!(out, "{}", serde_json::to_string(p)?)?;
+        }
+        for n in a.without_grasp() {
+            writeln!(out, "{}", serde_json::to_string(n)?)?;
+        }
+        writeln!(out, "{}", serde_json::to_string(&s)?)?;
+    } else {
+        writeln!(
+            out,
+            "| round | kind                   | closing at [s] | grasp at [s] | speed at grasp [m/s] | slowest while closing [m/s] | on the move |"
+        )?;
+        writeln!(
+            out,
+            "|------:|:-----------------------|---------------:|-------------:|---------------------:|----------------------------:|:-----------:|"
+        )?;
+        for p in a.picks() {
+            writeln!(
+                out,
+                "| {:>5} | {:<22} | {:>14.2} | {:>12.2} | {:>20.3} | {:>27.3} | {:^11} |",
+                p.round,
+                kind(p.kind),
+                p.closing_start_s,
+                p.grasp_s,
+                p.speed_at_grasp,
+                p.min_speed_while_closing,
+                if p.on_the_move() { "yes" } else { "no" }
+            )?;
+        }
+        for n in a.without_grasp() {
+            writeln!(out, "| {:>5} | {:<22} | no grasp |", n.round, kind(n.kind))?;
+        }
+        writeln!(
+            out,
+            "executions after the last round: {} of {} grasped, {} on the move (never slower than {STILL_SPEED} m/s \
+             while the fingers closed); mean speed at grasp {:.3} m/s",
+            s.grasped, s.executions, s.on_the_move, s.mean_speed_at_grasp
+        )?;
+    }
+    if undecodable > 0 {
+        eprintln!("{undecodable} messages did not decode and were skipped");
+    }
+    Ok(())
 }
 
 fn fingerprint_of(data: &[u8]) -> Option<u64> {
@@ -353,6 +425,76 @@ mod tests {
             bad["type"].is_string() && bad["message"].is_null() && bad["error"].is_string(),
             "{bad}"
         );
+    }
+
+    #[test]
+    fn picks_tells_each_episode_and_sums_up_the_executions() {
+        use fluentpick_msgs::fluentpick::{Episode, FrankaState, GripperState};
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("p.lcm");
+        let mut w = LogWriter::create(&path).unwrap();
+        // Round 1 corrected, stopping while the fingers close; round 2 hands-off, on the move.
+        for (round, kind, stops) in [
+            (1, Episode::KIND_CORRECTION_ROUND, true),
+            (2, Episode::KIND_EXECUTION, false),
+        ] {
+            let t0 = round as i64 * 1_000_000;
+            for i in 0..50i64 {
+                let t = t0 + i * 10_000;
+                let speed = if stops && i == 15 { 0.0 } else { 0.1 };
+                let robot = FrankaState {
+                    linear_velocity: [speed, 0.0, 0.0],
+                    ..Default::default()
+                };
+                let hand = GripperState {
+                    utime: t,
+                    moving: (10..20).contains(&i),
+                    is_grasped: i >= 20,
+                    ..Default::default()
+                };
+                w.write(t, "FRANKA_STATE", &robot.encode().unwrap())
+                    .unwrap();
+                w.write(t, "FRANKA_GRIPPER_STATE", &hand.encode().unwrap())
+                    .unwrap();
+            }
+            let e = Episode {
+                round,
+                kind,
+                start_utime: t0,
+                end_utime: t0 + 500_000,
+                ..Default::default()
+            };
+            w.write(t0 + 500_000, "EPISODE", &e.encode().unwrap())
+                .unwrap();
+            let open = GripperState {
+                utime: t0 + 600_000,
+                ..Default::default()
+            };
+            w.write(
+                t0 + 600_000,
+                "FRANKA_GRIPPER_STATE",
+                &open.encode().unwrap(),
+            )
+            .unwrap();
+        }
+        w.sync().unwrap();
+        let mut out = Vec::new();
+        picks(&path, false, &mut out).unwrap();
+        let text = String::from_utf8(out).unwrap();
+        let rows: Vec<&str> = text.lines().filter(|l| l.starts_with("|   ")).collect();
+        assert_eq!(rows.len(), 2, "{text}");
+        assert!(rows[0].contains("round") && rows[0].trim_end().ends_with("no      |"));
+        assert!(rows[1].contains("execution") && rows[1].trim_end().ends_with("yes     |"));
+        assert!(
+            text.contains("executions after the last round: 1 of 1 grasped, 1 on the move"),
+            "{text}"
+        );
+        let mut out = Vec::new();
+        picks(&path, true, &mut out).unwrap();
+        let text = String::from_utf8(out).unwrap();
+        let last: serde_json::Value = serde_json::from_str(text.lines().last().unwrap()).unwrap();
+        assert_eq!(last["executions"], 1);
+        assert_eq!(last["on_the_move"], 1);
     }
 
     #[test]
