@@ -95,6 +95,16 @@ impl Limits {
         max_rotational_acceleration: 25.0,
         max_rotational_jerk: 12500.0,
     };
+    /// The equilibrium while tracking a stream of attractors: Franka's limits, but ten times
+    /// its acceleration. The stream is a position-feedback law (the attractor is recomputed from
+    /// the measured pose every 10 ms), not a trajectory; limited to 13 m/s² the equilibrium lags
+    /// a high-gain stream (a large γ near the end of a motion) by a quarter period and pumps it
+    /// into a sustained swing. The spring anchor needs no more than the force bounds of the
+    /// envelope; the robot itself is filtered by the impedance.
+    pub const TRACKING: Limits = Limits {
+        max_acceleration: 130.0,
+        ..Limits::FRANKA
+    };
     pub const GO_TO: Limits = Limits {
         max_velocity: 0.25,
         max_acceleration: 1.0,
@@ -114,7 +124,7 @@ impl Default for ShimConfig {
             channels: Channels::default(),
             rates: Rates::default(),
             envelope: Envelope::default(),
-            limits: Limits::FRANKA,
+            limits: Limits::TRACKING,
             go_to_limits: Limits::GO_TO,
         }
     }
@@ -244,9 +254,9 @@ impl ShimConfig {
                 "must be within [0, max_stiffness_rotational]",
             );
         }
-        for (table, l, cap) in [
-            ("limits", &self.limits, &Limits::FRANKA),
-            ("go_to_limits", &self.go_to_limits, &Limits::FRANKA),
+        for (table, l, cap, whose) in [
+            ("limits", &self.limits, &Limits::TRACKING, "the tracking limit"),
+            ("go_to_limits", &self.go_to_limits, &Limits::FRANKA, "Franka's limit"),
         ] {
             for (key, v, max) in [
                 ("max_velocity", l.max_velocity, cap.max_velocity),
@@ -272,7 +282,7 @@ impl ShimConfig {
                     return Err(ConfigError::invalid(
                         file,
                         format!("{table}.{key}"),
-                        format!("must be within (0, {max}] (Franka's limit)"),
+                        format!("must be within (0, {max}] ({whose})"),
                     ));
                 }
             }

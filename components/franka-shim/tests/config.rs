@@ -45,7 +45,17 @@ fn errors_name_the_key() {
         .to_string();
     assert_eq!(
         e,
-        "c.toml: `limits.max_velocity`: must be within (0, 1.7] (Franka's limit)"
+        "c.toml: `limits.max_velocity`: must be within (0, 1.7] (the tracking limit)"
+    );
+    let text = std::fs::read_to_string(file())
+        .unwrap()
+        .replace("max_acceleration = 1.0", "max_acceleration = 14.0");
+    let e = ShimConfig::from_toml_str(&text, "c.toml")
+        .unwrap_err()
+        .to_string();
+    assert_eq!(
+        e,
+        "c.toml: `go_to_limits.max_acceleration`: must be within (0, 13] (Franka's limit)"
     );
     let e = ShimConfig::from_toml_str(
         "[envelope]\nmax_force = 150.0\nmax_torque = = 3\n",

@@ -33,11 +33,14 @@ struct Rig {
 
 impl Rig {
     fn new() -> Self {
+        Self::with_config(&ShimConfig::default())
+    }
+    fn with_config(cfg: &ShimConfig) -> Self {
         let mut s = Scenario::grocery();
         s.objects.clear();
         s.robot.start_position = [0.5, 0.0, 0.3];
         let mut sim = SimBackend::new(&s);
-        let core = ShimCore::new(&ShimConfig::default(), &sim.read_state().unwrap());
+        let core = ShimCore::new(cfg, &sim.read_state().unwrap());
         Rig { core, sim, now: 0 }
     }
     /// One cycle: read, (command), tick, apply, advance.
@@ -395,4 +398,52 @@ fn a_moving_attractor_stream_is_followed_at_its_own_speed_within_the_limits() {
         before_stop > 0.3 && v_after > 0.3,
         "still moving right after the last setpoint: {v_after}"
     );
+}
+
+/// The swing (max − min of x, m) over the last second of a 4 s stream that is a feedback law, as
+/// the policy's is: every 10 ms the attractor is recomputed from the measured pose, pulling
+/// towards an end point 5 cm ahead with the gain of a large γ at the end of a taught motion
+/// (slope 3.5), held within the 4 cm bound by raising the stiffness (up to 2000 N/m), as the
+/// policy's force-to-impedance rule does.
+fn swing_under_high_gain_feedback(limits: Limits) -> f64 {
+    let cfg = ShimConfig {
+        limits,
+        ..ShimConfig::default()
+    };
+    let mut r = Rig::with_config(&cfg);
+    let end = r.ee() + DVec3::X * 0.05;
+    let (gain, k0, bound, k_max) = (3.5, 600.0, 0.04, 2000.0);
+    let mut xs = Vec::new();
+    for i in 0..4000 {
+        let c = (i % 10 == 0).then(|| {
+            let x = r.ee();
+            let want = -gain * (x.x - end.x);
+            let (d, k) = if (k0 * want).abs() > k0 * bound {
+                (bound.copysign(want), (k0 * want.abs() / bound).min(k_max))
+            } else {
+                (want, k0)
+            };
+            let mut c = cmd(KIND_IMPEDANCE, DVec3::new(x.x + d, end.y, end.z), k0);
+            c.stiffness_translational[0] = k;
+            c.utime = i * 1000;
+            c
+        });
+        r.cycle(c.as_ref());
+        xs.push(r.ee().x);
+    }
+    let late = &xs[3000..];
+    let (lo, hi) = late
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| (a.min(x), b.max(x)));
+    hi - lo
+}
+
+#[test]
+fn a_high_gain_feedback_stream_comes_to_rest() {
+    let swing = swing_under_high_gain_feedback(ShimConfig::default().limits);
+    assert!(swing < 0.002, "still swinging {swing} m about the end point");
+    // Why tracking gets more acceleration than Franka's motion generators: at 13 m/s² the
+    // equilibrium lags the stream and the same law swings about the end point for ever.
+    let swing = swing_under_high_gain_feedback(Limits::FRANKA);
+    assert!(swing > 0.01, "Franka's limits: swing {swing} m");
 }
