@@ -26,11 +26,12 @@ fn check(seed: Option<u64>) {
     assert!(s.rounds >= 1);
     let autonomous: Vec<_> = r.records.iter().filter(|r| r.autonomous).collect();
     assert_eq!(autonomous.len(), 10, "ten autonomous executions");
-    // The teaching made the robot at least 4x faster than the person showed it, and it picks
-    // every time despite the stochastic gripper delay (the target is 95 %: ten of ten). The
-    // execution time is the target's 3 s with a little room: it varies with the delay.
+    // The teaching made the robot at least 4x faster than the person showed it, within the
+    // target's 3 s, in about as many rounds as the paper's teachers needed (10.4), and it picks
+    // every time despite the stochastic gripper delay (the target is 95 %: ten of ten).
     assert!(s.speedup >= 4.0, "speed-up {}", s.speedup);
-    assert!(s.exec_time_s <= 3.2, "execution {} s", s.exec_time_s);
+    assert!(s.exec_time_s <= 3.0, "execution {} s", s.exec_time_s);
+    assert!(s.rounds <= 15, "{} rounds", s.rounds);
     assert!(s.success_rate >= 0.95, "success {}", s.success_rate);
     let successes = autonomous
         .iter()

@@ -255,8 +255,18 @@ impl ShimConfig {
             );
         }
         for (table, l, cap, whose) in [
-            ("limits", &self.limits, &Limits::TRACKING, "the tracking limit"),
-            ("go_to_limits", &self.go_to_limits, &Limits::FRANKA, "Franka's limit"),
+            (
+                "limits",
+                &self.limits,
+                &Limits::TRACKING,
+                "the tracking limit",
+            ),
+            (
+                "go_to_limits",
+                &self.go_to_limits,
+                &Limits::FRANKA,
+                "Franka's limit",
+            ),
         ] {
             for (key, v, max) in [
                 ("max_velocity", l.max_velocity, cap.max_velocity),

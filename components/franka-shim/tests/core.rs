@@ -434,14 +434,19 @@ fn swing_under_high_gain_feedback(limits: Limits) -> f64 {
     let late = &xs[3000..];
     let (lo, hi) = late
         .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| (a.min(x), b.max(x)));
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
+            (a.min(x), b.max(x))
+        });
     hi - lo
 }
 
 #[test]
 fn a_high_gain_feedback_stream_comes_to_rest() {
     let swing = swing_under_high_gain_feedback(ShimConfig::default().limits);
-    assert!(swing < 0.002, "still swinging {swing} m about the end point");
+    assert!(
+        swing < 0.002,
+        "still swinging {swing} m about the end point"
+    );
     // Why tracking gets more acceleration than Franka's motion generators: at 13 m/s² the
     // equilibrium lags the stream and the same law swings about the end point for ever.
     let swing = swing_under_high_gain_feedback(Limits::FRANKA);
