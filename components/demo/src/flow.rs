@@ -397,11 +397,19 @@ pub fn run_demo(
         attractor.borrow().core().style(),
     )?;
     // Read back from the log, as from a lab's: was each pick made on the move?
-    let (picks, _) = crate::picks::picks_in_log(&log_path, Default::default())?;
+    let (picks, undecodable) = crate::picks::picks_in_log(&log_path, Default::default())?;
+    if undecodable > 0 {
+        tracing::warn!(undecodable, "messages of the run's own log did not decode");
+    }
+    let autonomous = |e: &crate::picks::EpisodePick| {
+        e.kind == fluentpick_msgs::fluentpick::Episode::KIND_EXECUTION
+            && p.records()
+                .iter()
+                .any(|r| r.autonomous && r.round == e.round)
+    };
     Ok(DemoReport {
         summary,
-        picks: picks
-            .summary(|_, round| p.records().iter().any(|r| r.autonomous && r.round == round)),
+        picks: picks.summary(autonomous),
         records: p.records().to_vec(),
         log_path,
         policy_dir,

@@ -1,7 +1,8 @@
 //! Was the pick made at non-zero velocity? For every correction round and execution: the hand's
 //! speed at the moment the fingers took hold of the object, and its slowest speed while they
 //! were closing. Read only from what the robot and the hand report (FRANKA_STATE,
-//! FRANKA_GRIPPER_STATE) and from the EPISODE records, so a lab log reads like a simulated one.
+//! FRANKA_GRIPPER_STATE) and from the EPISODE records, so it reads any fluentpick log; on the
+//! franka backend the fingers' start is seen in the polled width, one poll (20 ms) late at most.
 //!
 //! [`PickAnalyzer`] is the pure core, fed message by message in log order; [`picks_in_log`]
 //! feeds it a log file.
@@ -10,43 +11,48 @@ use anyhow::Context;
 use fluentpick_lcm::Message;
 use fluentpick_lcm::log::{LogReader, LogRecord};
 use fluentpick_msgs::fluentpick::{Episode, FrankaState, GripperState};
+use std::collections::VecDeque;
 use std::path::Path;
 
 /// Slower than this (m/s) the hand has stopped: the teacher's own test for a stalled robot.
 pub const STILL_SPEED: f64 = 0.01;
+/// The hand's state is reported at 50 Hz: a grasp may be stamped this much after the episode
+/// that made it ended (an episode stopped by the grasp itself).
+const GRASP_LATENESS_US: i64 = 50_000;
+/// How much of the robot's speed history is kept: longer than any finger motion.
+const HISTORY_US: i64 = 5_000_000;
 
-/// One episode's pick, times from the episode's start.
-#[derive(Debug, Clone, PartialEq, serde::Serialize)]
-pub struct Pick {
-    pub round: i32,
-    /// `Episode::KIND_*`.
-    pub kind: i8,
-    /// `Episode::OUTCOME_*`.
-    pub outcome: i8,
-    pub duration_s: f64,
+/// When and how the fingers took hold, times from the episode's start.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct Grasped {
     /// When the fingers started the motion that took hold, s.
     pub closing_start_s: f64,
     /// When the hand reported holding the object, s.
     pub grasp_s: f64,
     /// The end effector's speed then, m/s.
     pub speed_at_grasp: f64,
-    /// Its slowest speed while the fingers were closing, m/s.
+    /// Its slowest speed from the fingers' start to the grasp, m/s.
     pub min_speed_while_closing: f64,
 }
 
-impl Pick {
+impl Grasped {
     /// The hand never stopped while the fingers closed: the paper's non-zero-velocity pick.
     pub fn on_the_move(&self) -> bool {
         self.min_speed_while_closing >= STILL_SPEED
     }
 }
 
-/// Where an episode's pick was not seen, why.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
-pub struct NoGrasp {
+/// One episode (EPISODE record) and its pick, if the hand took hold during it.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct EpisodePick {
     pub round: i32,
+    /// `Episode::KIND_*`.
     pub kind: i8,
+    /// `Episode::OUTCOME_*`.
     pub outcome: i8,
+    pub duration_s: f64,
+    #[serde(flatten)]
+    pub grasp: Option<Grasped>,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -60,15 +66,16 @@ struct Grasp {
 /// Follows the robot's speed and the fingers, and assigns each grasp to the episode around it.
 #[derive(Debug, Default)]
 pub struct PickAnalyzer {
-    speed: Option<f64>,
+    /// (utime, speed) of the recent robot states, oldest first.
+    speeds: VecDeque<(i64, f64)>,
     fingers_moving: bool,
     holding: bool,
-    /// The current finger motion: when it started and the slowest hand speed since.
-    closing: Option<(i64, f64)>,
+    /// When the current finger motion started, as the moving flag rose (the fallback when a
+    /// state carries no motion start).
+    motion_rose: Option<i64>,
     /// Grasps not yet claimed by an episode (episodes are reported when they end).
     grasps: Vec<Grasp>,
-    picks: Vec<Pick>,
-    without: Vec<NoGrasp>,
+    episodes: Vec<EpisodePick>,
 }
 
 impl PickAnalyzer {
@@ -82,102 +89,113 @@ impl PickAnalyzer {
         if !speed.is_finite() {
             return;
         }
-        self.speed = Some(speed);
-        if let Some((_, min)) = self.closing.as_mut() {
-            *min = min.min(speed);
+        self.speeds.push_back((state.utime, speed));
+        while self
+            .speeds
+            .front()
+            .is_some_and(|&(t, _)| t < state.utime - HISTORY_US)
+        {
+            self.speeds.pop_front();
         }
     }
 
     pub fn gripper(&mut self, state: &GripperState) {
-        let speed = self.speed.unwrap_or(0.0);
-        if state.moving && !self.fingers_moving && !self.holding {
-            self.closing = Some((state.utime, speed));
+        if state.moving && !self.fingers_moving {
+            self.motion_rose = Some(state.utime);
         }
         if state.is_grasped && !self.holding {
-            let (closing_start, min_speed) = self.closing.unwrap_or((state.utime, speed));
-            self.grasps.push(Grasp {
-                utime: state.utime,
-                closing_start,
-                speed,
-                min_speed: min_speed.min(speed),
-            });
-        }
-        if !state.moving || state.is_grasped {
-            self.closing = None;
+            if let Some(&(_, speed)) = self.speeds.back() {
+                // The hand says when the fingers of this command started; older logs may not.
+                let start = if (1..=state.utime).contains(&state.motion_start_utime) {
+                    state.motion_start_utime
+                } else {
+                    self.motion_rose.unwrap_or(state.utime)
+                };
+                let min_speed = self
+                    .speeds
+                    .iter()
+                    .filter(|&&(t, _)| (start..=state.utime).contains(&t))
+                    .map(|&(_, s)| s)
+                    .fold(speed, f64::min);
+                self.grasps.push(Grasp {
+                    utime: state.utime,
+                    closing_start: start,
+                    speed,
+                    min_speed,
+                });
+            }
         }
         self.fingers_moving = state.moving;
         self.holding = state.is_grasped;
     }
 
     pub fn episode(&mut self, e: &Episode) {
-        let inside = |g: &Grasp| (e.start_utime..=e.end_utime).contains(&g.utime);
-        match self.grasps.iter().find(|g| inside(g)) {
-            Some(g) => self.picks.push(Pick {
-                round: e.round,
-                kind: e.kind,
-                outcome: e.outcome,
-                duration_s: e.duration_s,
-                closing_start_s: (g.closing_start - e.start_utime) as f64 * 1e-6,
-                grasp_s: (g.utime - e.start_utime) as f64 * 1e-6,
-                speed_at_grasp: g.speed,
-                min_speed_while_closing: g.min_speed,
-            }),
-            None => self.without.push(NoGrasp {
-                round: e.round,
-                kind: e.kind,
-                outcome: e.outcome,
-            }),
-        }
-        self.grasps.retain(|g| g.utime > e.end_utime);
+        let inside =
+            |g: &Grasp| (e.start_utime..=e.end_utime + GRASP_LATENESS_US).contains(&g.utime);
+        let grasp = self.grasps.iter().find(|g| inside(g)).map(|g| Grasped {
+            closing_start_s: (g.closing_start - e.start_utime) as f64 * 1e-6,
+            grasp_s: (g.utime - e.start_utime) as f64 * 1e-6,
+            speed_at_grasp: g.speed,
+            min_speed_while_closing: g.min_speed,
+        });
+        self.episodes.push(EpisodePick {
+            round: e.round,
+            kind: e.kind,
+            outcome: e.outcome,
+            duration_s: e.duration_s,
+            grasp,
+        });
+        let end = e.end_utime + GRASP_LATENESS_US;
+        self.grasps.retain(|g| g.utime > end);
     }
 
-    pub fn picks(&self) -> &[Pick] {
-        &self.picks
+    /// Every episode so far, in the order they ended.
+    pub fn episodes(&self) -> &[EpisodePick] {
+        &self.episodes
     }
 
-    /// Episodes in which the hand never reported holding the object.
-    pub fn without_grasp(&self) -> &[NoGrasp] {
-        &self.without
-    }
-
-    /// The picks of the executions after the last correction round (the hands-off trials
-    /// between rounds are the teaching's), summed up.
+    /// The hands-off executions after the last corrected round of the last teaching in the log
+    /// (the trial that ended the teaching is one of them), summed up.
     pub fn executions(&self) -> PickSummary {
-        let last_round = self
-            .picks
+        let after = self
+            .episodes
             .iter()
-            .map(|p| (p.kind, p.round))
-            .chain(self.without.iter().map(|n| (n.kind, n.round)))
-            .filter(|&(kind, _)| kind == Episode::KIND_CORRECTION_ROUND)
-            .map(|(_, round)| round)
-            .max()
-            .unwrap_or(i32::MIN);
-        self.summary(|kind, round| kind == Episode::KIND_EXECUTION && round > last_round)
+            .rposition(|e| {
+                e.kind == Episode::KIND_CORRECTION_ROUND || e.kind == Episode::KIND_DEMONSTRATION
+            })
+            .map_or(0, |i| i + 1);
+        Self::sum(
+            self.episodes[after..]
+                .iter()
+                .filter(|e| e.kind == Episode::KIND_EXECUTION),
+        )
     }
 
-    /// The picks of the episodes `include(kind, round)` selects, summed up.
-    pub fn summary(&self, include: impl Fn(i8, i32) -> bool) -> PickSummary {
-        let is_exec = |kind: i8, round: i32| include(kind, round);
-        let picks: Vec<&Pick> = self
-            .picks
-            .iter()
-            .filter(|p| is_exec(p.kind, p.round))
-            .collect();
-        let missing = self
-            .without
-            .iter()
-            .filter(|n| is_exec(n.kind, n.round))
-            .count();
-        PickSummary {
-            executions: picks.len() + missing,
-            grasped: picks.len(),
-            on_the_move: picks.iter().filter(|p| p.on_the_move()).count(),
-            mean_speed_at_grasp: if picks.is_empty() {
-                f64::NAN
-            } else {
-                picks.iter().map(|p| p.speed_at_grasp).sum::<f64>() / picks.len() as f64
-            },
+    /// The episodes `include` selects, summed up.
+    pub fn summary(&self, include: impl Fn(&EpisodePick) -> bool) -> PickSummary {
+        Self::sum(self.episodes.iter().filter(|e| include(e)))
+    }
+
+    fn sum<'a>(episodes: impl Iterator<Item = &'a EpisodePick>) -> PickSummary {
+        let mut s = PickSummary {
+            executions: 0,
+            grasped: 0,
+            on_the_move: 0,
+            mean_speed_at_grasp: f64::NAN,
+        };
+        let mut speed_sum = 0.0;
+        for e in episodes {
+            s.executions += 1;
+            if let Some(g) = e.grasp {
+                s.grasped += 1;
+                s.on_the_move += usize::from(g.on_the_move());
+                speed_sum += g.speed_at_grasp;
+            }
         }
+        if s.grasped > 0 {
+            s.mean_speed_at_grasp = speed_sum / s.grasped as f64;
+        }
+        s
     }
 }
 
@@ -188,6 +206,7 @@ pub struct PickSummary {
     pub grasped: usize,
     /// ... and never stopped while the fingers closed.
     pub on_the_move: usize,
+    /// NaN when nothing was grasped.
     pub mean_speed_at_grasp: f64,
 }
 
@@ -209,8 +228,8 @@ impl Default for PickChannels<'_> {
     }
 }
 
-/// Runs the analysis over a log file. Damaged stretches are skipped (and logged by the reader's
-/// caller); a message that does not decode is counted in the second value and skipped.
+/// Runs the analysis over a log file. Damaged stretches are skipped by the reader; a message
+/// that does not decode is logged, skipped and counted in the second value.
 pub fn picks_in_log(
     path: &Path,
     channels: PickChannels<'_>,
@@ -245,18 +264,20 @@ pub fn picks_in_log(
 mod tests {
     use super::*;
 
-    fn robot(speed: f64) -> FrankaState {
+    fn robot(utime: i64, speed: f64) -> FrankaState {
         FrankaState {
+            utime,
             linear_velocity: [speed * 0.6, speed * 0.8, 0.0],
             ..Default::default()
         }
     }
 
-    fn hand(utime: i64, moving: bool, is_grasped: bool) -> GripperState {
+    fn hand(utime: i64, moving: bool, is_grasped: bool, motion_start_utime: i64) -> GripperState {
         GripperState {
             utime,
             moving,
             is_grasped,
+            motion_start_utime,
             ..Default::default()
         }
     }
@@ -272,14 +293,21 @@ mod tests {
         }
     }
 
-    /// The hand approaches at `speeds[i]` for 10 ms steps from t = 0; the fingers start closing
-    /// at `close_ms` and hold at `hold_ms`; one execution spans the whole.
-    fn run(speeds: &[f64], close_ms: usize, hold_ms: usize) -> PickAnalyzer {
+    /// The hand moves at `speeds[i]` in 10 ms steps from t = 0; the fingers move from
+    /// `close_ms` and hold from `hold_ms` (the hand reports that motion's start); one execution
+    /// spans the whole.
+    fn run(speeds: &[f64], close_ms: i64, hold_ms: i64) -> PickAnalyzer {
         let mut a = PickAnalyzer::new();
         for (i, &s) in speeds.iter().enumerate() {
             let t = i as i64 * 10_000;
-            a.robot(&robot(s));
-            a.gripper(&hand(t, i >= close_ms / 10, i >= hold_ms / 10));
+            a.robot(&robot(t, s));
+            let moving = t >= close_ms * 1000 && t < hold_ms * 1000;
+            let start = if t >= close_ms * 1000 {
+                close_ms * 1000
+            } else {
+                0
+            };
+            a.gripper(&hand(t, moving, t >= hold_ms * 1000, start));
         }
         a.episode(&episode(
             7,
@@ -290,16 +318,22 @@ mod tests {
         a
     }
 
+    fn grasp(a: &PickAnalyzer, i: usize) -> Grasped {
+        a.episodes()[i].grasp.expect("a grasp")
+    }
+
     #[test]
     fn a_hand_that_keeps_pushing_picks_on_the_move() {
-        let speeds = vec![0.2; 100];
+        let mut speeds = vec![0.2; 100];
+        speeds[60..].fill(0.3);
         let a = run(&speeds, 400, 600);
-        let p = &a.picks()[0];
-        assert_eq!(p.round, 7);
-        assert!((p.closing_start_s - 0.4).abs() < 1e-9);
-        assert!((p.grasp_s - 0.6).abs() < 1e-9);
-        assert!((p.speed_at_grasp - 0.2).abs() < 1e-12);
-        assert!(p.on_the_move());
+        assert_eq!(a.episodes()[0].round, 7);
+        let g = grasp(&a, 0);
+        assert!((g.closing_start_s - 0.4).abs() < 1e-9);
+        assert!((g.grasp_s - 0.6).abs() < 1e-9);
+        assert!((g.speed_at_grasp - 0.3).abs() < 1e-12);
+        assert!((g.min_speed_while_closing - 0.2).abs() < 1e-12);
+        assert!(g.on_the_move());
         let s = a.executions();
         assert_eq!((s.executions, s.grasped, s.on_the_move), (1, 1, 1));
     }
@@ -310,88 +344,142 @@ mod tests {
         let mut speeds = vec![0.2; 100];
         speeds[45..50].fill(0.0);
         let a = run(&speeds, 400, 600);
-        let p = &a.picks()[0];
-        assert_eq!(p.min_speed_while_closing, 0.0);
-        assert!((p.speed_at_grasp - 0.2).abs() < 1e-12);
-        assert!(!p.on_the_move());
+        let g = grasp(&a, 0);
+        assert_eq!(g.min_speed_while_closing, 0.0);
+        assert!((g.speed_at_grasp - 0.2).abs() < 1e-12);
+        assert!(!g.on_the_move());
         assert_eq!(a.executions().on_the_move, 0);
         // A stop before the fingers start does not count against the pick.
         let mut speeds = vec![0.2; 100];
         speeds[20..30].fill(0.0);
-        assert!(run(&speeds, 400, 600).picks()[0].on_the_move());
+        assert!(grasp(&run(&speeds, 400, 600), 0).on_the_move());
+    }
+
+    #[test]
+    fn the_window_starts_when_the_fingers_of_the_grasp_started() {
+        // The hand reports the moving flag from the command (franka backend: `busy`), but the
+        // fingers' start from the width: the stop before they started does not count.
+        let mut a = PickAnalyzer::new();
+        for i in 0..100i64 {
+            let t = i * 10_000;
+            a.robot(&robot(t, if (30..35).contains(&i) { 0.0 } else { 0.1 }));
+            let start = if i >= 50 { 500_000 } else { 0 };
+            a.gripper(&hand(t, (20..60).contains(&i), i >= 60, start));
+        }
+        a.episode(&episode(1, Episode::KIND_EXECUTION, 0, 1_000_000));
+        let g = grasp(&a, 0);
+        assert!((g.closing_start_s - 0.5).abs() < 1e-9, "{g:?}");
+        assert!(g.on_the_move());
+        // Without a reported start, the window opens as the moving flag rose, at 0.2 s.
+        let mut a = PickAnalyzer::new();
+        for i in 0..100i64 {
+            let t = i * 10_000;
+            a.robot(&robot(t, if (30..35).contains(&i) { 0.0 } else { 0.1 }));
+            a.gripper(&hand(t, (20..60).contains(&i), i >= 60, 0));
+        }
+        a.episode(&episode(1, Episode::KIND_EXECUTION, 0, 1_000_000));
+        let g = grasp(&a, 0);
+        assert!((g.closing_start_s - 0.2).abs() < 1e-9, "{g:?}");
+        assert!(!g.on_the_move());
     }
 
     #[test]
     fn an_episode_without_a_grasp_is_reported_as_such() {
         let a = run(&[0.1; 50], 200, 10_000);
-        assert!(a.picks().is_empty());
-        assert_eq!(a.without_grasp()[0].round, 7);
+        assert_eq!(a.episodes()[0].round, 7);
+        assert!(a.episodes()[0].grasp.is_none());
         let s = a.executions();
         assert_eq!((s.executions, s.grasped), (1, 0));
         assert!(s.mean_speed_at_grasp.is_nan());
     }
 
     #[test]
+    fn a_grasp_stamped_just_after_its_episode_ended_still_belongs_to_it() {
+        let mut a = PickAnalyzer::new();
+        a.robot(&robot(0, 0.1));
+        a.gripper(&hand(0, true, false, 0));
+        a.gripper(&hand(1_020_000, false, true, 100));
+        a.episode(&episode(1, Episode::KIND_EXECUTION, 0, 1_000_000));
+        a.gripper(&hand(1_500_000, false, false, 0));
+        a.gripper(&hand(3_000_000, false, true, 2_900_000));
+        a.episode(&episode(2, Episode::KIND_EXECUTION, 2_000_000, 2_800_000));
+        assert!(a.episodes()[0].grasp.is_some());
+        // 200 ms after the end, it is not the episode's.
+        assert!(a.episodes()[1].grasp.is_none());
+    }
+
+    #[test]
     fn grasps_belong_to_the_episode_they_happen_in() {
         let mut a = PickAnalyzer::new();
-        // A grasp during the demonstration (0-1 s), then one during an execution (2-3 s).
-        for (t, moving, held) in [
-            (100_000, true, false),
-            (300_000, false, true),
-            (1_500_000, true, false),
-            (1_600_000, false, false),
-            (2_200_000, true, false),
-            (2_400_000, false, true),
+        // The demonstration grasps (0-1 s) and opens; an execution grasps again (2-3 s).
+        for (t, moving, held, start) in [
+            (100_000, true, false, 100_000),
+            (300_000, false, true, 100_000),
+            (1_500_000, true, false, 1_500_000),
+            (1_600_000, false, false, 1_500_000),
+            (2_200_000, true, false, 2_200_000),
+            (2_400_000, false, true, 2_200_000),
         ] {
-            a.robot(&robot(0.05));
-            a.gripper(&hand(t, moving, held));
+            a.robot(&robot(t, 0.05));
+            a.gripper(&hand(t, moving, held, start));
         }
         a.episode(&episode(0, Episode::KIND_DEMONSTRATION, 0, 1_000_000));
         a.episode(&episode(1, Episode::KIND_EXECUTION, 2_000_000, 3_000_000));
-        let kinds: Vec<i8> = a.picks().iter().map(|p| p.kind).collect();
+        let kinds: Vec<i8> = a.episodes().iter().map(|e| e.kind).collect();
         assert_eq!(
             kinds,
             [Episode::KIND_DEMONSTRATION, Episode::KIND_EXECUTION]
         );
-        // The execution's closing started with the motion at 2.2 s, not the opening at 1.5 s.
-        assert!((a.picks()[1].closing_start_s - 0.2).abs() < 1e-9);
+        assert!((grasp(&a, 0).grasp_s - 0.3).abs() < 1e-9);
+        // The execution's closing started with its own motion at 2.2 s, not the opening.
+        assert!((grasp(&a, 1).closing_start_s - 0.2).abs() < 1e-9);
         assert_eq!(a.executions().executions, 1);
     }
 
     #[test]
-    fn trials_between_rounds_are_not_counted_as_executions() {
+    fn executions_are_those_after_the_last_corrected_round_of_the_last_teaching() {
         let mut a = PickAnalyzer::new();
-        let mut t = 0;
-        for (round, kind) in [
+        // A teaching, then a second one whose rounds are numbered from 1 again.
+        let plan = [
+            (0, Episode::KIND_DEMONSTRATION),
             (1, Episode::KIND_CORRECTION_ROUND),
             (2, Episode::KIND_EXECUTION),
             (3, Episode::KIND_CORRECTION_ROUND),
             (4, Episode::KIND_EXECUTION),
             (5, Episode::KIND_EXECUTION),
-        ] {
-            a.robot(&robot(0.1));
-            a.gripper(&hand(t + 100_000, true, false));
-            a.gripper(&hand(t + 200_000, false, true));
-            a.gripper(&hand(t + 500_000, false, false));
+            (0, Episode::KIND_DEMONSTRATION),
+            (1, Episode::KIND_CORRECTION_ROUND),
+            (2, Episode::KIND_EXECUTION),
+            (3, Episode::KIND_EXECUTION),
+            (4, Episode::KIND_EXECUTION),
+        ];
+        for (i, &(round, kind)) in plan.iter().enumerate() {
+            let t = i as i64 * 1_000_000;
+            a.robot(&robot(t, 0.1));
+            a.gripper(&hand(t + 100_000, true, false, t + 100_000));
+            a.gripper(&hand(t + 200_000, false, true, t + 100_000));
+            a.gripper(&hand(t + 500_000, false, false, t + 100_000));
             a.episode(&episode(round, kind, t, t + 900_000));
-            t += 1_000_000;
         }
-        assert_eq!(a.picks().len(), 5);
-        assert_eq!(a.executions().executions, 2);
+        assert_eq!(a.episodes().len(), plan.len());
+        assert_eq!(a.executions().executions, 3);
+        let firsts = a.summary(|e| e.kind == Episode::KIND_DEMONSTRATION);
+        assert_eq!((firsts.executions, firsts.grasped), (2, 2));
     }
 
     #[test]
     fn a_non_finite_velocity_is_ignored() {
         let mut a = PickAnalyzer::new();
-        a.robot(&robot(0.1));
+        a.robot(&robot(0, 0.1));
         a.robot(&FrankaState {
+            utime: 5_000,
             linear_velocity: [f64::NAN, 0.0, 0.0],
             ..Default::default()
         });
-        a.gripper(&hand(0, true, false));
-        a.gripper(&hand(10_000, false, true));
+        a.gripper(&hand(0, true, false, 0));
+        a.gripper(&hand(10_000, false, true, 1));
         a.episode(&episode(1, Episode::KIND_EXECUTION, 0, 20_000));
-        assert!((a.picks()[0].speed_at_grasp - 0.1).abs() < 1e-12);
+        assert!((grasp(&a, 0).speed_at_grasp - 0.1).abs() < 1e-12);
     }
 
     /// A log of one execution in which the hand closes on the move at 0.1 m/s, with one
@@ -401,9 +489,10 @@ mod tests {
         let mut w = LogWriter::create(path).unwrap();
         for i in 0..50i64 {
             let t = i * 10_000;
-            w.write(t, "FRANKA_STATE", &robot(0.1).encode().unwrap())
+            w.write(t, "FRANKA_STATE", &robot(t, 0.1).encode().unwrap())
                 .unwrap();
-            let g = hand(t, (10..20).contains(&i), i >= 20);
+            let start = if i >= 10 { 100_000 } else { 0 };
+            let g = hand(t, (10..20).contains(&i), i >= 20, start);
             w.write(t, "FRANKA_GRIPPER_STATE", &g.encode().unwrap())
                 .unwrap();
         }
@@ -420,10 +509,10 @@ mod tests {
         write_sample_log(&path);
         let (a, undecodable) = picks_in_log(&path, PickChannels::default()).unwrap();
         assert_eq!(undecodable, 1);
-        let p = &a.picks()[0];
-        assert_eq!(p.round, 3);
-        assert!((p.closing_start_s - 0.1).abs() < 1e-9 && (p.grasp_s - 0.2).abs() < 1e-9);
-        assert!(p.on_the_move());
+        assert_eq!(a.episodes()[0].round, 3);
+        let g = grasp(&a, 0);
+        assert!((g.closing_start_s - 0.1).abs() < 1e-9 && (g.grasp_s - 0.2).abs() < 1e-9);
+        assert!(g.on_the_move());
         assert!(picks_in_log(&dir.path().join("missing"), PickChannels::default()).is_err());
     }
 }

@@ -184,25 +184,29 @@ pub fn dump(file: &Path, json: bool, out: &mut impl Write) -> anyhow::Result<Str
     })
 }
 
-/// Prints the pick analysis of `file` (see `fluentpick_demo::picks`).
+/// Prints the pick analysis of `file` (see `fluentpick_demo::picks`): one row per episode in
+/// the order they ended, then the executions' summary. With `json`, one object per line, each
+/// tagged `"type": "episode"` or `"type": "summary"`.
 pub fn picks(file: &Path, json: bool, out: &mut impl Write) -> anyhow::Result<()> {
     use fluentpick_demo::picks::{STILL_SPEED, picks_in_log};
     use fluentpick_msgs::fluentpick::Episode;
     let (a, undecodable) = picks_in_log(file, Default::default())?;
     let kind = |k: i8| match k {
-        Episode::KIND_DEMONSTRATION => "demonstration",
-        Episode::KIND_CORRECTION_ROUND => "round",
-        _ => "execution (hands-off)",
+        Episode::KIND_DEMONSTRATION => "demonstration".to_string(),
+        Episode::KIND_CORRECTION_ROUND => "round".to_string(),
+        Episode::KIND_EXECUTION => "execution (hands-off)".to_string(),
+        other => format!("kind {other}"),
     };
     let s = a.executions();
     if json {
-        for p in a.picks() {
-            writeln!(out, "{}", serde_json::to_string(p)?)?;
+        for e in a.episodes() {
+            let mut v = serde_json::to_value(e)?;
+            v["type"] = "episode".into();
+            writeln!(out, "{v}")?;
         }
-        for n in a.without_grasp() {
-            writeln!(out, "{}", serde_json::to_string(n)?)?;
-        }
-        writeln!(out, "{}", serde_json::to_string(&s)?)?;
+        let mut v = serde_json::to_value(s)?;
+        v["type"] = "summary".into();
+        writeln!(out, "{v}")?;
     } else {
         writeln!(
             out,
@@ -212,27 +216,42 @@ pub fn picks(file: &Path, json: bool, out: &mut impl Write) -> anyhow::Result<()
             out,
             "|------:|:-----------------------|---------------:|-------------:|---------------------:|----------------------------:|:-----------:|"
         )?;
-        for p in a.picks() {
-            writeln!(
-                out,
-                "| {:>5} | {:<22} | {:>14.2} | {:>12.2} | {:>20.3} | {:>27.3} | {:^11} |",
-                p.round,
-                kind(p.kind),
-                p.closing_start_s,
-                p.grasp_s,
-                p.speed_at_grasp,
-                p.min_speed_while_closing,
-                if p.on_the_move() { "yes" } else { "no" }
-            )?;
+        for e in a.episodes() {
+            match e.grasp {
+                Some(g) => writeln!(
+                    out,
+                    "| {:>5} | {:<22} | {:>14.2} | {:>12.2} | {:>20.3} | {:>27.3} | {:^11} |",
+                    e.round,
+                    kind(e.kind),
+                    g.closing_start_s,
+                    g.grasp_s,
+                    g.speed_at_grasp,
+                    g.min_speed_while_closing,
+                    if g.on_the_move() { "yes" } else { "no" }
+                )?,
+                None => writeln!(
+                    out,
+                    "| {:>5} | {:<22} | {:>14} | {:>12} | {:>20} | {:>27} | {:^11} |",
+                    e.round,
+                    kind(e.kind),
+                    "",
+                    "no grasp",
+                    "",
+                    "",
+                    ""
+                )?,
+            }
         }
-        for n in a.without_grasp() {
-            writeln!(out, "| {:>5} | {:<22} | no grasp |", n.round, kind(n.kind))?;
-        }
+        let speed = if s.grasped > 0 {
+            format!("mean speed at grasp {:.3} m/s", s.mean_speed_at_grasp)
+        } else {
+            "nothing grasped".to_string()
+        };
         writeln!(
             out,
-            "executions after the last round: {} of {} grasped, {} on the move (never slower than {STILL_SPEED} m/s \
-             while the fingers closed); mean speed at grasp {:.3} m/s",
-            s.grasped, s.executions, s.on_the_move, s.mean_speed_at_grasp
+            "hands-off executions after the last corrected round: {} of {} grasped, {} on the \
+             move (never slower than {STILL_SPEED} m/s while the fingers closed); {speed}",
+            s.grasped, s.executions, s.on_the_move
         )?;
     }
     if undecodable > 0 {
@@ -433,23 +452,27 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("p.lcm");
         let mut w = LogWriter::create(&path).unwrap();
-        // Round 1 corrected, stopping while the fingers close; round 2 hands-off, on the move.
-        for (round, kind, stops) in [
-            (1, Episode::KIND_CORRECTION_ROUND, true),
-            (2, Episode::KIND_EXECUTION, false),
+        // Round 1 corrected, stopping while the fingers close; round 2 hands-off, on the move;
+        // round 3 hands-off, the fingers never hold.
+        for (round, kind, stops, holds) in [
+            (1, Episode::KIND_CORRECTION_ROUND, true, true),
+            (2, Episode::KIND_EXECUTION, false, true),
+            (3, Episode::KIND_EXECUTION, false, false),
         ] {
             let t0 = round as i64 * 1_000_000;
             for i in 0..50i64 {
                 let t = t0 + i * 10_000;
                 let speed = if stops && i == 15 { 0.0 } else { 0.1 };
                 let robot = FrankaState {
+                    utime: t,
                     linear_velocity: [speed, 0.0, 0.0],
                     ..Default::default()
                 };
                 let hand = GripperState {
                     utime: t,
                     moving: (10..20).contains(&i),
-                    is_grasped: i >= 20,
+                    is_grasped: holds && i >= 20,
+                    motion_start_utime: if i >= 10 { t0 + 100_000 } else { 0 },
                     ..Default::default()
                 };
                 w.write(t, "FRANKA_STATE", &robot.encode().unwrap())
@@ -481,20 +504,68 @@ mod tests {
         let mut out = Vec::new();
         picks(&path, false, &mut out).unwrap();
         let text = String::from_utf8(out).unwrap();
-        let rows: Vec<&str> = text.lines().filter(|l| l.starts_with("|   ")).collect();
-        assert_eq!(rows.len(), 2, "{text}");
-        assert!(rows[0].contains("round") && rows[0].trim_end().ends_with("no      |"));
-        assert!(rows[1].contains("execution") && rows[1].trim_end().ends_with("yes     |"));
+        let lines: Vec<&str> = text.lines().collect();
+        assert_eq!(lines.len(), 6, "{text}");
+        fn cells(l: &str) -> Vec<&str> {
+            l.split('|').map(str::trim).collect()
+        }
+        // Every row has the header's seven cells.
+        for l in &lines[..5] {
+            assert_eq!(cells(l).len(), 9, "{l}");
+        }
+        assert_eq!(
+            cells(lines[2]),
+            ["", "1", "round", "0.10", "0.20", "0.100", "0.000", "no", ""]
+        );
+        assert_eq!(
+            cells(lines[3]),
+            [
+                "",
+                "2",
+                "execution (hands-off)",
+                "0.10",
+                "0.20",
+                "0.100",
+                "0.100",
+                "yes",
+                ""
+            ]
+        );
+        assert_eq!(
+            cells(lines[4]),
+            [
+                "",
+                "3",
+                "execution (hands-off)",
+                "",
+                "no grasp",
+                "",
+                "",
+                "",
+                ""
+            ]
+        );
         assert!(
-            text.contains("executions after the last round: 1 of 1 grasped, 1 on the move"),
+            lines[5].starts_with(
+                "hands-off executions after the last corrected round: 1 of 2 grasped, 1 on the move"
+            ),
             "{text}"
         );
         let mut out = Vec::new();
         picks(&path, true, &mut out).unwrap();
         let text = String::from_utf8(out).unwrap();
-        let last: serde_json::Value = serde_json::from_str(text.lines().last().unwrap()).unwrap();
-        assert_eq!(last["executions"], 1);
-        assert_eq!(last["on_the_move"], 1);
+        let v: Vec<serde_json::Value> = text
+            .lines()
+            .map(|l| serde_json::from_str(l).unwrap())
+            .collect();
+        assert_eq!(v.len(), 4);
+        assert_eq!(v[0]["type"], "episode");
+        assert_eq!(v[0]["round"], 1);
+        assert_eq!(v[1]["min_speed_while_closing"], 0.1);
+        assert!(v[2].get("grasp_s").is_none(), "{}", v[2]);
+        assert_eq!(v[3]["type"], "summary");
+        assert_eq!(v[3]["executions"], 2);
+        assert_eq!(v[3]["on_the_move"], 1);
     }
 
     #[test]

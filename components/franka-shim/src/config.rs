@@ -99,8 +99,8 @@ impl Limits {
     /// its acceleration. The stream is a position-feedback law (the attractor is recomputed from
     /// the measured pose every 10 ms), not a trajectory; limited to 13 m/s² the equilibrium lags
     /// a high-gain stream (a large γ near the end of a motion) by a quarter period and pumps it
-    /// into a sustained swing. The spring anchor needs no more than the force bounds of the
-    /// envelope; the robot itself is filtered by the impedance.
+    /// into a sustained swing. The envelope still bounds the spring's distance, force and
+    /// stiffness rate; the faster-changing force is not yet checked on a robot.
     pub const TRACKING: Limits = Limits {
         max_acceleration: 130.0,
         ..Limits::FRANKA
@@ -259,7 +259,7 @@ impl ShimConfig {
                 "limits",
                 &self.limits,
                 &Limits::TRACKING,
-                "the tracking limit",
+                "Franka's limit, acceleration ×10",
             ),
             (
                 "go_to_limits",

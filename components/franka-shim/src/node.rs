@@ -110,6 +110,16 @@ impl ShimNode {
             }
             #[cfg(feature = "franka")]
             BackendKind::Franka => {
+                if cfg.limits.max_acceleration > crate::Limits::FRANKA.max_acceleration {
+                    // Needed for high-gain streams (docs/SIMULATOR.md), but it raises the rate
+                    // of change of the spring force, not yet checked on a robot.
+                    tracing::warn!(
+                        max_acceleration = cfg.limits.max_acceleration,
+                        franka = crate::Limits::FRANKA.max_acceleration,
+                        "the tracking equilibrium may accelerate faster than libfranka's \
+                         Cartesian limit; check the joint torque rate on the robot"
+                    );
+                }
                 let io = crate::franka::FrankaRsIo::connect(&cfg.franka.address)
                     .map_err(BackendError::Robot)?;
                 ShimNode::new(cfg, Box::new(crate::franka::FrankaBackend::new(io)), lcm)

@@ -45,7 +45,7 @@ fn errors_name_the_key() {
         .to_string();
     assert_eq!(
         e,
-        "c.toml: `limits.max_velocity`: must be within (0, 1.7] (the tracking limit)"
+        "c.toml: `limits.max_velocity`: must be within (0, 1.7] (Franka's limit, acceleration ×10)"
     );
     let text = std::fs::read_to_string(file())
         .unwrap()
