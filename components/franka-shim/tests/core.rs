@@ -452,3 +452,43 @@ fn a_high_gain_feedback_stream_comes_to_rest() {
     let swing = swing_under_high_gain_feedback(Limits::FRANKA);
     assert!(swing > 0.01, "Franka's limits: swing {swing} m");
 }
+
+/// Commands over a real network do not arrive every 10 ms: a stream moving at 0.2 m/s, sent at
+/// 8–14 ms intervals with a 25 ms gap every 25th, is followed at its own speed, and the spring's
+/// force changes by at most 1 kN/s (the scale of libfranka's torque-rate limit at the joints).
+/// Measured: 299 N/s with the tracking limits, 235 N/s with Franka's.
+#[test]
+fn a_jittered_stream_is_followed_without_force_jumps() {
+    let mut r = Rig::new();
+    let start = r.ee();
+    let speed = 0.2;
+    let (mut next, mut k) = (0i64, 0u64);
+    let (mut eq, mut force_rate) = (Vec::new(), Vec::new());
+    let mut last_force: Option<f64> = None;
+    for i in 0..3000i64 {
+        let c = (i == next).then(|| {
+            k += 1;
+            next = i + if k % 25 == 0 {
+                25
+            } else {
+                8 + ((k * 7919) % 7) as i64
+            };
+            let p = start + DVec3::Y * (0.03 + speed * i as f64 * 1e-3);
+            let mut c = cmd(KIND_IMPEDANCE, p, 1000.0);
+            c.utime = i * 1000;
+            c
+        });
+        let m = r.sim.read_state().unwrap();
+        let (a, _) = r.cycle(c.as_ref());
+        eq.push(a.attractor_position.y);
+        let f = a.stiffness_translational.y * (a.attractor_position.y - m.position.y);
+        if let Some(l) = last_force {
+            force_rate.push(((f - l) / DT).abs());
+        }
+        last_force = Some(f);
+    }
+    let mean = (eq[2500] - eq[500]) / (2000.0 * DT);
+    assert!((mean - speed).abs() < 0.01, "followed at {mean} m/s");
+    let worst = force_rate[500..].iter().fold(0.0f64, |a, &b| a.max(b));
+    assert!(worst < 1000.0, "force rate {worst} N/s");
+}
