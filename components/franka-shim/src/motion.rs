@@ -161,7 +161,15 @@ impl Motion {
         self.input.target_position = self.target.to_vec();
         self.input.target_velocity = self.target_velocity.to_vec();
         self.input.target_acceleration = vec![0.0; 6];
-        let res = self.ruckig.calculate(&mut self.input, &mut self.trajectory);
+        let mut res = self.ruckig.calculate(&mut self.input, &mut self.trajectory);
+        if res == ruckig::Result::ErrorSynchronizationCalculation {
+            // Seen when a target is re-sent within a fraction of a millimetre of the moving
+            // equilibrium: time synchronisation of the axes fails numerically. Unsynchronised,
+            // each axis still arrives time-optimally within the limits.
+            self.input.synchronization = ruckig::Synchronization::None;
+            res = self.ruckig.calculate(&mut self.input, &mut self.trajectory);
+            self.input.synchronization = ruckig::Synchronization::Time;
+        }
         self.replan = false;
         if matches!(res, ruckig::Result::Working | ruckig::Result::Finished) {
             self.failed = false;
@@ -287,5 +295,46 @@ impl Motion {
             self.replan = true;
         }
         true
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A go-to target re-sent while the equilibrium is within a fraction of a millimetre of it,
+    /// still moving: the state the demo logged when Ruckig's time synchronisation failed.
+    #[test]
+    fn a_target_a_fraction_of_a_millimetre_away_is_still_reached() {
+        let q = DQuat::from_xyzw(1.0, 0.0, 0.0, 0.0);
+        let mut m = Motion::new(
+            DVec3::new(0.350120041021812, -0.29999965825719044, 0.24987995897816553),
+            q,
+        );
+        m.set_limits(&Limits::GO_TO);
+        m.eq.velocity = DVec3::new(
+            -0.007207263790756283,
+            -6.957264697551182e-6,
+            0.007207263790133255,
+        );
+        m.acceleration = [
+            0.28848277906432473,
+            0.0,
+            -0.28848277905185604,
+            0.0,
+            0.0,
+            0.0,
+        ];
+        let target = DVec3::new(0.35, -0.3, 0.25);
+        m.set_target(target, q);
+        for _ in 0..2000 {
+            m.step();
+            assert!(!m.failed, "trajectory generation failed");
+            if m.finished {
+                break;
+            }
+        }
+        assert!(m.finished);
+        assert!(m.eq.position.distance(target) < 1e-9, "{:?}", m.eq.position);
     }
 }
