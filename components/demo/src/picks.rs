@@ -73,9 +73,10 @@ pub struct PickAnalyzer {
     /// When the current finger motion started, as the moving flag rose (the fallback when a
     /// state carries no motion start).
     motion_rose: Option<i64>,
-    /// Grasps not yet claimed by an episode (episodes are reported when they end).
+    /// Every grasp and every episode seen. They are matched by time when asked, not as they
+    /// arrive: over udpm an EPISODE may be logged before a gripper state stamped inside it.
     grasps: Vec<Grasp>,
-    episodes: Vec<EpisodePick>,
+    episodes: Vec<Episode>,
 }
 
 impl PickAnalyzer {
@@ -130,42 +131,47 @@ impl PickAnalyzer {
     }
 
     pub fn episode(&mut self, e: &Episode) {
-        let inside =
-            |g: &Grasp| (e.start_utime..=e.end_utime + GRASP_LATENESS_US).contains(&g.utime);
-        let grasp = self.grasps.iter().find(|g| inside(g)).map(|g| Grasped {
-            closing_start_s: (g.closing_start - e.start_utime) as f64 * 1e-6,
-            grasp_s: (g.utime - e.start_utime) as f64 * 1e-6,
-            speed_at_grasp: g.speed,
-            min_speed_while_closing: g.min_speed,
-        });
-        self.episodes.push(EpisodePick {
-            round: e.round,
-            kind: e.kind,
-            outcome: e.outcome,
-            duration_s: e.duration_s,
-            grasp,
-        });
-        let end = e.end_utime + GRASP_LATENESS_US;
-        self.grasps.retain(|g| g.utime > end);
+        self.episodes.push(e.clone());
     }
 
-    /// Every episode so far, in the order they ended.
-    pub fn episodes(&self) -> &[EpisodePick] {
-        &self.episodes
+    /// Every episode so far, in the order they ended, each with the first grasp stamped inside
+    /// it (up to 50 ms after its end: the hand's state comes at 50 Hz).
+    pub fn episodes(&self) -> Vec<EpisodePick> {
+        self.episodes
+            .iter()
+            .map(|e| {
+                let inside = |g: &&Grasp| {
+                    (e.start_utime..=e.end_utime + GRASP_LATENESS_US).contains(&g.utime)
+                };
+                let grasp = self.grasps.iter().find(inside).map(|g| Grasped {
+                    closing_start_s: (g.closing_start - e.start_utime) as f64 * 1e-6,
+                    grasp_s: (g.utime - e.start_utime) as f64 * 1e-6,
+                    speed_at_grasp: g.speed,
+                    min_speed_while_closing: g.min_speed,
+                });
+                EpisodePick {
+                    round: e.round,
+                    kind: e.kind,
+                    outcome: e.outcome,
+                    duration_s: e.duration_s,
+                    grasp,
+                }
+            })
+            .collect()
     }
 
     /// The hands-off executions after the last corrected round of the last teaching in the log
     /// (the trial that ended the teaching is one of them), summed up.
     pub fn executions(&self) -> PickSummary {
-        let after = self
-            .episodes
+        let episodes = self.episodes();
+        let after = episodes
             .iter()
             .rposition(|e| {
                 e.kind == Episode::KIND_CORRECTION_ROUND || e.kind == Episode::KIND_DEMONSTRATION
             })
             .map_or(0, |i| i + 1);
         Self::sum(
-            self.episodes[after..]
+            episodes[after..]
                 .iter()
                 .filter(|e| e.kind == Episode::KIND_EXECUTION),
         )
@@ -173,7 +179,7 @@ impl PickAnalyzer {
 
     /// The episodes `include` selects, summed up.
     pub fn summary(&self, include: impl Fn(&EpisodePick) -> bool) -> PickSummary {
-        Self::sum(self.episodes.iter().filter(|e| include(e)))
+        Self::sum(self.episodes().iter().filter(|e| include(e)))
     }
 
     fn sum<'a>(episodes: impl Iterator<Item = &'a EpisodePick>) -> PickSummary {
@@ -406,6 +412,17 @@ mod tests {
         assert!(a.episodes()[0].grasp.is_some());
         // 200 ms after the end, it is not the episode's.
         assert!(a.episodes()[1].grasp.is_none());
+    }
+
+    #[test]
+    fn an_episode_logged_before_its_grasp_still_gets_it() {
+        let mut a = PickAnalyzer::new();
+        a.robot(&robot(0, 0.1));
+        a.gripper(&hand(0, true, false, 0));
+        // Over udpm the EPISODE of another process may arrive before the hand's last state.
+        a.episode(&episode(1, Episode::KIND_EXECUTION, 0, 1_000_000));
+        a.gripper(&hand(990_000, false, true, 10));
+        assert!((grasp(&a, 0).grasp_s - 0.99).abs() < 1e-9);
     }
 
     #[test]
