@@ -64,6 +64,9 @@ pub struct Temperament {
     pub aim: f64,
     /// ... and the fraction a hands-off trial must reach to end the teaching.
     pub trial_aim: f64,
+    /// Hands-off trials in a row that must reach it: one trial is one draw of the gripper's
+    /// delay, and a lucky draw would end the teaching on a policy slower than it looked.
+    pub trials: u32,
 }
 
 impl Default for Temperament {
@@ -85,6 +88,7 @@ impl Default for Temperament {
             close_presses: 2,
             aim: 0.95,
             trial_aim: 0.97,
+            trials: 2,
         }
     }
 }
@@ -200,6 +204,8 @@ struct Plan {
     close_lead_s: f64,
     /// Hands off this round: see what the policy does alone.
     trial: bool,
+    /// Hands-off trials in a row that made the targets.
+    trials_passed: u32,
 }
 
 pub struct Person {
@@ -268,6 +274,7 @@ impl Person {
                 slow_down_near_object: false,
                 close_lead_s,
                 trial: false,
+                trials_passed: 0,
             },
             max_rounds,
             autonomous_runs: autonomous,
@@ -691,9 +698,8 @@ impl Person {
             }
             return;
         }
-        // A corrected round that makes the targets (with a margin) earns a hands-off trial; a
-        // trial that makes them, a little under since it is one draw of the gripper's delay,
-        // ends the teaching.
+        // A corrected round that makes the targets (with a margin) earns a hands-off trial;
+        // `trials` of them in a row that make them, a little under, end the teaching.
         let trial = std::mem::take(&mut self.plan.trial);
         let aim = if trial {
             self.temper.trial_aim
@@ -704,12 +710,18 @@ impl Person {
             && exec_time_s * self.temper.target_speedup <= self.demo_time_s * aim;
         if outcome == Outcome::Success && fast_enough {
             if trial {
-                self.begin_autonomous();
+                self.plan.trials_passed += 1;
+                if self.plan.trials_passed >= self.temper.trials {
+                    self.begin_autonomous();
+                } else {
+                    self.plan.trial = true;
+                }
             } else {
                 self.plan.trial = true;
             }
             return;
         }
+        self.plan.trials_passed = 0;
         if self.teaching_rounds() >= self.max_rounds {
             tracing::warn!(
                 rounds = self.max_rounds,

@@ -171,11 +171,30 @@ fn a_hands_off_trial_decides_the_end_of_the_teaching() {
     p.judge(upright, (2.95, 0.0), None);
     assert!(!p.plan.trial && p.plan.speed_up && p.teaching());
     assert!(approach(&mut p, 0.2).iter().any(|s| s.2.gripper_step == -1));
-    // Another good round and a good trial: the policy is trusted alone.
+    // Another good round and a good trial: one more trial, since one is one draw of the delay.
     p.judge(upright, (2.7, 1.0), None);
     p.judge(upright, (2.9, 0.0), None);
+    assert!(p.plan.trial && p.teaching());
+    // A second good trial in a row: the policy is trusted alone.
+    p.judge(upright, (2.88, 0.0), None);
     assert!(!p.teaching());
-    assert_eq!(p.teaching_rounds(), 4);
+    assert_eq!(p.teaching_rounds(), 5);
+}
+
+#[test]
+fn a_failed_second_trial_starts_the_count_again() {
+    let mut p = person();
+    let upright = Some(SimWorld::STATE_PLACED);
+    p.judge(upright, (2.7, 1.0), None);
+    p.judge(upright, (2.9, 0.0), None);
+    // The second trial is too slow: back to correcting, and the next good trial is the first.
+    p.judge(upright, (2.95, 0.0), None);
+    assert!(!p.plan.trial && p.teaching());
+    p.judge(upright, (2.7, 1.0), None);
+    p.judge(upright, (2.9, 0.0), None);
+    assert!(p.plan.trial && p.teaching());
+    p.judge(upright, (2.9, 0.0), None);
+    assert!(!p.teaching());
 }
 
 #[test]
