@@ -85,8 +85,7 @@ impl PickAnalyzer {
     }
 
     pub fn robot(&mut self, state: &FrankaState) {
-        let v = state.linear_velocity;
-        let speed = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+        let speed = glam::DVec3::from_array(state.linear_velocity).length();
         if !speed.is_finite() {
             return;
         }
@@ -216,6 +215,17 @@ pub struct PickSummary {
     pub mean_speed_at_grasp: f64,
 }
 
+impl PickSummary {
+    /// The mean speed at grasp in words, for the terminal.
+    pub fn mean_speed_text(&self) -> String {
+        if self.grasped > 0 {
+            format!("mean speed at grasp {:.3} m/s", self.mean_speed_at_grasp)
+        } else {
+            "nothing grasped".to_string()
+        }
+    }
+}
+
 /// Channel names the analysis reads.
 #[derive(Debug, Clone, Copy)]
 pub struct PickChannels<'a> {
@@ -342,6 +352,7 @@ mod tests {
         assert!(g.on_the_move());
         let s = a.executions();
         assert_eq!((s.executions, s.grasped, s.on_the_move), (1, 1, 1));
+        assert_eq!(s.mean_speed_text(), "mean speed at grasp 0.300 m/s");
     }
 
     #[test]
@@ -397,6 +408,7 @@ mod tests {
         let s = a.executions();
         assert_eq!((s.executions, s.grasped), (1, 0));
         assert!(s.mean_speed_at_grasp.is_nan());
+        assert_eq!(s.mean_speed_text(), "nothing grasped");
     }
 
     #[test]

@@ -66,16 +66,13 @@ pub fn run(args: DemoArgs) -> Result<()> {
     } else {
         print_table(&mut out, s)?;
         let k = &report.picks;
-        let speed = if k.grasped > 0 {
-            format!("speed at grasp {:.3} m/s on average", k.mean_speed_at_grasp)
-        } else {
-            "nothing grasped".to_string()
-        };
         writeln!(
             out,
             "picks:    the hand kept moving while the fingers closed in {} of {} executions \
-             ({speed}; `fluentpick log picks LOG` tells each)",
-            k.on_the_move, k.executions
+             ({}; `fluentpick log picks LOG` tells each)",
+            k.on_the_move,
+            k.executions,
+            k.mean_speed_text()
         )?;
         writeln!(out)?;
         writeln!(

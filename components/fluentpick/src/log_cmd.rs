@@ -242,16 +242,14 @@ pub fn picks(file: &Path, json: bool, out: &mut impl Write) -> anyhow::Result<()
                 )?,
             }
         }
-        let speed = if s.grasped > 0 {
-            format!("mean speed at grasp {:.3} m/s", s.mean_speed_at_grasp)
-        } else {
-            "nothing grasped".to_string()
-        };
         writeln!(
             out,
             "hands-off executions after the last corrected round: {} of {} grasped, {} on the \
-             move (never slower than {STILL_SPEED} m/s while the fingers closed); {speed}",
-            s.grasped, s.executions, s.on_the_move
+             move (never slower than {STILL_SPEED} m/s while the fingers closed); {}",
+            s.grasped,
+            s.executions,
+            s.on_the_move,
+            s.mean_speed_text()
         )?;
     }
     if undecodable > 0 {

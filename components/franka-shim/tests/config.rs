@@ -19,6 +19,16 @@ fn default_equals_the_shipped_file() {
     );
 }
 
+/// The error for the shipped file with one line changed.
+fn shipped_file_error(line: &str, replacement: &str) -> String {
+    let text = std::fs::read_to_string(file())
+        .unwrap()
+        .replace(line, replacement);
+    ShimConfig::from_toml_str(&text, "c.toml")
+        .unwrap_err()
+        .to_string()
+}
+
 #[test]
 fn errors_name_the_key() {
     let e = ShimConfig::from_toml_str("[envelope]\nmax_forse = 3.0\n", "c.toml")
@@ -37,24 +47,12 @@ fn errors_name_the_key() {
         matches!(&e, ConfigError::Invalid { key, .. } if key == "envelope.max_force"),
         "{e}"
     );
-    let text = std::fs::read_to_string(file())
-        .unwrap()
-        .replace("max_velocity = 1.7", "max_velocity = 9.0");
-    let e = ShimConfig::from_toml_str(&text, "c.toml")
-        .unwrap_err()
-        .to_string();
     assert_eq!(
-        e,
+        shipped_file_error("max_velocity = 1.7", "max_velocity = 9.0"),
         "c.toml: `limits.max_velocity`: must be within (0, 1.7] (Franka's limit, acceleration ×10)"
     );
-    let text = std::fs::read_to_string(file())
-        .unwrap()
-        .replace("max_acceleration = 1.0", "max_acceleration = 14.0");
-    let e = ShimConfig::from_toml_str(&text, "c.toml")
-        .unwrap_err()
-        .to_string();
     assert_eq!(
-        e,
+        shipped_file_error("max_acceleration = 1.0", "max_acceleration = 14.0"),
         "c.toml: `go_to_limits.max_acceleration`: must be within (0, 13] (Franka's limit)"
     );
     let e = ShimConfig::from_toml_str(
