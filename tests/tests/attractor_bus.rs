@@ -265,17 +265,7 @@ fn an_attractor_correction_shifts_the_path_and_reset_undoes_it() {
     // Push up (+z, half the stick) for 0.1 s as the robot nears the middle; the teacher stops
     // the round once past it (the corrected labels reach the goal too: the GP is smooth).
     w.go_to_start();
-    let mut pushed_at = None;
-    let round = w.execute_round(|w, k| {
-        if pushed_at.is_none() && w.robot.p.x > mid - 0.02 {
-            pushed_at = Some(k);
-        }
-        let pushing = pushed_at.is_some_and(|p| k < p + 100);
-        w.teacher.correction = if pushing { [0.0, 0.0, 0.5] } else { [0.0; 3] };
-        if pushed_at.is_some_and(|p| k == p + 600) {
-            w.teacher.commands.push_back(Teleop::CMD_STOP);
-        }
-    });
+    let round = w.push_up_round_near(mid);
     assert_eq!(round.kind, Episode::KIND_CORRECTION_ROUND);
     assert_eq!(round.note, "stopped by the teacher");
     assert!(

@@ -186,12 +186,41 @@ fn attractor_alone_over_udpm_records_and_trains() {
         );
         drain(&status);
         teleop(Teleop::CMD_RECORD_STOP);
+        // A monitor sees the Training phase, with the points being fitted, before the fit.
+        let training = wait_for(&status, SEC, |s| s.phase != MudsStatus::PHASE_RECORDING)
+            .expect("a status after the stop");
+        assert_eq!(training.phase, MudsStatus::PHASE_TRAINING);
+        assert!(training.points > 0);
         let ep = wait_for(&episodes, 2 * SEC, |e| {
             e.kind == Episode::KIND_DEMONSTRATION
         })
         .expect("EPISODE after the recording");
-        let trained = wait_for(&status, SEC, |s| s.points > 0).expect("trained status");
+        let trained = wait_for(&status, SEC, |s| {
+            s.points > 0 && s.phase != MudsStatus::PHASE_TRAINING
+        })
+        .expect("trained status");
         assert_eq!(trained.phase, MudsStatus::PHASE_IDLE);
+
+        // The live rates over 2 s: commands at 100 Hz, status at 10 Hz (a tick that woke a few
+        // µs early used to be skipped: 65 Hz and 9.3 Hz).
+        drain(&commands);
+        drain(&status);
+        std::thread::sleep(2 * SEC);
+        let (c, s) = (
+            collect(&commands, Duration::ZERO),
+            collect(&status, Duration::ZERO),
+        );
+        eprintln!(
+            "over udpm in 2 s: {} FRANKA_COMMAND, {} MUDS_STATUS",
+            c.len(),
+            s.len()
+        );
+        assert!(
+            (190..=210).contains(&c.len()),
+            "{} commands in 2 s",
+            c.len()
+        );
+        assert!((18..=22).contains(&s.len()), "{} statuses in 2 s", s.len());
         ep
     });
     assert!(episode.points > 0, "{episode:?}");

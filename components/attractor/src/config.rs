@@ -145,6 +145,24 @@ mod tests {
     }
 
     #[test]
+    fn the_shipped_file_selects_attractor_only_by_its_key() {
+        let line = "correction_style = \"gamma_bounded\"";
+        assert_eq!(DEFAULT_CONFIG_TOML.matches(line).count(), 1);
+        let text = DEFAULT_CONFIG_TOML.replace(line, "correction_style = \"attractor_only\"");
+        let cfg = AttractorConfig::from_toml_str(&text, "attractor.toml").unwrap();
+        assert_eq!(cfg.correction_style, CorrectionStyle::AttractorOnly);
+        let default = AttractorConfig {
+            correction_style: CorrectionStyle::AttractorOnly,
+            ..AttractorConfig::default()
+        };
+        assert_eq!(cfg, default, "only the style changed");
+        let err = AttractorConfig::from_toml_str("correction_style = \"attractor\"", "a.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("correction_style"), "{err}");
+    }
+
+    #[test]
     fn errors_name_the_key() {
         let err = AttractorConfig::from_toml_str("command_rate_hz = -1.0", "a.toml")
             .unwrap_err()

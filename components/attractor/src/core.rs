@@ -6,6 +6,7 @@ use crate::config::{AttractorConfig, CorrectionStyle};
 use crate::frame::{FramePose, quat_from_wxyz, quat_to_wxyz};
 use crate::glue::{FramePolicy, PolicyError, Query};
 use crate::recorder::{DemoRecorder, RecordedTick};
+use crate::schedule::Schedule;
 use fluentpick_msgs::fluentpick::{
     ActiveFrame, Episode, FrankaCommand, FrankaState, GripperTarget, MudsStatus, Teleop,
 };
@@ -71,8 +72,16 @@ pub enum DropReason {
 
 struct Execution {
     start_utime: i64,
-    feedback_ticks: u32,
+    /// Time (µs) during which the teacher corrected, measured on the injected clock.
+    feedback_us: i64,
     corrected: bool,
+}
+
+/// A recording that has stopped and waits for its fit.
+struct PendingFit {
+    stop_utime: i64,
+    /// Resampled points about to be fitted, over every frame (MUDS_STATUS.points meanwhile).
+    points: i32,
 }
 
 pub struct AttractorCore {
@@ -95,8 +104,11 @@ pub struct AttractorCore {
     round: i32,
     dropped: i32,
     last_drop: Option<DropReason>,
-    next_command_us: i64,
-    next_status_us: i64,
+    command_schedule: Schedule,
+    status_schedule: Schedule,
+    /// When the last command tick ran: the span a correction seen at a tick stood for.
+    last_tick_us: Option<i64>,
+    pending_fit: Option<PendingFit>,
     last_query: Option<Query>,
     /// Discrete steps received since the last tick: every TELEOP message with a step is one.
     pending_gamma_steps: i32,
@@ -130,6 +142,8 @@ impl AttractorCore {
     pub fn new(cfg: AttractorConfig) -> Self {
         let style = cfg.correction_style;
         let taught_width = cfg.open_width;
+        let command_schedule = Schedule::new(cfg.command_rate_hz);
+        let status_schedule = Schedule::new(cfg.status_rate_hz);
         Self {
             cfg,
             phase: Phase::Idle,
@@ -149,8 +163,10 @@ impl AttractorCore {
             round: 0,
             dropped: 0,
             last_drop: None,
-            next_command_us: 0,
-            next_status_us: 0,
+            command_schedule,
+            status_schedule,
+            last_tick_us: None,
+            pending_fit: None,
             last_query: None,
             pending_gamma_steps: 0,
             hold_pose: None,
@@ -206,9 +222,24 @@ impl AttractorCore {
         tracing::debug!(?why, total = self.dropped, "attractor: input dropped");
     }
 
+    /// Whether a stopped recording waits for its fit (phase Training).
+    pub fn training_pending(&self) -> bool {
+        self.pending_fit.is_some()
+    }
+
+    /// Runs the fit of a stopped recording, if one waits. The step that takes CMD_RECORD_STOP
+    /// only reports Training, so the node can publish that status before the fit blocks it;
+    /// the node then calls this at once (otherwise the next step does).
+    pub fn finish_training(&mut self, now_us: i64) -> Outputs {
+        let mut out = Outputs::default();
+        self.run_pending_fit(now_us, &mut out);
+        out
+    }
+
     /// One tick. Call at any rate ≥ the command rate; commands go out at `command_rate_hz`.
     pub fn step(&mut self, now_us: i64, inputs: Inputs<'_>) -> Outputs {
         let mut out = Outputs::default();
+        self.run_pending_fit(now_us, &mut out);
         if let Some(state) = inputs.state {
             let finite = state
                 .position
@@ -238,14 +269,12 @@ impl AttractorCore {
             }
             self.handle_command(now_us, t, &mut out);
         }
-        if now_us < self.next_command_us {
+        if !self.command_schedule.due(now_us) {
             return out;
         }
-        let period = (1e6 / self.cfg.command_rate_hz).round() as i64;
-        self.next_command_us = now_us + period.max(1);
         self.tick(now_us, &mut out);
-        if now_us >= self.next_status_us {
-            self.next_status_us = now_us + (1e6 / self.cfg.status_rate_hz).round() as i64;
+        self.last_tick_us = Some(now_us);
+        if self.status_schedule.due(now_us) {
             out.status = Some(self.status(now_us));
         }
         out
@@ -266,6 +295,11 @@ impl AttractorCore {
             return;
         }
         self.last_command_sequence = Some(t.command_sequence);
+        if t.command != Teleop::CMD_NONE {
+            // A command in the same tick as the stop acts on the trained policy, as it would a
+            // tick later (the Training status still goes out with this tick's output).
+            self.run_pending_fit(now_us, out);
+        }
         let recording = self.phase == Phase::Recording;
         match t.command {
             Teleop::CMD_NONE => {}
@@ -284,7 +318,7 @@ impl AttractorCore {
                     self.phase = Phase::Executing;
                     self.execution = Some(Execution {
                         start_utime: now_us,
-                        feedback_ticks: 0,
+                        feedback_us: 0,
                         corrected: false,
                     });
                     tracing::info!(frame = %self.frame.frame, round = self.round + 1, "attractor: executing");
@@ -335,8 +369,28 @@ impl AttractorCore {
         }
     }
 
+    /// Stops the recording: reports Training with the points to fit, now; the fit runs in
+    /// `run_pending_fit`, after this output has been published.
     fn finish_recording(&mut self, now_us: i64, out: &mut Outputs) {
         self.phase = Phase::Training;
+        let points = self
+            .recorder
+            .segments()
+            .iter()
+            .map(|seg| i32::try_from(FramePolicy::training_points(seg)).unwrap_or(i32::MAX))
+            .fold(0i32, i32::saturating_add);
+        self.pending_fit = Some(PendingFit {
+            stop_utime: now_us,
+            points,
+        });
+        tracing::info!(points, "attractor: training");
+        out.status = Some(self.status(now_us));
+    }
+
+    fn run_pending_fit(&mut self, now_us: i64, out: &mut Outputs) {
+        let Some(PendingFit { stop_utime, .. }) = self.pending_fit.take() else {
+            return;
+        };
         let duration_s = self.recorder.motion_duration_s(0.005);
         let segments = self.recorder.segments();
         let start = self
@@ -385,7 +439,7 @@ impl AttractorCore {
             kind: Episode::KIND_DEMONSTRATION,
             outcome: Episode::OUTCOME_NONE,
             start_utime: self.recording_start_utime,
-            end_utime: now_us,
+            end_utime: stop_utime,
             duration_s,
             feedback_s: 0.0,
             points,
@@ -414,7 +468,7 @@ impl AttractorCore {
             start_utime: exec.start_utime,
             end_utime: now_us,
             duration_s: (now_us - exec.start_utime) as f64 * 1e-6,
-            feedback_s: exec.feedback_ticks as f64 / self.cfg.command_rate_hz,
+            feedback_s: exec.feedback_us as f64 / 1e6,
             points,
             note: note.into(),
         });
@@ -639,9 +693,18 @@ impl AttractorCore {
             speed,
         });
         self.last_query = Some(query);
+        // A correction seen at this tick stood for the span since the last tick (capped at two
+        // periods, so a stall of the loop is not counted as the teacher's time).
+        let span = self
+            .last_tick_us
+            .map_or(self.command_schedule.period_us(), |t| {
+                now_us
+                    .saturating_sub(t)
+                    .clamp(0, 2 * self.command_schedule.period_us())
+            });
         if let Some(exec) = self.execution.as_mut() {
             if corrected {
-                exec.feedback_ticks += 1;
+                exec.feedback_us = exec.feedback_us.saturating_add(span);
                 exec.corrected = true;
             }
             let elapsed_s = (now_us - exec.start_utime) as f64 * 1e-6;
@@ -694,7 +757,10 @@ impl AttractorCore {
             },
             round: self.round,
             frame: self.frame.frame.clone(),
-            points: policy.map_or(0, |p| p.points() as i32),
+            points: match &self.pending_fit {
+                Some(fit) => fit.points,
+                None => policy.map_or(0, |p| p.points() as i32),
+            },
             normalised_variance: q.map_or(0.0, |q| q.normalised_variance),
             gamma: q.map_or(1.0, |q| q.gamma),
             alpha: policy.map_or(0.0, |p| p.alpha()),

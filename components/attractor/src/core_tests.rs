@@ -92,8 +92,18 @@ fn trained() -> (AttractorCore, Teacher, i64) {
             ..Default::default()
         },
     );
+    // The stop reports Training (with the points to fit) before the fit runs.
+    assert_eq!(core.phase(), Phase::Training);
+    assert!(out.episodes.is_empty(), "no fit yet");
+    let training = out.status.expect("a status as training starts");
+    assert_eq!(training.phase, MudsStatus::PHASE_TRAINING);
+    let out = core.finish_training(us);
     assert_eq!(core.phase(), Phase::Idle);
     let ep = &out.episodes[0];
+    assert_eq!(
+        ep.points, training.points,
+        "the status announced the points"
+    );
     assert_eq!(ep.kind, Episode::KIND_DEMONSTRATION);
     assert!(
         (ep.duration_s - 4.0).abs() < 0.1,
@@ -102,6 +112,20 @@ fn trained() -> (AttractorCore, Teacher, i64) {
     );
     assert!(ep.points >= 30, "{} points", ep.points);
     (core, t, us)
+}
+
+/// 10 ms on, presses "execute" with the robot resting at `at`.
+fn execute_from(core: &mut AttractorCore, t: &mut Teacher, us: &mut i64, at: DVec3) {
+    *us += 10_000;
+    let go = t.say(*us, Teleop::CMD_EXECUTE);
+    core.step(
+        *us,
+        Inputs {
+            state: Some(&state(*us, at, DVec3::ZERO)),
+            teleop: &[go],
+            ..Default::default()
+        },
+    );
 }
 
 #[test]
@@ -113,16 +137,7 @@ fn records_and_trains_one_policy_per_frame() {
 #[test]
 fn executes_toward_the_taught_motion_and_stops_at_the_goal() {
     let (mut core, mut t, mut us) = trained();
-    us += 10_000;
-    let go = t.say(us, Teleop::CMD_EXECUTE);
-    core.step(
-        us,
-        Inputs {
-            state: Some(&state(us, START, DVec3::ZERO)),
-            teleop: &[go],
-            ..Default::default()
-        },
-    );
+    execute_from(&mut core, &mut t, &mut us, START);
     assert_eq!(core.phase(), Phase::Executing);
     // Integrate a crude first-order robot that moves a fraction of the way to the attractor.
     let mut p = START;
@@ -160,16 +175,7 @@ fn executes_toward_the_taught_motion_and_stops_at_the_goal() {
 #[test]
 fn releasing_the_deadman_aborts_and_holds() {
     let (mut core, mut t, mut us) = trained();
-    us += 10_000;
-    let go = t.say(us, Teleop::CMD_EXECUTE);
-    core.step(
-        us,
-        Inputs {
-            state: Some(&state(us, START, DVec3::ZERO)),
-            teleop: &[go],
-            ..Default::default()
-        },
-    );
+    execute_from(&mut core, &mut t, &mut us, START);
     us += 10_000;
     let released = Teleop {
         deadman: false,
@@ -193,16 +199,7 @@ fn releasing_the_deadman_aborts_and_holds() {
 #[test]
 fn silence_from_the_teacher_counts_as_a_released_deadman() {
     let (mut core, mut t, mut us) = trained();
-    us += 10_000;
-    let go = t.say(us, Teleop::CMD_EXECUTE);
-    core.step(
-        us,
-        Inputs {
-            state: Some(&state(us, START, DVec3::ZERO)),
-            teleop: &[go],
-            ..Default::default()
-        },
-    );
+    execute_from(&mut core, &mut t, &mut us, START);
     for _ in 0..30 {
         us += 10_000;
         core.step(
@@ -320,16 +317,7 @@ fn goes_to_the_recorded_start() {
 #[test]
 fn a_frame_arrest_stops_the_execution() {
     let (mut core, mut t, mut us) = trained();
-    us += 10_000;
-    let go = t.say(us, Teleop::CMD_EXECUTE);
-    core.step(
-        us,
-        Inputs {
-            state: Some(&state(us, START, DVec3::ZERO)),
-            teleop: &[go],
-            ..Default::default()
-        },
-    );
+    execute_from(&mut core, &mut t, &mut us, START);
     let arrest = ActiveFrame {
         frame: "world".into(),
         orientation: [1.0, 0.0, 0.0, 0.0],
@@ -404,16 +392,7 @@ fn each_step_message_is_one_step_however_the_ticks_fall() {
     fn gamma_after(step_messages: usize, silent_ticks: usize) -> f64 {
         let (mut core, mut t, mut us) = trained();
         let mid = START.lerp(END, 0.5);
-        us += 10_000;
-        let go = t.say(us, Teleop::CMD_EXECUTE);
-        core.step(
-            us,
-            Inputs {
-                state: Some(&state(us, mid, DVec3::ZERO)),
-                teleop: &[go],
-                ..Default::default()
-            },
-        );
+        execute_from(&mut core, &mut t, &mut us, mid);
         // Several step messages may arrive within one tick; each counts once.
         us += 10_000;
         let steps: Vec<Teleop> = (0..step_messages)
@@ -493,4 +472,251 @@ fn idle_holds_a_fixed_pose_while_the_robot_sags() {
         held.push(DVec3::from_array(out.command.unwrap().attractor_position));
     }
     assert!(held.iter().all(|&p| p == START), "{held:?}");
+}
+
+/// Deterministic jitter in [−200, 200] µs (xorshift64), so the tick times are reproducible.
+struct Jitter(u64);
+
+impl Jitter {
+    fn next_us(&mut self) -> i64 {
+        self.0 ^= self.0 << 13;
+        self.0 ^= self.0 >> 7;
+        self.0 ^= self.0 << 17;
+        (self.0 % 401) as i64 - 200
+    }
+}
+
+/// Tick times 10 ms apart, each up to 200 µs early or late, from `from_us`.
+fn jittered_ticks(from_us: i64, n: usize, seed: u64) -> Vec<i64> {
+    let mut j = Jitter(seed);
+    (0..n as i64)
+        .map(|k| from_us + k * 10_000 + j.next_us())
+        .collect()
+}
+
+/// (command times, status times) of an idle core fed `ticks`.
+fn idle_outputs(ticks: &[i64]) -> (Vec<i64>, Vec<i64>) {
+    let mut core = AttractorCore::new(cfg());
+    let (mut commands, mut statuses) = (Vec::new(), Vec::new());
+    for &us in ticks {
+        let out = core.step(
+            us,
+            Inputs {
+                state: Some(&state(us, START, DVec3::ZERO)),
+                ..Default::default()
+            },
+        );
+        if out.command.is_some() {
+            commands.push(us);
+        }
+        if out.status.is_some() {
+            statuses.push(us);
+        }
+    }
+    (commands, statuses)
+}
+
+fn per_second(times: &[i64], from_us: i64, seconds: i64) -> Vec<usize> {
+    (0..seconds)
+        .map(|s| {
+            let (a, b) = (from_us + s * 1_000_000, from_us + (s + 1) * 1_000_000);
+            times.iter().filter(|&&t| t >= a && t < b).count()
+        })
+        .collect()
+}
+
+#[test]
+fn ticks_at_the_period_with_jitter_keep_100_hz_and_10_hz_status() {
+    // A live loop ticks at exactly the command period and wakes a little early or late; the old
+    // "now + period" rule skipped every tick that came early (65 Hz commands, 9.3 Hz status).
+    let from = 1_000_000;
+    let ticks = jittered_ticks(from, 1000, 7);
+    let early = ticks.windows(2).filter(|w| w[1] - w[0] < 10_000).count();
+    assert!(early > 300, "{early} ticks came early");
+    let (commands, statuses) = idle_outputs(&ticks);
+    let hz = per_second(&commands, from, 9);
+    let status_hz = per_second(&statuses, from, 9);
+    eprintln!("commands per second {hz:?}, statuses per second {status_hz:?}");
+    assert!(hz.iter().all(|&n| n.abs_diff(100) <= 1), "{hz:?}");
+    assert!(
+        status_hz.iter().all(|&n| n.abs_diff(10) <= 1),
+        "{status_hz:?}"
+    );
+    assert!(commands.len().abs_diff(1000) <= 1 && statuses.len().abs_diff(100) <= 1);
+}
+
+#[test]
+fn ticks_every_millisecond_still_give_100_hz() {
+    let from = 1_000_000;
+    let ticks: Vec<i64> = (0..3000).map(|ms| from + ms * 1000).collect();
+    let (commands, statuses) = idle_outputs(&ticks);
+    assert_eq!(per_second(&commands, from, 3), [100, 100, 100]);
+    assert_eq!(per_second(&statuses, from, 3), [10, 10, 10]);
+    assert!(
+        commands.windows(2).all(|w| w[1] - w[0] == 10_000),
+        "on the 10 ms grid, as lockstep always was"
+    );
+}
+
+/// The EPISODE of an execution at the middle of the path in which the teacher pushes the
+/// stick for `[a, a + 1 s)`; the core is ticked at `ticks` and hears TELEOP every 10 ms.
+fn feedback_over(ticks: impl Fn(i64) -> Vec<i64>) -> Episode {
+    let (mut core, mut t, mut us) = trained();
+    let mid = START.lerp(END, 0.5);
+    execute_from(&mut core, &mut t, &mut us, mid);
+    let a = us + 100_000;
+    let (mut heard, mut out) = (us, Vec::new());
+    for now in ticks(us + 1000) {
+        let push = now >= a && now < a + 1_000_000;
+        let teleop: Vec<Teleop> = if now - heard >= 9_500 {
+            heard = now;
+            vec![Teleop {
+                attractor_correction: if push { [0.0, 0.0, 0.5] } else { [0.0; 3] },
+                ..t.hold(now)
+            }]
+        } else {
+            vec![]
+        };
+        core.step(
+            now,
+            Inputs {
+                state: Some(&state(now, mid, DVec3::ZERO)),
+                teleop: &teleop,
+                ..Default::default()
+            },
+        );
+        us = now;
+    }
+    assert_eq!(core.phase(), Phase::Executing);
+    us += 10_000;
+    let stop = t.say(us, Teleop::CMD_STOP);
+    out.extend(
+        core.step(
+            us,
+            Inputs {
+                state: Some(&state(us, mid, DVec3::ZERO)),
+                teleop: &[stop],
+                ..Default::default()
+            },
+        )
+        .episodes,
+    );
+    assert_eq!(out.len(), 1);
+    out.remove(0)
+}
+
+#[test]
+fn feedback_time_is_the_time_corrections_were_given() {
+    // 1.5 s of ticks 10 ms apart, some early; the stick is pushed for 1.00 s of it.
+    let ep = feedback_over(|from| jittered_ticks(from, 150, 11));
+    assert_eq!(ep.kind, Episode::KIND_CORRECTION_ROUND);
+    assert!((ep.feedback_s - 1.0).abs() <= 0.02, "{}", ep.feedback_s);
+    // Ticks every 1 ms: the same time, not ten times it.
+    let ep = feedback_over(|from| (0..1500).map(|ms| from + ms * 1000).collect());
+    assert!((ep.feedback_s - 1.0).abs() <= 0.02, "{}", ep.feedback_s);
+    // An overloaded loop, ticking every 15 ms: still the time, not ticks ÷ 100 Hz (0.67 s).
+    let ep = feedback_over(|from| (0..100).map(|k| from + k * 15_000).collect());
+    assert!((ep.feedback_s - 1.0).abs() <= 0.02, "{}", ep.feedback_s);
+}
+
+#[test]
+fn training_is_reported_before_the_fit_and_commands_wait_for_it() {
+    let (mut core, mut t, us) = trained();
+    // A second recording whose stop arrives in the same tick as "execute": the fit runs first,
+    // so the execute acts on the new policy instead of being dropped as out of phase.
+    let mut us = us + 10_000;
+    let rec = t.say(us, Teleop::CMD_RECORD_START);
+    core.step(
+        us,
+        Inputs {
+            state: Some(&state(us, END, DVec3::ZERO)),
+            teleop: &[rec],
+            ..Default::default()
+        },
+    );
+    for i in 1..=300 {
+        us += 10_000;
+        let p = END.lerp(START, i as f64 / 300.0);
+        core.step(
+            us,
+            Inputs {
+                state: Some(&state(us, p, DVec3::ZERO)),
+                teleop: &[t.hold(us)],
+                ..Default::default()
+            },
+        );
+    }
+    us += 10_000;
+    let stop = t.say(us, Teleop::CMD_RECORD_STOP);
+    let go = t.say(us, Teleop::CMD_EXECUTE);
+    // At END, where this demonstration began (its goal is START).
+    let out = core.step(
+        us,
+        Inputs {
+            state: Some(&state(us, END, DVec3::ZERO)),
+            teleop: &[stop, go],
+            ..Default::default()
+        },
+    );
+    assert_eq!(core.dropped_inputs(), 0);
+    assert_eq!(core.phase(), Phase::Executing);
+    assert_eq!(out.episodes[0].kind, Episode::KIND_DEMONSTRATION);
+    assert_eq!(out.episodes[0].end_utime, us);
+    // And a fit left pending runs at the next step even if nobody calls finish_training.
+    let (mut core, mut t, mut us) = (AttractorCore::new(cfg()), Teacher { seq: 0 }, 0);
+    let rec = t.say(us, Teleop::CMD_RECORD_START);
+    core.step(
+        us,
+        Inputs {
+            state: Some(&state(us, START, DVec3::ZERO)),
+            teleop: &[rec],
+            ..Default::default()
+        },
+    );
+    for i in 1..=200 {
+        us = i * 10_000;
+        core.step(
+            us,
+            Inputs {
+                state: Some(&state(us, START.lerp(END, i as f64 / 200.0), DVec3::ZERO)),
+                ..Default::default()
+            },
+        );
+    }
+    let stop_at = us + 10_000;
+    let stop = t.say(stop_at, Teleop::CMD_RECORD_STOP);
+    let out = core.step(
+        stop_at,
+        Inputs {
+            teleop: &[stop],
+            ..Default::default()
+        },
+    );
+    let status = out.status.expect("Training is reported at once");
+    assert_eq!(status.phase, MudsStatus::PHASE_TRAINING);
+    assert!(status.points >= 15, "{} points to fit", status.points);
+    assert!(core.training_pending());
+    let out = core.step(stop_at + 1000, Inputs::default());
+    assert_eq!(core.phase(), Phase::Idle);
+    let ep = &out.episodes[0];
+    assert_eq!((ep.points, ep.end_utime), (status.points, stop_at));
+}
+
+#[test]
+fn the_configured_style_is_the_style_at_start() {
+    let mut c = cfg();
+    c.correction_style = CorrectionStyle::AttractorOnly;
+    let mut core = AttractorCore::new(c);
+    assert_eq!(core.style(), CorrectionStyle::AttractorOnly);
+    let out = core.step(
+        0,
+        Inputs {
+            state: Some(&state(0, START, DVec3::ZERO)),
+            ..Default::default()
+        },
+    );
+    assert_eq!(
+        out.status.unwrap().correction_style,
+        MudsStatus::STYLE_ATTRACTOR_ONLY
+    );
 }

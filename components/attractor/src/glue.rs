@@ -65,7 +65,28 @@ fn mode(style: CorrectionStyle) -> AttractorMode {
     }
 }
 
+/// The segment as the policy core trains on it (10 Hz, from the first 5 mm of motion).
+fn resampled(seg: &FrameSegment) -> Result<Demonstration, PolicyError> {
+    let samples: Vec<DemoSample> = seg
+        .samples
+        .iter()
+        .map(|&(t_s, position, orientation, gripper_width)| DemoSample {
+            t_s,
+            position,
+            orientation,
+            gripper_width,
+        })
+        .collect();
+    Demonstration::from_samples(&samples)
+}
+
 impl FramePolicy {
+    /// How many training points `train` will fit from this segment (0 if it cannot train);
+    /// resampling is cheap, so this is known before the fit starts.
+    pub fn training_points(seg: &FrameSegment) -> usize {
+        resampled(seg).map_or(0, |d| d.len())
+    }
+
     /// `start`: where the whole recording began, in the base frame.
     pub fn train(
         seg: &FrameSegment,
@@ -74,17 +95,7 @@ impl FramePolicy {
         style: CorrectionStyle,
         seed: u64,
     ) -> Result<Self, PolicyError> {
-        let samples: Vec<DemoSample> = seg
-            .samples
-            .iter()
-            .map(|&(t_s, position, orientation, gripper_width)| DemoSample {
-                t_s,
-                position,
-                orientation,
-                gripper_width,
-            })
-            .collect();
-        let demo = Demonstration::from_samples(&samples)?;
+        let demo = resampled(seg)?;
         let mut muds = cfg.muds.clone();
         muds.mode = mode(style);
         let policy = MudsPolicy::train(&demo, &muds, seed)?;

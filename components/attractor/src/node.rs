@@ -2,7 +2,7 @@
 //! TELEOP, publishes what it returns, and does the file I/O the core asks for.
 
 use crate::config::AttractorConfig;
-use crate::core::{AttractorCore, Inputs, Request};
+use crate::core::{AttractorCore, Inputs, Outputs, Request};
 use crate::glue::{load_policies, save_policies};
 use fluentpick_lcm::{Lcm, LcmError, TypedSubscription};
 use fluentpick_msgs::fluentpick::{ActiveFrame, FrankaState, Teleop};
@@ -77,6 +77,16 @@ impl AttractorNode {
                 teleop: &self.teleop_buf,
             },
         );
+        self.publish(out)?;
+        // The fit blocks the loop: it runs once the Training status is out, so a monitor sees it.
+        if self.core.training_pending() {
+            let out = self.core.finish_training(now_us);
+            self.publish(out)?;
+        }
+        Ok(())
+    }
+
+    fn publish(&mut self, out: Outputs) -> Result<(), LcmError> {
         if let Some(cmd) = &out.command {
             self.lcm.publish(channels::FRANKA_COMMAND, cmd)?;
         }

@@ -385,6 +385,22 @@ impl World {
         panic!("no EPISODE within 12 s; robot at {:?}", self.robot.p);
     }
 
+    /// A corrected round: the stick pushes up (+z, half the stick) for 0.1 s as the robot
+    /// nears x = `x`, and the teacher stops the round 0.6 s after the push began.
+    pub fn push_up_round_near(&mut self, x: f64) -> Episode {
+        let mut pushed_at = None;
+        self.execute_round(|w, k| {
+            if pushed_at.is_none() && w.robot.p.x > x - 0.02 {
+                pushed_at = Some(k);
+            }
+            let pushing = pushed_at.is_some_and(|p| k < p + 100);
+            w.teacher.correction = if pushing { [0.0, 0.0, 0.5] } else { [0.0; 3] };
+            if pushed_at.is_some_and(|p| k == p + 600) {
+                w.teacher.commands.push_back(Teleop::CMD_STOP);
+            }
+        })
+    }
+
     pub fn last_status(&self) -> MudsStatus {
         self.statuses.last().expect("a MUDS_STATUS").1.clone()
     }

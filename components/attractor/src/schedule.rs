@@ -1,0 +1,118 @@
+//! Deadline pacing of the core's periodic outputs on injected time.
+
+/// Fires once per period. The next deadline is the last one plus a period (not "now plus a
+/// period"), so ticks that arrive a little late do not stretch the rate, and a tick up to
+/// 1/20 of a period early counts as on time: a live loop that ticks at exactly the period wakes
+/// microseconds early or late, and with "now plus a period" every early tick was skipped (65 Hz
+/// instead of 100). Lockstep ticks (1 ms apart, on the deadlines) fire exactly as before, because
+/// the slack is below their spacing.
+#[derive(Debug, Clone)]
+pub(crate) struct Schedule {
+    period_us: i64,
+    next_us: Option<i64>,
+}
+
+/// Periods are kept in [1 µs, 1 h]: an unvalidated rate (0, NaN, negative) must not overflow.
+const MAX_PERIOD_US: i64 = 3_600_000_000;
+
+impl Schedule {
+    pub(crate) fn new(rate_hz: f64) -> Self {
+        let period = 1e6 / rate_hz;
+        let period_us = if period.is_finite() && period > 0.0 {
+            (period.round() as i64).clamp(1, MAX_PERIOD_US)
+        } else {
+            MAX_PERIOD_US
+        };
+        Self {
+            period_us,
+            next_us: None,
+        }
+    }
+
+    pub(crate) fn period_us(&self) -> i64 {
+        self.period_us
+    }
+
+    /// Whether the output is due at `now_us`; if so, the next deadline is set. The first call fires.
+    pub(crate) fn due(&mut self, now_us: i64) -> bool {
+        let p = self.period_us;
+        let slack = p / 20;
+        let deadline = self.next_us.unwrap_or(now_us);
+        let early = deadline.saturating_sub(now_us);
+        if early > slack && early <= p + slack {
+            return false;
+        }
+        let following = deadline.saturating_add(p);
+        // A whole period behind (a stall): re-anchor to now rather than fire a burst to catch
+        // up. Far ahead of the deadline, the clock went back: re-anchor rather than go silent.
+        self.next_us = Some(if following <= now_us || early > p + slack {
+            now_us.saturating_add(p)
+        } else {
+            following
+        });
+        true
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn fired(s: &mut Schedule, ticks: impl IntoIterator<Item = i64>) -> Vec<i64> {
+        ticks.into_iter().filter(|&t| s.due(t)).collect()
+    }
+
+    #[test]
+    fn lockstep_ticks_fire_on_the_deadlines() {
+        let mut s = Schedule::new(100.0);
+        let got = fired(&mut s, (0..=50).map(|ms| 1_000_000 + ms * 1000));
+        let want: Vec<i64> = (0..=5).map(|k| 1_000_000 + k * 10_000).collect();
+        assert_eq!(got, want);
+    }
+
+    #[test]
+    fn ticks_a_little_early_are_on_time() {
+        // Every tick 5 µs early: the old "now + period" rule fired every other one.
+        let mut s = Schedule::new(100.0);
+        let got = fired(&mut s, (0..100).map(|k| k * 10_000 - 5 * (k % 2)));
+        assert_eq!(got.len(), 100);
+    }
+
+    #[test]
+    fn a_late_tick_keeps_the_phase() {
+        let mut s = Schedule::new(100.0);
+        assert!(s.due(0));
+        assert!(s.due(13_000), "3 ms late");
+        assert!(!s.due(19_000));
+        assert!(s.due(20_000), "the next deadline is 20 ms, not 23");
+    }
+
+    #[test]
+    fn a_stall_re_anchors_instead_of_bursting() {
+        let mut s = Schedule::new(100.0);
+        assert!(s.due(0));
+        // 95 ms without a tick, then 1 ms ticks: one command, the next a period later.
+        let got = fired(&mut s, (95..=120).map(|ms| ms * 1000));
+        assert_eq!(got, [95_000, 105_000, 115_000]);
+    }
+
+    #[test]
+    fn a_clock_that_jumps_back_keeps_firing() {
+        let mut s = Schedule::new(100.0);
+        assert!(s.due(10_000_000));
+        assert!(s.due(5_000_000), "1 s back: fire and re-anchor");
+        assert!(!s.due(5_005_000));
+        assert!(s.due(5_010_000));
+    }
+
+    #[test]
+    fn bad_rates_do_not_overflow() {
+        for rate in [0.0, -1.0, f64::NAN, f64::INFINITY, 1e12] {
+            let mut s = Schedule::new(rate);
+            assert!(s.due(i64::MAX - 1));
+            s.due(i64::MAX);
+            assert!(s.due(i64::MIN), "{rate}");
+            s.due(0);
+        }
+    }
+}
