@@ -67,6 +67,9 @@ pub struct Temperament {
     /// Hands-off trials in a row that must reach it: one trial is one draw of the gripper's
     /// delay, and a lucky draw would end the teaching on a policy slower than it looked.
     pub trials: u32,
+    /// A demonstration leg ends once the robot has rested this long (s) at the hand's aim,
+    /// even if it hangs lower than aimed (a heavy object on the compliant arm).
+    pub sag_rest_s: f64,
 }
 
 impl Default for Temperament {
@@ -89,6 +92,7 @@ impl Default for Temperament {
             aim: 0.95,
             trial_aim: 0.97,
             trials: 2,
+            sag_rest_s: 0.5,
         }
     }
 }
@@ -238,6 +242,8 @@ pub struct Person {
     open_pressed: bool,
     stop_pressed: bool,
     still_since_us: Option<i64>,
+    /// When the robot came to rest at the end of the current demonstration leg.
+    leg_rest_since_us: Option<i64>,
 }
 
 impl std::fmt::Debug for Person {
@@ -292,6 +298,7 @@ impl Person {
             open_pressed: false,
             stop_pressed: false,
             still_since_us: None,
+            leg_rest_since_us: None,
         }
     }
 
@@ -394,8 +401,19 @@ impl Person {
                     teleop.gripper_step = 1;
                     self.open_pressed = true;
                 }
-                let arrived =
-                    s >= 1.0 && ee.is_some_and(|(p, v)| p.distance(to) < 0.01 && v.length() < 0.02);
+                // Arrived when the robot is there, or has come to rest under the hand: a heavy
+                // object sags the compliant arm below the hand's aim, and a person accepts that.
+                let resting = ee.is_some_and(|(_, v)| v.length() < 0.02);
+                if s < 1.0 || !resting {
+                    self.leg_rest_since_us = None;
+                } else if self.leg_rest_since_us.is_none() {
+                    self.leg_rest_since_us = Some(now_us);
+                }
+                let rested_for = self.leg_rest_since_us.map_or(0, |t| now_us - t);
+                let arrived = resting
+                    && s >= 1.0
+                    && (ee.is_some_and(|(p, _)| p.distance(to) < 0.01)
+                        || rested_for >= (self.temper.sag_rest_s * 1e6) as i64);
                 if arrived {
                     match self.legs[leg].then {
                         Arrival::Continue => self.next_leg(leg, now_us, to),
@@ -708,26 +726,26 @@ impl Person {
         };
         let fast_enough = exec_time_s <= self.temper.target_time_s * aim
             && exec_time_s * self.temper.target_speedup <= self.demo_time_s * aim;
-        if outcome == Outcome::Success && fast_enough {
-            if trial {
-                self.plan.trials_passed += 1;
-                if self.plan.trials_passed >= self.temper.trials {
-                    self.begin_autonomous();
-                } else {
-                    self.plan.trial = true;
-                }
-            } else {
-                self.plan.trial = true;
+        let passed = outcome == Outcome::Success && fast_enough;
+        if passed && trial {
+            self.plan.trials_passed += 1;
+            if self.plan.trials_passed >= self.temper.trials {
+                self.begin_autonomous();
+                return;
             }
-            return;
+        } else if !passed {
+            self.plan.trials_passed = 0;
         }
-        self.plan.trials_passed = 0;
         if self.teaching_rounds() >= self.max_rounds {
             tracing::warn!(
                 rounds = self.max_rounds,
                 "teacher: round limit reached; running the autonomous executions"
             );
             self.begin_autonomous();
+            return;
+        }
+        if passed {
+            self.plan.trial = true;
             return;
         }
         // Adjust the plan for the next round (the paper's order: speed, then gripper timing).

@@ -1,4 +1,5 @@
-//! The `fluentpick` binary's node commands: default configurations and configuration errors.
+//! The `fluentpick` binary's commands: the demo's options and outputs, nodes with default and
+//! given configurations, configuration errors.
 
 use std::process::Command;
 
@@ -14,15 +15,17 @@ fn workspace_file(rel: &str) -> String {
     std::fs::read_to_string(root.join(rel)).unwrap()
 }
 
+const NODES: [&str; 5] = [
+    "franka-shim",
+    "attractor",
+    "frame-switcher",
+    "gripper-scheduler",
+    "joystick-teacher",
+];
+
 #[test]
 fn every_node_prints_its_shipped_default_config() {
-    for node in [
-        "franka-shim",
-        "attractor",
-        "frame-switcher",
-        "gripper-scheduler",
-        "joystick-teacher",
-    ] {
+    for node in NODES {
         let out = fluentpick(&["run", node, "--print-default-config"]);
         assert!(
             out.status.success(),
@@ -75,4 +78,171 @@ fn up_runs_every_node_until_sigterm() {
     assert!(out.status.success(), "{err}");
     assert!(err.contains("all nodes up"), "{err}");
     assert!(!err.contains("node stopped"), "{err}");
+}
+
+/// Runs `fluentpick` until it has run `for_ms`, then stops it with SIGTERM; its output.
+fn run_then_stop(args: &[&str], for_ms: u64) -> std::process::Output {
+    let child = Command::new(env!("CARGO_BIN_EXE_fluentpick"))
+        .args(args)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(for_ms));
+    // SAFETY: the pid is our own child's.
+    unsafe { libc::kill(child.id() as i32, libc::SIGTERM) };
+    child.wait_with_output().unwrap()
+}
+
+#[test]
+fn every_node_runs_with_a_given_config_until_sigterm() {
+    let dir = tempfile::tempdir().unwrap();
+    for node in NODES {
+        let mut text = workspace_file(&format!("config/{node}.toml"));
+        if node == "joystick-teacher" {
+            // No pad here (and maybe no `gamepad` feature): run it without one.
+            text = text.replace("source = \"gamepad\"", "source = \"none\"");
+        }
+        let path = dir.path().join(format!("{node}.toml"));
+        std::fs::write(&path, text).unwrap();
+        let out = run_then_stop(
+            &[
+                "run",
+                node,
+                "--config",
+                path.to_str().unwrap(),
+                "--lcm-url",
+                "memq://",
+            ],
+            700,
+        );
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(out.status.success(), "{node}: {err}");
+        assert!(
+            err.contains(node) && err.contains("memq://"),
+            "{node}: {err}"
+        );
+    }
+}
+
+/// The shipped scenario under another name, so the run shows it read the file.
+fn renamed_scenario(dir: &std::path::Path) -> std::path::PathBuf {
+    let text = workspace_file("config/scenarios/grocery.toml").replacen(
+        "name = \"grocery\"",
+        "name = \"grocery-from-a-file\"",
+        1,
+    );
+    assert!(text.contains("grocery-from-a-file"));
+    let path = dir.join("scenario.toml");
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+#[test]
+fn demo_json_has_exactly_the_table_fields_and_the_outputs_are_written() {
+    let dir = tempfile::tempdir().unwrap();
+    let scenario = renamed_scenario(dir.path());
+    let out_dir = dir.path().join("out");
+    let out = fluentpick(&[
+        "demo",
+        "--scenario",
+        scenario.to_str().unwrap(),
+        "--seed",
+        "3",
+        "--max-rounds",
+        "1",
+        "--json",
+        "--out",
+        out_dir.to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    assert!(err.contains("scenario grocery-from-a-file"), "{err}");
+    let executions = err
+        .lines()
+        .filter(|l| l.trim_start().starts_with("execution"))
+        .count();
+    assert_eq!(executions, 10, "{err}");
+    let stdout = String::from_utf8(out.stdout).unwrap();
+    assert_eq!(stdout.lines().count(), 1, "{stdout}");
+    let json: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    let mut keys: Vec<_> = json.as_object().unwrap().keys().cloned().collect();
+    keys.sort();
+    assert_eq!(
+        keys,
+        [
+            "demo_time_s",
+            "exec_time_s",
+            "feedback_time_s",
+            "rounds",
+            "speedup",
+            "success_rate",
+            "training_time_s"
+        ]
+    );
+    assert_eq!(json["rounds"], 1, "--max-rounds");
+    for file in [
+        "demo.lcmlog",
+        "policies/object.policy.json",
+        "policies/goal.policy.json",
+        "field_object.png",
+        "field_object.svg",
+        "field_goal.png",
+        "field_goal.svg",
+    ] {
+        let meta = std::fs::metadata(out_dir.join(file)).unwrap_or_else(|e| panic!("{file}: {e}"));
+        assert!(meta.len() > 0, "{file} is empty");
+    }
+}
+
+#[test]
+fn demo_table_reports_the_run_and_a_seed_reproduces_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = |name: &str, seed: &str| {
+        let out = fluentpick(&[
+            "demo",
+            "--seed",
+            seed,
+            "--max-rounds",
+            "1",
+            "--anticipate",
+            "--lcm-url",
+            "memq://",
+            "--out",
+            dir.path().join(name).to_str().unwrap(),
+        ]);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        String::from_utf8(out.stdout).unwrap()
+    };
+    let (a, b, c) = (run("a", "5"), run("b", "5"), run("c", "6"));
+    assert!(
+        a.contains("| demo [s] | rounds |") && a.contains("picks:"),
+        "{a}"
+    );
+    let table = |s: &str| s.lines().take(3).collect::<Vec<_>>().join("\n");
+    assert_eq!(table(&a), table(&b), "one seed, one result");
+    assert_ne!(table(&a), table(&c), "another seed, another run");
+}
+
+#[test]
+fn demo_refuses_a_bad_scenario_with_its_file_and_key() {
+    let dir = tempfile::tempdir().unwrap();
+    let text =
+        workspace_file("config/scenarios/grocery.toml").replacen("mass = 0.25", "mass = -0.25", 1);
+    let path = dir.path().join("bad.toml");
+    std::fs::write(&path, text).unwrap();
+    let out = fluentpick(&[
+        "demo",
+        "--scenario",
+        path.to_str().unwrap(),
+        "--out",
+        dir.path().to_str().unwrap(),
+    ]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("bad.toml") && err.contains("mass"), "{err}");
 }

@@ -225,18 +225,14 @@ mod tests {
 
     #[test]
     fn starts_without_a_pad() {
-        // No pad on a build machine: the source starts, reads as disconnected, stops cleanly.
+        // No pad on a build machine: the source starts, reports no pad and no input (so the
+        // teacher reads a released dead-man), and stops cleanly when dropped.
         let mut src = GilrsSource::start().expect("thread starts");
         let mut out = Vec::new();
-        std::thread::sleep(Duration::from_millis(20));
+        std::thread::sleep(Duration::from_millis(50));
         src.poll(0, &mut out);
-        assert!(out.iter().all(|e| matches!(
-            e,
-            PadEvent::Connected
-                | PadEvent::Disconnected
-                | PadEvent::Button { .. }
-                | PadEvent::Axis { .. }
-        )));
+        assert!(out.is_empty(), "events without a pad: {out:?}");
+        assert_eq!(src.describe(), "gilrs: no pad");
         drop(src);
     }
 }

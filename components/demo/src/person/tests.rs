@@ -208,3 +208,80 @@ fn a_corrected_round_alone_never_ends_the_teaching() {
         assert!(p.teaching() && p.plan.slow_down_near_object);
     }
 }
+
+#[test]
+fn the_round_limit_holds_even_when_the_last_round_earns_a_trial() {
+    let mut p = Person::new(scene(), Temperament::default(), 3, 10);
+    p.demo_time_s = 13.0;
+    let placed = Some(SimWorld::STATE_PLACED);
+    p.judge(Some(SimWorld::STATE_TOPPLED), (2.0, 1.0), None);
+    p.judge(placed, (2.7, 1.0), None);
+    // The second trial would come after the limit: the teaching ends at three rounds.
+    p.judge(placed, (2.9, 0.0), None);
+    assert!(!p.teaching());
+    assert_eq!(p.teaching_rounds(), 3);
+    // A good corrected round as the last allowed one ends it too, with no trial after it.
+    let mut p = Person::new(scene(), Temperament::default(), 2, 10);
+    p.demo_time_s = 13.0;
+    p.judge(Some(SimWorld::STATE_TOPPLED), (2.0, 1.0), None);
+    p.judge(placed, (2.7, 1.0), None);
+    assert!(!p.teaching() && !p.plan.trial);
+    assert_eq!(p.teaching_rounds(), 2);
+}
+
+/// Demonstrates with the robot following the hand's aim exactly, except `sag` lower, and
+/// returns the aim of every step.
+fn demonstrate(p: &mut Person, sag: f64, steps: i64) -> Vec<DVec3> {
+    let (w, hand) = (world(SimWorld::STATE_UPRIGHT), open_hand());
+    let mut at = scene().start;
+    let mut aims = Vec::new();
+    for k in 0..steps {
+        let r = robot(at - DVec3::Z * sag, DVec3::ZERO);
+        let acts = p.step(
+            (k + 1) * 10_000,
+            &Sight {
+                robot: Some(&r),
+                world: Some(&w),
+                gripper: Some(&hand),
+                status: None,
+                episodes: &[],
+            },
+        );
+        if let Some(aim) = acts.hand.filter(|h| h.active) {
+            at = DVec3::from_array(aim.target_position);
+            aims.push(at);
+        }
+    }
+    aims
+}
+
+#[test]
+fn a_demonstration_goes_on_when_a_heavy_object_sags_the_arm_below_the_aim() {
+    let legs = demonstration_legs(&scene());
+    let (first_leg_end, touch) = (legs[0].to, legs[1].to);
+    // On the second leg the aim heads from the first waypoint to the touch point.
+    let left_first_leg = |aims: &[DVec3]| {
+        aims.iter()
+            .any(|a| a.distance(touch) < first_leg_end.distance(touch) - 0.01)
+    };
+    // The first leg takes about 1.5 s at the demonstration's speed; give it 4 s.
+    let mut p = person();
+    let aims = demonstrate(&mut p, 0.0, 400);
+    assert!(left_first_leg(&aims), "following the hand exactly");
+    // 2 cm under the aim (a 900 g bottle on the 400 N/m hand): still goes on, after resting.
+    let mut p = person();
+    let aims = demonstrate(&mut p, 0.02, 400);
+    assert!(left_first_leg(&aims), "sagging 2 cm");
+    // Without the rest rule the person would wait for ever at the first waypoint.
+    let mut p = Person::new(
+        scene(),
+        Temperament {
+            sag_rest_s: f64::INFINITY,
+            ..Temperament::default()
+        },
+        25,
+        10,
+    );
+    let aims = demonstrate(&mut p, 0.02, 400);
+    assert!(!left_first_leg(&aims));
+}
