@@ -64,12 +64,15 @@ pub struct Temperament {
     pub aim: f64,
     /// ... and the fraction a hands-off trial must reach to end the teaching.
     pub trial_aim: f64,
-    /// Hands-off trials in a row that must reach it: one trial is one draw of the gripper's
-    /// delay, and a lucky draw would end the teaching on a policy slower than it looked.
+    /// Hands-off trials in a row whose mean must reach it: one trial is one draw of the
+    /// gripper's delay, and a lucky draw would end the teaching on a policy slower than it looked.
     pub trials: u32,
     /// A demonstration leg ends once the robot has rested this long (s) at the hand's aim,
     /// even if it hangs lower than aimed (a heavy object on the compliant arm).
     pub sag_rest_s: f64,
+    /// Holding the object with its base this close above the shelf (m), the person presses
+    /// "open" if the fingers have not opened by themselves.
+    pub release_height: f64,
 }
 
 impl Default for Temperament {
@@ -91,8 +94,9 @@ impl Default for Temperament {
             close_presses: 2,
             aim: 0.95,
             trial_aim: 0.97,
-            trials: 2,
+            trials: 3,
             sag_rest_s: 0.5,
+            release_height: 0.01,
         }
     }
 }
@@ -198,7 +202,7 @@ enum Arrival {
 }
 
 /// What the person learned from the last round, and how they will correct the next.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 struct Plan {
     /// Press γ+ along the transfers this round.
     speed_up: bool,
@@ -208,8 +212,8 @@ struct Plan {
     close_lead_s: f64,
     /// Hands off this round: see what the policy does alone.
     trial: bool,
-    /// Hands-off trials in a row that made the targets.
-    trials_passed: u32,
+    /// The execution times of the hands-off trials so far in a row.
+    trial_times_s: Vec<f64>,
 }
 
 pub struct Person {
@@ -236,6 +240,8 @@ pub struct Person {
     fingers_seen_closing: bool,
     round: i32,
     grasped_seen: bool,
+    /// The object is in the hand now.
+    holding: bool,
     missed_seen: bool,
     toppled_seen: bool,
     release_seen_us: Option<i64>,
@@ -244,6 +250,9 @@ pub struct Person {
     still_since_us: Option<i64>,
     /// When the robot came to rest at the end of the current demonstration leg.
     leg_rest_since_us: Option<i64>,
+    /// How much higher than their aim the person holds the hand to carry the object's weight.
+    load_lift: f64,
+    last_step_us: Option<i64>,
 }
 
 impl std::fmt::Debug for Person {
@@ -257,6 +266,9 @@ impl std::fmt::Debug for Person {
 
 const HAND_STIFFNESS: f64 = 400.0;
 const HAND_MAX_FORCE: f64 = 40.0;
+/// How fast the person makes up for a load sagging the arm, 1/s; and at most how much, m.
+const LOAD_RATE: f64 = 4.0;
+const MAX_LOAD_LIFT: f64 = 0.05;
 
 impl Person {
     pub fn new(scene: Scene, temper: Temperament, max_rounds: usize, autonomous: usize) -> Self {
@@ -280,7 +292,7 @@ impl Person {
                 slow_down_near_object: false,
                 close_lead_s,
                 trial: false,
-                trials_passed: 0,
+                trial_times_s: Vec::new(),
             },
             max_rounds,
             autonomous_runs: autonomous,
@@ -292,6 +304,7 @@ impl Person {
             fingers_seen_closing: false,
             round: 0,
             grasped_seen: false,
+            holding: false,
             missed_seen: false,
             toppled_seen: false,
             release_seen_us: None,
@@ -299,6 +312,8 @@ impl Person {
             stop_pressed: false,
             still_since_us: None,
             leg_rest_since_us: None,
+            load_lift: 0.0,
+            last_step_us: None,
         }
     }
 
@@ -358,7 +373,8 @@ impl Person {
             .world
             .and_then(|w| w.positions.first())
             .map(|p| DVec3::from_array(*p));
-        if object_state == Some(SimWorld::STATE_GRASPED) {
+        self.holding = object_state == Some(SimWorld::STATE_GRASPED);
+        if self.holding {
             self.grasped_seen = true;
         }
         if object_state == Some(SimWorld::STATE_TOPPLED) {
@@ -573,10 +589,41 @@ impl Person {
             }
             Stage::Finished => {}
         }
+        self.hold_up_the_load(now_us, ee.map(|e| e.0), object_state, &mut acts);
         acts.teleop = Some(teleop);
         // A press is sent in one message; the sequence number says it was one press.
         self.command = Teleop::CMD_NONE;
         acts
+    }
+
+    /// Carrying, a person holds the object where they aim it: a 900 g bottle would hang the
+    /// compliant arm 2 cm below their hand. They lift by what they see missing (integral
+    /// action, 1/`LOAD_RATE` s), and relax again once the weight has left the hand.
+    fn hold_up_the_load(
+        &mut self,
+        now_us: i64,
+        ee: Option<DVec3>,
+        object_state: Option<i8>,
+        acts: &mut Acts,
+    ) {
+        let dt = self
+            .last_step_us
+            .map_or(0.0, |t| (now_us - t).clamp(0, 50_000) as f64 * 1e-6);
+        self.last_step_us = Some(now_us);
+        let Some(hand) = acts.hand.as_mut().filter(|h| h.active) else {
+            self.load_lift = 0.0;
+            return;
+        };
+        if object_state == Some(SimWorld::STATE_GRASPED) {
+            if let Some(p) = ee {
+                let missing = hand.target_position[2] - p.z;
+                self.load_lift =
+                    (self.load_lift + LOAD_RATE * missing * dt).clamp(0.0, MAX_LOAD_LIFT);
+            }
+        } else {
+            self.load_lift -= (LOAD_RATE * dt).min(1.0) * self.load_lift;
+        }
+        hand.target_position[2] += self.load_lift;
     }
 
     fn teaching(&self) -> bool {
@@ -646,6 +693,16 @@ impl Person {
             let dir = self.approach_direction();
             teleop.attractor_correction = (dir * self.temper.push_strength).to_array();
         }
+        // Still holding the object when it is down at the shelf: let go there. (Heavy objects
+        // need this: the arm springs up as the weight leaves the hand, so the demonstration's
+        // open samples lie above the closed ones at the bottom of the descent.)
+        let gripper_due =
+            now_us - self.last_gripper_press_us >= (self.temper.gamma_press_period_s * 1e6) as i64;
+        if self.holding && gripper_due && self.at_the_shelf(object) {
+            teleop.gripper_step = 1;
+            self.last_gripper_press_us = now_us;
+            return;
+        }
         // Close a fixed time before contact, which moves the closing point out as the motion
         // gets faster: one gesture of `close_presses` steps, once per round.
         let closing_speed = v.truncate().dot(to_object.truncate().normalize_or_zero());
@@ -654,8 +711,6 @@ impl Person {
         } else {
             f64::INFINITY
         };
-        let gripper_due =
-            now_us - self.last_gripper_press_us >= (self.temper.gamma_press_period_s * 1e6) as i64;
         if self.grasped_seen
             || self.fingers_seen_closing
             || !gripper_due
@@ -668,6 +723,15 @@ impl Person {
             self.last_gripper_press_us = now_us;
             self.gripper_presses += 1;
         }
+    }
+
+    /// The object's base over the goal region and at most `release_height` above its floor
+    /// (or below it: the simulated shelf board does not stop a held object).
+    fn at_the_shelf(&self, object: DVec3) -> bool {
+        let (g, h) = (self.scene.goal, self.scene.goal_half_extent);
+        (object.x - g.x).abs() <= h.x
+            && (object.y - g.y).abs() <= h.y
+            && object.z <= g.z - h.z + self.temper.release_height
     }
 
     fn approach_direction(&self) -> DVec3 {
@@ -716,25 +780,39 @@ impl Person {
             }
             return;
         }
-        // A corrected round that makes the targets (with a margin) earns a hands-off trial;
-        // `trials` of them in a row that make them, a little under, end the teaching.
+        // A corrected round that makes the targets (with a margin) earns hands-off trials.
+        // The targets are about the mean over executions and one trial is one draw of the
+        // gripper's delay, so the person judges the mean of `trials` trials in a row, each a
+        // success and none over the targets themselves.
         let trial = std::mem::take(&mut self.plan.trial);
         let aim = if trial {
             self.temper.trial_aim
         } else {
             self.temper.aim
         };
-        let fast_enough = exec_time_s <= self.temper.target_time_s * aim
-            && exec_time_s * self.temper.target_speedup <= self.demo_time_s * aim;
-        let passed = outcome == Outcome::Success && fast_enough;
-        if passed && trial {
-            self.plan.trials_passed += 1;
-            if self.plan.trials_passed >= self.temper.trials {
-                self.begin_autonomous();
-                return;
+        let meets = |t: f64, aim: f64| {
+            t <= self.temper.target_time_s * aim
+                && t * self.temper.target_speedup <= self.demo_time_s * aim
+        };
+        let success = outcome == Outcome::Success;
+        let mut fast_enough = meets(exec_time_s, aim);
+        let mut more_trials = false;
+        if trial && success && meets(exec_time_s, 1.0) {
+            self.plan.trial_times_s.push(exec_time_s);
+            let n = self.plan.trial_times_s.len();
+            if n >= self.temper.trials as usize {
+                let mean = self.plan.trial_times_s.iter().sum::<f64>() / n as f64;
+                if meets(mean, aim) {
+                    self.begin_autonomous();
+                    return;
+                }
+                fast_enough = false;
+                self.plan.trial_times_s.clear();
+            } else {
+                more_trials = true;
             }
-        } else if !passed {
-            self.plan.trials_passed = 0;
+        } else {
+            self.plan.trial_times_s.clear();
         }
         if self.teaching_rounds() >= self.max_rounds {
             tracing::warn!(
@@ -744,7 +822,7 @@ impl Person {
             self.begin_autonomous();
             return;
         }
-        if passed {
+        if more_trials || (!trial && success && fast_enough) {
             self.plan.trial = true;
             return;
         }

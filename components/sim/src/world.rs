@@ -380,6 +380,24 @@ impl World {
         }
     }
 
+    /// The height of the surface under a point at `p` (x, y) that was at height `was_z`: the
+    /// shelf board if it was above it, else the table top, else the floor. An object below
+    /// the board passes under it (the shelf's sides and front are not modelled).
+    fn surface_below(&self, p: DVec3, was_z: f64) -> f64 {
+        let (g, t) = (&self.scenario.goal, &self.scenario.table);
+        let board = g.position[2] - g.half_extent[2];
+        let over_goal = (p.x - g.position[0]).abs() <= g.half_extent[0]
+            && (p.y - g.position[1]).abs() <= g.half_extent[1];
+        let over_table = p.x >= t.x[0] && p.x <= t.x[1] && p.y >= t.y[0] && p.y <= t.y[1];
+        if over_goal && was_z >= board - 1e-6 {
+            board
+        } else if over_table {
+            t.height
+        } else {
+            t.floor_height
+        }
+    }
+
     fn step_arm(&mut self, dt: f64, a: &Actuation) {
         let r = &self.scenario.robot;
         let (m, inertia) = (r.mass, r.inertia);
@@ -417,12 +435,21 @@ impl World {
         let mut v = e.linear_velocity + (f_ctrl + f_ext) / m * dt;
         let mut x = e.position + v * dt;
 
-        // The table top is a floor for the fingertips.
+        // The table top is a floor for the fingertips, and whatever a held object is lowered
+        // onto (the shelf board, the table) is a floor for it: the surface then carries its
+        // weight instead of the arm.
         let t = &self.scenario.table;
         let over = x.x >= t.x[0] && x.x <= t.x[1] && x.y >= t.y[0] && x.y <= t.y[1];
+        let mut floor = if over { t.height } else { f64::NEG_INFINITY };
+        for o in &self.objects {
+            if let (ObjectState::Grasped, Some((rp, _))) = (o.state, o.grip) {
+                let base = e.orientation * rp;
+                floor = floor.max(self.surface_below(x + base, e.position.z + base.z) - base.z);
+            }
+        }
         let mut f_table = DVec3::ZERO;
-        if over && x.z < t.height {
-            x.z = t.height;
+        if x.z < floor {
+            x.z = floor;
             if v.z < 0.0 {
                 v.z = 0.0;
             }

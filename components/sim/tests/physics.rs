@@ -1,5 +1,5 @@
 //! Success physics, each outcome from a minimal scenario: push, topple, grasp (and carry),
-//! place, drop, and a grasp that closes on nothing.
+//! place, drop, a grasp that closes on nothing, and a held object set down on a surface.
 mod common;
 
 use common::{DT, act, hold, minimal, sweep};
@@ -183,4 +183,55 @@ fn deformable_object_is_squeezed_narrower() {
     grasp_on_the_move(&mut w);
     assert_eq!(state(&w), ObjectState::Grasped);
     assert!((w.gripper().width - 0.065 * 0.8).abs() < 1e-6);
+}
+
+#[test]
+fn a_held_object_lowered_onto_the_shelf_or_table_rests_on_it() {
+    let mut w = World::new(&minimal(START));
+    grasp_on_the_move(&mut w);
+    assert_eq!(state(&w), ObjectState::Grasped);
+    // Just after the grasp the bottle still stands on the table: the table carries it.
+    assert!(
+        w.ee().external_force.z.abs() < 1e-6,
+        "{:?}",
+        w.ee().external_force
+    );
+    let p = w.ee().position;
+    move_to(&mut w, p + DVec3::new(0.0, 0.0, 0.15), 1.0);
+    assert!(
+        (w.ee().external_force.z + 0.25 * 9.81).abs() < 1e-6,
+        "lifted: the arm carries it"
+    );
+    // Over the shelf, the attractor 5 cm below where the bottle would touch the board (its base
+    // is 0.10 m under the hand): the board stops it and takes its weight.
+    move_to(&mut w, DVec3::new(0.46, 0.30, 0.25), 2.0);
+    let board = 0.10;
+    move_to(&mut w, DVec3::new(0.46, 0.30, board + 0.10 - 0.05), 1.0);
+    let base = w.objects()[0].position.z;
+    assert!((base - board).abs() < 1e-9, "base at {base}");
+    assert_eq!(state(&w), ObjectState::Grasped);
+    let f = w.ee().external_force.z;
+    assert!(f > 0.0, "the board pushes the hand up: {f}");
+    // Let go: it stands where it was set down.
+    w.gripper_command(2, GripperCommand::move_to(0.08, 0.1));
+    let here = w.ee().position;
+    hold(&mut w, here, 0.5, K);
+    assert_eq!(state(&w), ObjectState::Placed);
+}
+
+#[test]
+fn a_held_object_below_the_shelf_board_passes_under_it() {
+    // Only the board's top is modelled: carried in low, the bottle goes under it to the table.
+    let mut w = World::new(&minimal(START));
+    grasp_on_the_move(&mut w);
+    let p = w.ee().position;
+    move_to(&mut w, p + DVec3::new(0.0, 0.0, 0.02), 0.5);
+    move_to(&mut w, DVec3::new(0.46, 0.30, p.z - 0.05), 2.0);
+    let o = &w.objects()[0];
+    assert!(
+        o.position.z.abs() < 1e-9,
+        "on the table, under the board: {}",
+        o.position.z
+    );
+    assert_eq!(o.state, ObjectState::Grasped);
 }

@@ -157,43 +157,53 @@ fn close_is_one_gesture_a_fixed_time_before_contact() {
 }
 
 #[test]
-fn a_hands_off_trial_decides_the_end_of_the_teaching() {
+fn hands_off_trials_decide_the_end_of_the_teaching() {
     let mut p = person();
-    let upright = Some(SimWorld::STATE_PLACED);
+    let placed = Some(SimWorld::STATE_PLACED);
     // A corrected round under 95 % of 3 s earns a trial; it gives no corrections at all.
-    p.judge(upright, (2.8, 1.0), None);
+    p.judge(placed, (2.8, 1.0), None);
     assert!(p.plan.trial && p.teaching());
     let steps = approach(&mut p, 0.2);
     assert!(steps.iter().all(|(_, _, t)| t.gamma_step == 0
         && t.gripper_step == 0
         && t.attractor_correction == [0.0; 3]));
-    // A trial above 97 % of 3 s sends the teacher back to correcting, faster.
-    p.judge(upright, (2.95, 0.0), None);
+    // A trial over the targets themselves sends the teacher back to correcting, faster.
+    p.judge(placed, (3.05, 0.0), None);
     assert!(!p.plan.trial && p.plan.speed_up && p.teaching());
     assert!(approach(&mut p, 0.2).iter().any(|s| s.2.gripper_step == -1));
-    // Another good round and a good trial: one more trial, since one is one draw of the delay.
-    p.judge(upright, (2.7, 1.0), None);
-    p.judge(upright, (2.9, 0.0), None);
-    assert!(p.plan.trial && p.teaching());
-    // A second good trial in a row: the policy is trusted alone.
-    p.judge(upright, (2.88, 0.0), None);
-    assert!(!p.teaching());
-    assert_eq!(p.teaching_rounds(), 5);
+    // Another good round, then three trials: one slowish draw of the gripper's delay (2.95 s)
+    // among them is fine, since the targets are about the mean (2.84 s here, under 97 % of 3 s).
+    p.judge(placed, (2.7, 1.0), None);
+    for t in [2.95, 2.7] {
+        p.judge(placed, (t, 0.0), None);
+        assert!(p.plan.trial && p.teaching());
+    }
+    p.judge(placed, (2.88, 0.0), None);
+    assert!(!p.teaching(), "trusted alone");
+    assert_eq!(p.teaching_rounds(), 6);
 }
 
 #[test]
-fn a_failed_second_trial_starts_the_count_again() {
+fn three_trials_whose_mean_is_slow_send_the_teacher_back() {
     let mut p = person();
-    let upright = Some(SimWorld::STATE_PLACED);
-    p.judge(upright, (2.7, 1.0), None);
-    p.judge(upright, (2.9, 0.0), None);
-    // The second trial is too slow: back to correcting, and the next good trial is the first.
-    p.judge(upright, (2.95, 0.0), None);
-    assert!(!p.plan.trial && p.teaching());
-    p.judge(upright, (2.7, 1.0), None);
-    p.judge(upright, (2.9, 0.0), None);
-    assert!(p.plan.trial && p.teaching());
-    p.judge(upright, (2.9, 0.0), None);
+    let placed = Some(SimWorld::STATE_PLACED);
+    p.judge(placed, (2.7, 1.0), None);
+    // Each under 3 s, but their mean (2.95 s) over 97 % of it: back to correcting, faster.
+    for t in [2.9, 2.98, 2.97] {
+        p.judge(placed, (t, 0.0), None);
+    }
+    assert!(p.teaching() && !p.plan.trial && p.plan.speed_up);
+    // A failed trial starts the count again: the next three are judged on their own.
+    p.judge(placed, (2.7, 1.0), None);
+    p.judge(placed, (2.6, 0.0), None);
+    p.judge(Some(SimWorld::STATE_TOPPLED), (2.6, 0.0), None);
+    assert!(p.teaching() && !p.plan.trial);
+    p.judge(placed, (2.7, 1.0), None);
+    for t in [2.8, 2.8] {
+        p.judge(placed, (t, 0.0), None);
+        assert!(p.teaching());
+    }
+    p.judge(placed, (2.8, 0.0), None);
     assert!(!p.teaching());
 }
 
@@ -284,4 +294,54 @@ fn a_demonstration_goes_on_when_a_heavy_object_sags_the_arm_below_the_aim() {
     );
     let aims = demonstrate(&mut p, 0.02, 400);
     assert!(!left_first_leg(&aims));
+}
+
+#[test]
+fn carrying_a_heavy_object_the_person_lifts_by_what_is_missing() {
+    let aim = DVec3::new(0.5, 0.0, 0.25);
+    // The arm hangs `sag` under whatever the hand commands; returns the commanded height.
+    let carry = |p: &mut Person, sag: f64, state: i8, from_us: i64, seconds: f64| {
+        let mut commanded = aim.z;
+        for k in 0..(seconds * 100.0) as i64 {
+            let mut acts = Acts {
+                hand: Some(p.hand(from_us + k * 10_000, Some(aim))),
+                ..Default::default()
+            };
+            let ee = aim.with_z(commanded - sag);
+            p.hold_up_the_load(from_us + k * 10_000, Some(ee), Some(state), &mut acts);
+            commanded = acts.hand.unwrap().target_position[2];
+        }
+        commanded
+    };
+    let mut p = person();
+    let lifted = carry(&mut p, 0.02, SimWorld::STATE_GRASPED, 0, 2.0);
+    assert!(
+        (lifted - aim.z - 0.02).abs() < 0.001,
+        "the robot reaches the aim: {lifted}"
+    );
+    // The weight has gone (released): the person relaxes within a second or two.
+    let relaxed = carry(&mut p, 0.0, SimWorld::STATE_PLACED, 2_000_000, 2.0);
+    assert!((relaxed - aim.z).abs() < 0.001, "{relaxed}");
+    // Nobody lifts without bound.
+    let mut p = person();
+    let capped = carry(&mut p, 0.20, SimWorld::STATE_GRASPED, 0, 5.0);
+    assert!((capped - aim.z - MAX_LOAD_LIFT).abs() < 1e-9, "{capped}");
+}
+
+#[test]
+fn holding_the_object_down_at_the_shelf_the_person_presses_open() {
+    let shelf = scene().goal.z - scene().goal_half_extent.z;
+    let open_pressed = |base_above_shelf: f64| {
+        let mut p = person();
+        p.grasped_seen = true;
+        p.holding = true;
+        let object = scene().goal.with_z(shelf + base_above_shelf);
+        let mut teleop = p.teleop(1_000_000, true);
+        let hand = object + DVec3::Z * 0.1;
+        p.correct(1_000_000, hand, DVec3::ZERO, Some(object), &mut teleop);
+        teleop.gripper_step
+    };
+    assert_eq!(open_pressed(0.005), 1);
+    assert_eq!(open_pressed(-0.03), 1, "pushed below the board's top");
+    assert_eq!(open_pressed(0.05), 0, "still above the shelf");
 }
