@@ -44,8 +44,12 @@ pub struct Temperament {
     /// Below this speed near the object the person pushes the stick forward, m/s.
     pub keep_moving_speed: f64,
     pub push_strength: f64,
-    /// The fastest the person lets the hand meet the object, m/s.
+    /// The fastest the person lets the hand meet the object, m/s, until they see it knocked
+    /// over at a lower speed ...
     pub contact_speed: f64,
+    /// ... then this fraction of the speed it fell at, but never below `min_contact_speed`.
+    pub topple_margin: f64,
+    pub min_contact_speed: f64,
     /// A robot standing still this long (s), away from the goal, has stalled: stop the round.
     pub stall_s: f64,
     /// How long before the object reaches the hand the person presses close, s: a little under
@@ -88,6 +92,8 @@ impl Default for Temperament {
             keep_moving_speed: 0.08,
             push_strength: 0.35,
             contact_speed: 0.25,
+            topple_margin: 0.8,
+            min_contact_speed: 0.05,
             stall_s: 1.5,
             close_lead_s: 0.5,
             max_close_lead_s: 0.8,
@@ -210,6 +216,8 @@ struct Plan {
     slow_down_near_object: bool,
     /// Press "close" this long before reaching the object, s.
     close_lead_s: f64,
+    /// The fastest the hand may meet the object, m/s: what the person has learned of it.
+    contact_speed: f64,
     /// Hands off this round: see what the policy does alone.
     trial: bool,
     /// The execution times of the hands-off trials so far in a row.
@@ -274,6 +282,7 @@ impl Person {
     pub fn new(scene: Scene, temper: Temperament, max_rounds: usize, autonomous: usize) -> Self {
         let legs = demonstration_legs(&scene);
         let close_lead_s = temper.close_lead_s;
+        let contact_speed = temper.contact_speed;
         Self {
             scene,
             temper,
@@ -291,6 +300,7 @@ impl Person {
                 speed_up: true,
                 slow_down_near_object: false,
                 close_lead_s,
+                contact_speed,
                 trial: false,
                 trial_times_s: Vec::new(),
             },
@@ -378,6 +388,15 @@ impl Person {
             self.grasped_seen = true;
         }
         if object_state == Some(SimWorld::STATE_TOPPLED) {
+            if !self.toppled_seen
+                && !self.grasped_seen
+                && matches!(self.stage, Stage::Execute { .. })
+            {
+                // Knocked over on the way in: this object wants a gentler approach.
+                if let Some((_, v)) = ee {
+                    self.learn_topple_speed(v.length());
+                }
+            }
             self.toppled_seen = true;
         }
         if sight.gripper.is_some_and(|g| g.moving && g.width < 0.079) {
@@ -673,13 +692,13 @@ impl Person {
             now_us - self.last_gamma_press_us >= (self.temper.gamma_press_period_s * 1e6) as i64;
         if press_due {
             // Coming at the object too fast knocks it over: slow the approach down.
-            let rushing = near && v.length() > self.temper.contact_speed;
+            let rushing = near && v.length() > self.plan.contact_speed;
             // Creeping up to it wastes the time the fingers have to close on it.
             let creeping = near
                 && !touching
                 && self.plan.speed_up
                 && !self.plan.slow_down_near_object
-                && v.length() < 0.8 * self.temper.contact_speed;
+                && v.length() < 0.8 * self.plan.contact_speed;
             if rushing || (near && self.plan.slow_down_near_object) {
                 teleop.gamma_step = -1;
                 self.last_gamma_press_us = now_us;
@@ -838,6 +857,19 @@ impl Person {
                     (self.plan.close_lead_s + 0.1).min(self.temper.max_close_lead_s)
             }
             _ => {}
+        }
+    }
+
+    /// The object fell over when the hand met it at `speed`: meet it slower from now on.
+    fn learn_topple_speed(&mut self, speed: f64) {
+        let gentler = (self.temper.topple_margin * speed).max(self.temper.min_contact_speed);
+        if gentler < self.plan.contact_speed {
+            tracing::debug!(
+                speed,
+                contact_speed = gentler,
+                "teacher: approaching more gently"
+            );
+            self.plan.contact_speed = gentler;
         }
     }
 

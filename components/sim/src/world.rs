@@ -10,6 +10,9 @@ use crate::scenario::Scenario;
 
 /// Standard gravity, m/s².
 pub const GRAVITY: f64 = 9.81;
+/// How far below a surface's top an object's base may be and still be on it, m: a base set
+/// down on the shelf board sits there only up to rounding.
+const SURFACE_TOLERANCE: f64 = 1e-6;
 
 /// What the controller asks of the arm for one step: the equilibrium pose and the stiffness
 /// per base-frame axis. Damping follows from the stiffness (D = 2ζ√(K·m)).
@@ -337,32 +340,18 @@ impl World {
     }
 
     fn release(&mut self, i: usize) {
-        let g = &self.scenario.goal;
-        let (gp, gh) = (
-            DVec3::from_array(g.position),
-            DVec3::from_array(g.half_extent),
-        );
-        let goal_floor = gp.z - gh.z;
-        let max_tilt = g.max_tilt_deg.to_radians();
-        let table = &self.scenario.table;
         let u = self.frame().u;
+        let max_tilt = self.scenario.goal.max_tilt_deg.to_radians();
+        let (p, upright) = {
+            let o = &self.objects[i];
+            (o.position, o.tilt() <= max_tilt)
+        };
+        let support = self.surface_below(p, p.z);
+        let placed = upright && self.in_goal(p);
         let o = &mut self.objects[i];
         o.grip = None;
-        let p = o.position;
-        let upright = o.tilt() <= max_tilt;
-        let in_goal = ((p - gp).abs() - gh).max_element() <= 0.0;
-        let over_goal = (p.x - gp.x).abs() <= gh.x && (p.y - gp.y).abs() <= gh.y;
-        let over_table =
-            p.x >= table.x[0] && p.x <= table.x[1] && p.y >= table.y[0] && p.y <= table.y[1];
-        let support = if over_goal && p.z >= goal_floor - 0.01 {
-            goal_floor
-        } else if over_table {
-            table.height
-        } else {
-            table.floor_height
-        };
-        if upright && in_goal {
-            o.position.z = goal_floor;
+        if placed {
+            o.position.z = self.scenario.goal.position[2] - self.scenario.goal.half_extent[2];
             o.state = ObjectState::Placed;
             self.events
                 .push((self.time_us, WorldEvent::Placed { object: i }));
@@ -380,6 +369,21 @@ impl World {
         }
     }
 
+    /// An object's base at `p` is inside the goal region: over the board, and from the board's
+    /// top (within a micrometre: set down on the board, it rests exactly there up to rounding)
+    /// to the region's top.
+    fn in_goal(&self, p: DVec3) -> bool {
+        let g = &self.scenario.goal;
+        let (gp, gh) = (
+            DVec3::from_array(g.position),
+            DVec3::from_array(g.half_extent),
+        );
+        (p.x - gp.x).abs() <= gh.x
+            && (p.y - gp.y).abs() <= gh.y
+            && p.z >= gp.z - gh.z - SURFACE_TOLERANCE
+            && p.z <= gp.z + gh.z
+    }
+
     /// The height of the surface under a point at `p` (x, y) that was at height `was_z`: the
     /// shelf board if it was above it, else the table top, else the floor. An object below
     /// the board passes under it (the shelf's sides and front are not modelled).
@@ -389,7 +393,7 @@ impl World {
         let over_goal = (p.x - g.position[0]).abs() <= g.half_extent[0]
             && (p.y - g.position[1]).abs() <= g.half_extent[1];
         let over_table = p.x >= t.x[0] && p.x <= t.x[1] && p.y >= t.y[0] && p.y <= t.y[1];
-        if over_goal && was_z >= board - 1e-6 {
+        if over_goal && was_z >= board - SURFACE_TOLERANCE {
             board
         } else if over_table {
             t.height
@@ -604,3 +608,6 @@ pub struct WorldSnapshot {
     pub goal_half_extent: [f64; 3],
     pub gripper_width: f64,
 }
+
+#[cfg(test)]
+mod tests;

@@ -345,3 +345,55 @@ fn holding_the_object_down_at_the_shelf_the_person_presses_open() {
     assert_eq!(open_pressed(-0.03), 1, "pushed below the board's top");
     assert_eq!(open_pressed(0.05), 0, "still above the shelf");
 }
+
+#[test]
+fn an_object_knocked_over_on_the_way_in_teaches_a_gentler_approach() {
+    let see_it_fall = |p: &mut Person, speed: f64| {
+        p.toppled_seen = false;
+        p.stage = Stage::Execute { since_us: 0 };
+        let r = robot(scene().object, DVec3::new(speed, 0.0, 0.0));
+        let w = world(SimWorld::STATE_TOPPLED);
+        p.step(
+            500_000,
+            &Sight {
+                robot: Some(&r),
+                world: Some(&w),
+                gripper: Some(&open_hand()),
+                status: None,
+                episodes: &[],
+            },
+        );
+    };
+    // Near the object at `speed`, speeding up: which way does the person press γ?
+    let gamma_near = |p: &mut Person, speed: f64| {
+        p.plan.speed_up = true;
+        p.plan.slow_down_near_object = false;
+        p.last_gamma_press_us = 0;
+        let grasp_point = p.legs[p.leg_of(Arrival::Close)].to;
+        let mut teleop = p.teleop(1_000_000, true);
+        let hand = grasp_point - DVec3::X * 0.05;
+        let v = DVec3::X * speed;
+        p.correct(1_000_000, hand, v, None, &mut teleop);
+        teleop.gamma_step
+    };
+    let mut p = person();
+    assert_eq!(gamma_near(&mut p, 0.16), 1, "at first 0.16 m/s is creeping");
+    // A fast knock teaches nothing new: the person already meets it slower than that.
+    see_it_fall(&mut p, 0.5);
+    assert_eq!(p.plan.contact_speed, Temperament::default().contact_speed);
+    see_it_fall(&mut p, 0.18);
+    assert!((p.plan.contact_speed - 0.8 * 0.18).abs() < 1e-12);
+    assert_eq!(gamma_near(&mut p, 0.16), -1, "now 0.16 m/s is rushing");
+    assert_eq!(gamma_near(&mut p, 0.10), 1, "and 0.10 m/s creeping");
+    // Falling after the grasp (set down badly) says nothing about the approach.
+    p.grasped_seen = true;
+    see_it_fall(&mut p, 0.06);
+    assert!((p.plan.contact_speed - 0.8 * 0.18).abs() < 1e-12);
+    // Never slower than the slowest approach the person will make.
+    p.grasped_seen = false;
+    see_it_fall(&mut p, 0.01);
+    assert_eq!(
+        p.plan.contact_speed,
+        Temperament::default().min_contact_speed
+    );
+}
