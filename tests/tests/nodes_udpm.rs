@@ -250,8 +250,9 @@ fn frame_switcher_alone_over_udpm_follows_poses_and_the_grasp() {
         let frames = sub::<ActiveFrame>(lcm, "ACTIVE_FRAME");
         wait_for(&frames, SEC, |_| true).expect("ACTIVE_FRAME over udpm");
         let periodic = collect(&frames, Duration::from_millis(550));
+        eprintln!("over udpm in 0.55 s: {} ACTIVE_FRAME", periodic.len());
         assert!(
-            (3..=8).contains(&periodic.len()),
+            (4..=7).contains(&periodic.len()),
             "{} ACTIVE_FRAME in 0.55 s at 10 Hz",
             periodic.len()
         );
@@ -361,8 +362,9 @@ fn joystick_teacher_without_a_pad_sends_a_released_deadman_at_100_hz() {
         wait_for(&teleop, SEC, |_| true).expect("TELEOP over udpm");
         collect(&teleop, Duration::from_millis(500))
     });
+    eprintln!("over udpm in 0.5 s: {} TELEOP", got.len());
     assert!(
-        (30..=65).contains(&got.len()),
+        (45..=55).contains(&got.len()),
         "{} TELEOP in 0.5 s at 100 Hz",
         got.len()
     );

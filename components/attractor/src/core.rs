@@ -6,7 +6,7 @@ use crate::config::{AttractorConfig, CorrectionStyle};
 use crate::frame::{FramePose, quat_from_wxyz, quat_to_wxyz};
 use crate::glue::{FramePolicy, PolicyError, Query};
 use crate::recorder::{DemoRecorder, RecordedTick};
-use crate::schedule::Schedule;
+use fluentpick_lcm::Schedule;
 use fluentpick_msgs::fluentpick::{
     ActiveFrame, Episode, FrankaCommand, FrankaState, GripperTarget, MudsStatus, Teleop,
 };

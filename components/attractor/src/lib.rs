@@ -7,7 +7,6 @@ pub mod frame;
 pub mod glue;
 pub mod node;
 pub mod recorder;
-mod schedule;
 
 pub use config::{AttractorConfig, ConfigError, CorrectionStyle, DEFAULT_CONFIG_TOML};
 pub use core::{AttractorCore, Inputs, Outputs, Phase, Request};

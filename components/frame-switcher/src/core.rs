@@ -2,6 +2,7 @@
 //! the active frame (with its pose, reason and arrest flag) out. Time is injected (µs).
 
 use crate::config::{Config, Mode};
+use fluentpick_lcm::Schedule;
 use glam::{DQuat, DVec3};
 
 const US_PER_S: f64 = 1e6;
@@ -131,7 +132,7 @@ pub struct FrameSwitcher {
     switch_utime: i64,
     pending: Option<PendingCheck>,
     changed: bool,
-    next_publish_us: Option<i64>,
+    publish_schedule: Schedule,
 }
 
 impl FrameSwitcher {
@@ -144,6 +145,7 @@ impl FrameSwitcher {
             Mode::ObjectGoal => "start: object frame until the object is grasped",
             Mode::World => "world frame (mode = \"world\")",
         };
+        let publish_schedule = Schedule::new(cfg.publish_rate_hz);
         Self {
             object: Pose::from_wxyz(cfg.object.position, cfg.object.orientation),
             goal: Pose::from_wxyz(cfg.goal.position, cfg.goal.orientation),
@@ -159,7 +161,7 @@ impl FrameSwitcher {
             switch_utime: 0,
             pending: None,
             changed: true,
-            next_publish_us: None,
+            publish_schedule,
         }
     }
 
@@ -338,18 +340,12 @@ impl FrameSwitcher {
     }
 
     fn output(&mut self, now_us: i64) -> Option<ActiveFrame> {
-        let due = self.next_publish_us.is_none_or(|t| now_us >= t);
+        // A change goes out at once, off the grid, without moving the grid.
+        let due = self.publish_schedule.due(now_us);
         if !(self.changed || due) {
             return None;
         }
         self.changed = false;
-        let period_us = (US_PER_S / self.cfg.publish_rate_hz).round().max(1.0) as i64;
-        self.next_publish_us = Some(match self.next_publish_us {
-            // Keep the 10 Hz grid; do not drift when a change message comes in between.
-            Some(t) if now_us >= t => t + period_us * (1 + (now_us - t) / period_us),
-            Some(t) => t,
-            None => now_us + period_us,
-        });
         Some(ActiveFrame {
             utime: now_us,
             frame: self.frame,

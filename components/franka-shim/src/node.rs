@@ -8,7 +8,7 @@
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-use fluentpick_lcm::{Lcm, LcmError, TypedSubscription, literal_channel};
+use fluentpick_lcm::{Lcm, LcmError, Schedule, TypedSubscription, literal_channel};
 use fluentpick_msgs::fluentpick as msg;
 use fluentpick_sim::{GripperAction, GripperCommand, HandSpring, Scenario, ScenarioError};
 use glam::{DQuat, DVec3};
@@ -48,8 +48,8 @@ pub struct ShimNode {
     last_reset: Option<i32>,
     /// For the simulated hand's damping.
     ee_mass: f64,
-    next_gripper_us: i64,
-    next_world_us: i64,
+    gripper_schedule: Schedule,
+    world_schedule: Schedule,
     steps: u64,
     state: msg::FrankaState,
 }
@@ -83,8 +83,8 @@ impl ShimNode {
             backend,
             last_reset: None,
             ee_mass: 1.0,
-            next_gripper_us: i64::MIN,
-            next_world_us: i64::MIN,
+            gripper_schedule: Schedule::new(cfg.rates.gripper_state_hz),
+            world_schedule: Schedule::new(cfg.rates.sim_world_hz),
             steps: 0,
             state: msg::FrankaState::default(),
         })
@@ -215,12 +215,7 @@ impl ShimNode {
         }
         self.lcm.publish(&self.cfg.channels.state, &self.state)?;
 
-        if now_us >= self.next_gripper_us {
-            self.next_gripper_us = next_due(
-                self.next_gripper_us,
-                now_us,
-                self.cfg.rates.gripper_state_hz,
-            );
+        if self.gripper_schedule.due(now_us) {
             let g = self.backend.gripper_state()?;
             let m = msg::GripperState {
                 utime: now_us,
@@ -235,8 +230,7 @@ impl ShimNode {
             };
             self.lcm.publish(&self.cfg.channels.gripper_state, &m)?;
         }
-        if now_us >= self.next_world_us {
-            self.next_world_us = next_due(self.next_world_us, now_us, self.cfg.rates.sim_world_hz);
+        if self.world_schedule.due(now_us) {
             if let Some(w) = self.backend.world() {
                 let m = msg::SimWorld {
                     utime: now_us,
@@ -270,16 +264,6 @@ impl From<&msg::FrankaCommand> for Command {
             stiffness_translational: c.stiffness_translational,
             stiffness_rotational: c.stiffness_rotational,
         }
-    }
-}
-
-/// The next time a `hz` publication is due, on a fixed grid from the first one.
-fn next_due(prev: i64, now_us: i64, hz: f64) -> i64 {
-    let period = (1e6 / hz).round().max(1.0) as i64;
-    if prev == i64::MIN || now_us - prev > period {
-        now_us + period
-    } else {
-        prev + period
     }
 }
 

@@ -2,6 +2,7 @@
 
 use crate::events::{Axis, Button, PadEvent};
 use crate::mapping::{Mapping, apply_dead_zone};
+use fluentpick_lcm::Schedule;
 use std::collections::VecDeque;
 
 const US_PER_S: f64 = 1e6;
@@ -99,7 +100,7 @@ pub struct TeacherCore {
     pending_gripper: i32,
     command_sequence: i32,
     current_command: Option<(TeachCommand, i64)>,
-    next_publish_us: Option<i64>,
+    publish_schedule: Schedule,
     last_deadman: bool,
     last_connected: bool,
 }
@@ -120,6 +121,7 @@ impl TeacherCore {
             key(s.gripper_close, 0, -1),
         ];
         Self {
+            publish_schedule: Schedule::new(timing.publish_rate_hz),
             mapping,
             timing,
             connected: false,
@@ -131,7 +133,6 @@ impl TeacherCore {
             pending_gripper: 0,
             command_sequence: 0,
             current_command: None,
-            next_publish_us: None,
             last_deadman: false,
             last_connected: false,
         }
@@ -171,16 +172,10 @@ impl TeacherCore {
         }
         self.repeat_steps(now_us);
         let urgent = self.deadman() != self.last_deadman || self.connected != self.last_connected;
-        let due = self.next_publish_us.is_none_or(|t| now_us >= t);
+        let due = self.publish_schedule.due(now_us);
         if !(urgent || due) {
             return None;
         }
-        let period_us = (US_PER_S / self.timing.publish_rate_hz).round().max(1.0) as i64;
-        self.next_publish_us = Some(match self.next_publish_us {
-            Some(t) if now_us >= t => t + period_us * (1 + (now_us - t) / period_us),
-            Some(t) => t,
-            None => now_us + period_us,
-        });
         Some(self.message(now_us))
     }
 

@@ -167,14 +167,12 @@ pub fn run_live(cfg: Config, lcm: Lcm) -> Result<(), NodeError> {
 /// terminal (stdout) when configured.
 pub fn run_live_until(cfg: Config, lcm: Lcm, stop: &AtomicBool) -> Result<(), NodeError> {
     let show = cfg.status_line && std::io::stdout().is_terminal();
-    let status_period_us = (1e6 / cfg.status_rate_hz) as i64;
+    let mut status_schedule = fluentpick_lcm::Schedule::new(cfg.status_rate_hz);
     let mut node = TeacherNode::new(cfg, &lcm)?;
-    let mut next_status = 0;
     while !stop.load(Ordering::Relaxed) {
         let now = fluentpick_lcm::now_utime();
         node.step(now)?;
-        if show && now >= next_status {
-            next_status = now + status_period_us;
+        if show && status_schedule.due(now) {
             let mut out = std::io::stdout().lock();
             let _ = write!(out, "{}", tty_frame(&node.status_line()));
             let _ = out.flush();

@@ -6,6 +6,7 @@
 //! - [`log`]: the event-log format, reader (resynchronising after damage) and writer.
 //! - [`udpm::wire`] and [`udpm::reassembly`]: the datagram formats and the pure fragment
 //!   reassembler, public for tools and tests.
+//! - [`Schedule`]: the deadline pacing of every node's periodic publications.
 //! - [`netns`]: private network namespaces for multicast tests and benchmarks (Linux, root).
 
 pub mod codec;
@@ -19,6 +20,7 @@ mod dispatch;
 mod error;
 mod file;
 mod ratelimit;
+mod schedule;
 mod url;
 
 pub use bus::{
@@ -29,4 +31,5 @@ pub use codec::{DecodeError, EncodeError, Message, Reader};
 pub use dispatch::{BusStats, ReceivedMessage};
 pub use error::LcmError;
 pub use ratelimit::RateLimit;
+pub use schedule::{MAX_SLACK_US, Schedule};
 pub use url::{DEFAULT_URL, FileMode, FileParams, UdpmParams, Url};

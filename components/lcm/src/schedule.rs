@@ -1,13 +1,14 @@
-//! Deadline pacing of the core's periodic outputs on injected time.
+//! Deadline pacing of a node's periodic publications on injected time: the one rule every
+//! node's core uses for its rates.
 
 /// Fires once per period. The next deadline is the last one plus a period (not "now plus a
-/// period"), so ticks that arrive a little late do not stretch the rate, and a tick up to
-/// 1/20 of a period early counts as on time: a live loop that ticks at exactly the period wakes
-/// microseconds early or late, and with "now plus a period" every early tick was skipped (65 Hz
-/// instead of 100). Lockstep ticks (1 ms apart, on the deadlines) fire exactly as before, because
-/// the slack is below their spacing.
+/// period"), so ticks that arrive a little late do not stretch the rate, and a tick a little
+/// early (1/20 of a period, at most [`MAX_SLACK_US`]) counts as on time: a live loop that ticks
+/// at exactly the period wakes microseconds early or late, and with "now plus a period" every
+/// early tick was skipped (65 Hz instead of 100). Lockstep ticks (1 ms apart, on the deadlines)
+/// never fire early, because the slack is below their spacing.
 #[derive(Debug, Clone)]
-pub(crate) struct Schedule {
+pub struct Schedule {
     period_us: i64,
     next_us: Option<i64>,
 }
@@ -15,8 +16,12 @@ pub(crate) struct Schedule {
 /// Periods are kept in [1 µs, 1 h]: an unvalidated rate (0, NaN, negative) must not overflow.
 const MAX_PERIOD_US: i64 = 3_600_000_000;
 
+/// The most a tick may come before its deadline and still fire, µs: half the 1 ms step of the
+/// nodes' loops, so a 10 Hz output in lockstep fires on its deadline, not a step before it.
+pub const MAX_SLACK_US: i64 = 500;
+
 impl Schedule {
-    pub(crate) fn new(rate_hz: f64) -> Self {
+    pub fn new(rate_hz: f64) -> Self {
         let period = 1e6 / rate_hz;
         let period_us = if period.is_finite() && period > 0.0 {
             (period.round() as i64).clamp(1, MAX_PERIOD_US)
@@ -29,14 +34,14 @@ impl Schedule {
         }
     }
 
-    pub(crate) fn period_us(&self) -> i64 {
+    pub fn period_us(&self) -> i64 {
         self.period_us
     }
 
     /// Whether the output is due at `now_us`; if so, the next deadline is set. The first call fires.
-    pub(crate) fn due(&mut self, now_us: i64) -> bool {
+    pub fn due(&mut self, now_us: i64) -> bool {
         let p = self.period_us;
-        let slack = p / 20;
+        let slack = (p / 20).min(MAX_SLACK_US);
         let deadline = self.next_us.unwrap_or(now_us);
         let early = deadline.saturating_sub(now_us);
         if early > slack && early <= p + slack {
@@ -76,6 +81,17 @@ mod tests {
         let mut s = Schedule::new(100.0);
         let got = fired(&mut s, (0..100).map(|k| k * 10_000 - 5 * (k % 2)));
         assert_eq!(got.len(), 100);
+    }
+
+    #[test]
+    fn slow_rates_in_lockstep_fire_on_their_deadlines() {
+        for rate in [10.0, 20.0, 50.0] {
+            let mut s = Schedule::new(rate);
+            let got = fired(&mut s, (0..=300).map(|ms| ms * 1000));
+            let period = (1e6 / rate) as i64;
+            let want: Vec<i64> = (0..=300_000 / period).map(|k| k * period).collect();
+            assert_eq!(got, want, "{rate} Hz");
+        }
     }
 
     #[test]
