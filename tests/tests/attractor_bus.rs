@@ -1,8 +1,8 @@
 //! The attractor generator through the bus (memq, lockstep on simulated time): a stand-in robot
 //! answers FRANKA_COMMAND with FRANKA_STATE every 1 ms, the test plays the teacher on TELEOP and
 //! the frame switcher on ACTIVE_FRAME, and everything is judged from what the node publishes.
-//! Recording, training, executing, correcting, go-to-start, reset, save/load, the dead-man and
-//! two policy frames.
+//! Recording, training, executing, correcting, go-to-start, reset, save (and a failed save), load,
+//! the dead-man and two policy frames.
 
 #[path = "attractor_bus/world.rs"]
 mod world;
@@ -498,4 +498,55 @@ fn go_to_start_after_load_targets_the_same_start() {
     b.press(Teleop::CMD_LOAD);
     let loaded = go_to_target(&mut b);
     assert_eq!(trained, loaded, "go-to-start after CMD_LOAD");
+}
+
+#[test]
+fn cmd_save_writes_the_policies_and_a_failed_save_is_counted_not_fatal() {
+    let mut w = World::new(|c| c.autosave = false);
+    w.record_demo(None);
+    let (policy, meta) = w.policy_files("world");
+    assert!(!policy.exists(), "no autosave: nothing written yet");
+    w.press(Teleop::CMD_SAVE);
+    w.run_for(0.2);
+    assert!(
+        policy.is_file() && meta.is_file(),
+        "CMD_SAVE wrote both files"
+    );
+    assert_eq!(
+        (w.last_status().saves, w.last_status().save_failures),
+        (1, 0)
+    );
+    let trained = std::fs::read(&policy).unwrap();
+
+    // A corrected round changes the policy in memory only, until the next CMD_SAVE.
+    w.go_to_start();
+    let mid = (START.x + END.x) / 2.0;
+    w.push_up_round_near(mid);
+    w.run_for(0.2);
+    assert_eq!(std::fs::read(&policy).unwrap(), trained);
+    w.press(Teleop::CMD_SAVE);
+    w.run_for(0.2);
+    assert_ne!(
+        std::fs::read(&policy).unwrap(),
+        trained,
+        "the corrected policy saved"
+    );
+    assert_eq!(w.last_status().saves, 2);
+
+    // The policy directory becomes unwritable (here: a file stands in its place). The save
+    // fails, MUDS_STATUS counts it, and the robot still executes the policy in memory (reset
+    // to the trained one, which runs to the goal).
+    w.press(Teleop::CMD_RESET);
+    let dir = w.policy_dir();
+    std::fs::remove_dir_all(&dir).unwrap();
+    std::fs::write(&dir, b"not a directory").unwrap();
+    w.press(Teleop::CMD_SAVE);
+    w.run_for(0.2);
+    assert_eq!(
+        (w.last_status().saves, w.last_status().save_failures),
+        (2, 1)
+    );
+    w.go_to_start();
+    let e = w.execute_round(|_, _| {});
+    assert_eq!(e.note, "goal reached", "{e:?}");
 }

@@ -103,6 +103,8 @@ pub struct AttractorCore {
     recording_start_utime: i64,
     round: i32,
     dropped: i32,
+    saves: i32,
+    save_failures: i32,
     last_drop: Option<DropReason>,
     command_schedule: Schedule,
     status_schedule: Schedule,
@@ -162,6 +164,8 @@ impl AttractorCore {
             recording_start_utime: 0,
             round: 0,
             dropped: 0,
+            saves: 0,
+            save_failures: 0,
             last_drop: None,
             command_schedule,
             status_schedule,
@@ -185,6 +189,16 @@ impl AttractorCore {
 
     pub fn style(&self) -> CorrectionStyle {
         self.style
+    }
+
+    /// The node reports how a requested save went; MUDS_STATUS counts both outcomes, so a
+    /// teacher sees a failing disk before the teaching is lost.
+    pub fn note_save(&mut self, saved: bool) {
+        if saved {
+            self.saves += 1;
+        } else {
+            self.save_failures += 1;
+        }
     }
 
     pub fn dropped_inputs(&self) -> i32 {
@@ -767,6 +781,8 @@ impl AttractorCore {
             attractor_norm: q.map_or(0.0, |q| q.attractor_norm),
             arrested: q.is_some_and(|q| q.arrested) || self.frame.arrest,
             dropped_inputs: self.dropped,
+            saves: self.saves,
+            save_failures: self.save_failures,
         }
     }
 }

@@ -47,9 +47,14 @@ pub struct FrameMeta {
     /// Where the whole demonstration began (base frame): "go to start" returns here.
     pub recording_start_position: [f64; 3],
     pub recording_start_orientation_wxyz: [f64; 4],
+    /// CRC-32 of the `<frame>.policy.json` saved with this file (version 2 on). The two files
+    /// are written one after the other; a save cut off between them leaves a pair from two
+    /// saves, which the load refuses instead of pairing a policy with another's frame pose.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub policy_crc32: Option<u32>,
 }
 
-const META_VERSION: u32 = 1;
+const META_VERSION: u32 = 2;
 
 #[derive(Debug, Clone)]
 pub struct FramePolicy {
@@ -109,6 +114,7 @@ impl FramePolicy {
             taught_end_s: demo.samples.last().map_or(0.0, |s| s.t_s),
             recording_start_position: start.0.to_array(),
             recording_start_orientation_wxyz: crate::frame::quat_to_wxyz(start.1),
+            policy_crc32: None,
         };
         Ok(Self {
             meta,
@@ -265,11 +271,23 @@ pub fn save_policies(
         }
         let (policy_path, meta_path) = paths(dir, frame);
         p.policy.save(&policy_path)?;
+        let meta = FrameMeta {
+            version: META_VERSION,
+            policy_crc32: Some(crc32fast::hash(&read(&policy_path)?)),
+            ..p.meta.clone()
+        };
         let meta =
-            serde_json::to_vec_pretty(&p.meta).map_err(|e| PolicyError::Invalid(e.to_string()))?;
+            serde_json::to_vec_pretty(&meta).map_err(|e| PolicyError::Invalid(e.to_string()))?;
         fluentpick_policy::persist::write_atomic(&meta_path, &meta)?;
     }
     Ok(policies.len())
+}
+
+fn read(path: &Path) -> Result<Vec<u8>, PolicyError> {
+    std::fs::read(path).map_err(|source| PolicyError::Io {
+        path: path.to_path_buf(),
+        source,
+    })
 }
 
 /// Loads every `<frame>.meta.json` with its policy from `dir`. Any bad file fails the whole load,
@@ -289,11 +307,8 @@ pub fn load_policies(dir: &Path) -> Result<BTreeMap<String, FramePolicy>, Policy
         .into_iter()
         .filter(|p| p.to_string_lossy().ends_with(".meta.json"))
     {
-        let text = std::fs::read_to_string(&meta_path).map_err(|source| PolicyError::Io {
-            path: meta_path.clone(),
-            source,
-        })?;
-        let meta: FrameMeta = serde_json::from_str(&text).map_err(|e| {
+        let text = read(&meta_path)?;
+        let meta: FrameMeta = serde_json::from_slice(&text).map_err(|e| {
             PolicyError::Invalid(format!(
                 "{}: line {}, column {}: {e}",
                 meta_path.display(),
@@ -309,6 +324,18 @@ pub fn load_policies(dir: &Path) -> Result<BTreeMap<String, FramePolicy>, Policy
             )));
         }
         let (policy_path, _) = paths(dir, &meta.frame);
+        if let Some(crc) = meta.policy_crc32 {
+            let found = crc32fast::hash(&read(&policy_path)?);
+            if found != crc {
+                return Err(PolicyError::Invalid(format!(
+                    "{} is not the policy {} was saved with (CRC-32 {found:08x}, expected \
+                     {crc:08x}): the two files come from different saves, perhaps one cut off \
+                     between them",
+                    policy_path.display(),
+                    meta_path.display()
+                )));
+            }
+        }
         let policy = MudsPolicy::load(&policy_path)?;
         if meta.demo_points == 0 || meta.demo_points > policy.points() {
             return Err(PolicyError::Invalid(format!(
@@ -387,7 +414,14 @@ mod tests {
         let a = p.query(x, DQuat::IDENTITY, CorrectionStyle::GammaBounded);
         let b = l.query(x, DQuat::IDENTITY, CorrectionStyle::GammaBounded);
         assert_eq!(a, b, "a loaded policy acts exactly like the saved one");
-        assert_eq!(l.meta, p.meta);
+        assert!(l.meta.policy_crc32.is_some());
+        assert_eq!(
+            FrameMeta {
+                policy_crc32: None,
+                ..l.meta.clone()
+            },
+            p.meta
+        );
 
         std::fs::write(dir.path().join("object.meta.json"), "{\"version\": 99").unwrap();
         let err = load_policies(dir.path()).unwrap_err().to_string();
@@ -396,5 +430,42 @@ mod tests {
             "{err}"
         );
         assert!(save_policies(dir.path(), &BTreeMap::from([("../x".to_string(), p)])).is_err());
+    }
+
+    #[test]
+    fn a_policy_from_another_save_is_refused_and_a_version_1_meta_still_loads() {
+        let (old, new) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+        let mut p = trained();
+        save_policies(
+            old.path(),
+            &BTreeMap::from([("object".to_string(), p.clone())]),
+        )
+        .unwrap();
+        p.correct_gamma(DVec3::new(0.45, 0.0, 0.2), 1);
+        save_policies(new.path(), &BTreeMap::from([("object".to_string(), p)])).unwrap();
+        // A save cut off after the policy file: the next round's policy beside the old meta.
+        let policy = "object.policy.json";
+        std::fs::copy(new.path().join(policy), old.path().join(policy)).unwrap();
+        let err = load_policies(old.path()).unwrap_err().to_string();
+        assert!(
+            err.contains(policy)
+                && err.contains("object.meta.json")
+                && err.contains("different saves"),
+            "{err}"
+        );
+        // Meta files written before the check (version 1, no CRC) load as before.
+        let meta_path = old.path().join("object.meta.json");
+        let mut meta: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(&meta_path).unwrap()).unwrap();
+        let m = meta.as_object_mut().unwrap();
+        m.remove("policy_crc32").unwrap();
+        m.insert("version".into(), 1.into());
+        std::fs::write(&meta_path, serde_json::to_vec(&meta).unwrap()).unwrap();
+        assert!(
+            load_policies(old.path()).unwrap()["object"]
+                .meta
+                .policy_crc32
+                .is_none()
+        );
     }
 }

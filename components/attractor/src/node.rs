@@ -111,9 +111,11 @@ impl AttractorNode {
         match req {
             Request::Save => match save_policies(&dir, self.core.policies()) {
                 Ok(n) => {
+                    self.core.note_save(true);
                     tracing::info!(dir = %dir.display(), frames = n, "attractor: policies saved")
                 }
                 Err(e) => {
+                    self.core.note_save(false);
                     tracing::error!(dir = %dir.display(), error = %e, "attractor: save failed")
                 }
             },

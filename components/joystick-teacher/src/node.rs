@@ -124,6 +124,7 @@ impl TeacherNode {
                 arrested: s.arrested,
                 frame: s.frame,
                 correction_style: s.correction_style,
+                save_failures: s.save_failures,
             });
         }
         while let Some((_, e)) = self.episode_sub.try_recv() {

@@ -12,6 +12,7 @@ pub struct StatusView {
     pub frame: String,
     /// muds_status_t STYLE_* code.
     pub correction_style: i8,
+    pub save_failures: i32,
 }
 
 /// What the line shows from the last EPISODE.
@@ -81,6 +82,9 @@ pub fn status_line(status: Option<&StatusView>, last: Option<&EpisodeView>) -> S
             if s.arrested {
                 l.push_str(" | ARRESTED");
             }
+            if s.save_failures > 0 {
+                l.push_str(&format!(" | SAVE FAILED ×{}", s.save_failures));
+            }
             l
         }
     };
@@ -116,6 +120,7 @@ mod tests {
             arrested: false,
             frame: "goal".into(),
             correction_style: 0,
+            save_failures: 0,
         };
         let e = EpisodeView {
             kind: 2,
@@ -139,6 +144,12 @@ mod tests {
             line.contains("attractor style | ARRESTED | last: none"),
             "{line}"
         );
+        let s = StatusView {
+            save_failures: 2,
+            ..s
+        };
+        let line = status_line(Some(&s), None);
+        assert!(line.contains("ARRESTED | SAVE FAILED ×2 | last"), "{line}");
         assert_eq!(
             status_line(None, None),
             "waiting for MUDS_STATUS | last: none"
