@@ -4,8 +4,9 @@
 
 use crate::config::{AttractorConfig, CorrectionStyle};
 use crate::frame::{FramePose, quat_from_wxyz, quat_to_wxyz};
-use crate::glue::{FramePolicy, PolicyError, Query};
+use crate::glue::{FramePolicy, Query};
 use crate::recorder::{DemoRecorder, RecordedTick};
+use crate::training::{TrainingJob, TrainingOutcome};
 use fluentpick_lcm::Schedule;
 use fluentpick_msgs::fluentpick::{
     ActiveFrame, Episode, FrankaCommand, FrankaState, GripperTarget, MudsStatus, Teleop,
@@ -111,6 +112,8 @@ pub struct AttractorCore {
     /// When the last command tick ran: the span a correction seen at a tick stood for.
     last_tick_us: Option<i64>,
     pending_fit: Option<PendingFit>,
+    /// A fit taken out of the core that has not come back.
+    fit_in_flight: Option<PendingFit>,
     last_query: Option<Query>,
     /// Discrete steps received since the last tick: every TELEOP message with a step is one.
     pending_gamma_steps: i32,
@@ -171,6 +174,7 @@ impl AttractorCore {
             status_schedule,
             last_tick_us: None,
             pending_fit: None,
+            fit_in_flight: None,
             last_query: None,
             pending_gamma_steps: 0,
             hold_pose: None,
@@ -315,9 +319,12 @@ impl AttractorCore {
             self.run_pending_fit(now_us, out);
         }
         let recording = self.phase == Phase::Recording;
+        // While a fit runs off the loop, nothing may replace the recording or the policies it
+        // will install: those commands are dropped (counted) until it is back.
+        let settled = !recording && !matches!(self.phase, Phase::Executing | Phase::Training);
         match t.command {
             Teleop::CMD_NONE => {}
-            Teleop::CMD_RECORD_START if !recording && self.phase != Phase::Executing => {
+            Teleop::CMD_RECORD_START if settled => {
                 self.recorder = DemoRecorder::new();
                 self.taught_width = self.cfg.open_width;
                 self.recording_start_utime = now_us;
@@ -352,16 +359,17 @@ impl AttractorCore {
                     self.phase = Phase::Idle;
                     tracing::info!("attractor: recording discarded");
                 }
+                Phase::Training => self.drop_input(DropReason::CommandOutOfPhase),
                 _ => self.phase = Phase::Idle,
             },
-            Teleop::CMD_GO_TO_START if !recording && self.phase != Phase::Executing => {
+            Teleop::CMD_GO_TO_START if settled => {
                 if self.start_pose.is_some() {
                     self.phase = Phase::GoingToStart;
                 } else {
                     self.drop_input(DropReason::NoPolicy);
                 }
             }
-            Teleop::CMD_RESET if !recording && self.phase != Phase::Executing => {
+            Teleop::CMD_RESET if settled => {
                 for p in self.policies.values_mut() {
                     p.reset_to_trained();
                 }
@@ -369,9 +377,7 @@ impl AttractorCore {
                 tracing::info!("attractor: policies reset to the last training");
             }
             Teleop::CMD_SAVE if !recording => out.requests.push(Request::Save),
-            Teleop::CMD_LOAD if !recording && self.phase != Phase::Executing => {
-                out.requests.push(Request::Load)
-            }
+            Teleop::CMD_LOAD if settled => out.requests.push(Request::Load),
             Teleop::CMD_TOGGLE_STYLE => {
                 self.style = match self.style {
                     CorrectionStyle::GammaBounded => CorrectionStyle::AttractorOnly,
@@ -401,45 +407,54 @@ impl AttractorCore {
         out.status = Some(self.status(now_us));
     }
 
+    /// Runs a waiting fit here and now (lockstep, tests, and any step while one waits).
     fn run_pending_fit(&mut self, now_us: i64, out: &mut Outputs) {
-        let Some(PendingFit { stop_utime, .. }) = self.pending_fit.take() else {
+        if let Some(job) = self.take_training_job() {
+            let outcome = job.run();
+            self.apply_training(now_us, outcome, out);
+        }
+    }
+
+    /// Takes the waiting fit out of the core to run elsewhere; the core stays in Training,
+    /// holding the robot and publishing, until [`AttractorCore::install_training`].
+    pub fn take_training_job(&mut self) -> Option<TrainingJob> {
+        let fit = self.pending_fit.take()?;
+        self.fit_in_flight = Some(fit);
+        Some(TrainingJob {
+            segments: self.recorder.segments(),
+            start: self
+                .recorder
+                .start_pose()
+                .unwrap_or((DVec3::ZERO, DQuat::IDENTITY)),
+            cfg: self.cfg.clone(),
+            style: self.style,
+        })
+    }
+
+    /// Whether a fit taken by [`AttractorCore::take_training_job`] has not come back yet.
+    pub fn training_in_flight(&self) -> bool {
+        self.fit_in_flight.is_some()
+    }
+
+    /// Installs the policies of a fit taken out of the core.
+    pub fn install_training(&mut self, now_us: i64, outcome: TrainingOutcome) -> Outputs {
+        let mut out = Outputs::default();
+        self.apply_training(now_us, outcome, &mut out);
+        out
+    }
+
+    fn apply_training(&mut self, now_us: i64, outcome: TrainingOutcome, out: &mut Outputs) {
+        let Some(PendingFit { stop_utime, .. }) = self.fit_in_flight.take() else {
+            tracing::warn!("attractor: a fit came back that no recording waits for; ignored");
             return;
         };
         let duration_s = self.recorder.motion_duration_s(0.005);
-        let segments = self.recorder.segments();
-        let start = self
-            .recorder
-            .start_pose()
-            .unwrap_or((DVec3::ZERO, DQuat::IDENTITY));
-        let mut trained = BTreeMap::new();
-        let mut error: Option<PolicyError> = None;
-        for seg in &segments {
-            match FramePolicy::train(seg, start, &self.cfg, self.style, self.cfg.seed) {
-                Ok(p) => {
-                    trained.insert(seg.frame.clone(), p);
-                }
-                Err(e) => {
-                    tracing::warn!(frame = %seg.frame, error = %e, "attractor: frame not trained");
-                    error = Some(e);
-                }
-            }
-        }
+        let note = outcome.note();
+        let trained = outcome.trained;
         let points: i32 = trained.values().map(|p| p.points() as i32).sum();
-        let note = match (&error, trained.is_empty()) {
-            (_, true) => format!(
-                "training failed: {}",
-                error.map_or("no samples".into(), |e| e.to_string())
-            ),
-            (Some(e), false) => format!("trained {} frame(s); {e}", trained.len()),
-            (None, false) => format!(
-                "trained {} frame(s): {}",
-                trained.len(),
-                trained.keys().cloned().collect::<Vec<_>>().join(", ")
-            ),
-        };
         if !trained.is_empty() {
             self.start_pose = self.recorder.start_pose();
-            self.final_frame = segments.last().map(|s| s.frame.clone());
+            self.final_frame = self.recorder.segments().last().map(|s| s.frame.clone());
             self.policies = trained;
             self.round = 0;
             if self.cfg.autosave {
@@ -771,7 +786,7 @@ impl AttractorCore {
             },
             round: self.round,
             frame: self.frame.frame.clone(),
-            points: match &self.pending_fit {
+            points: match self.pending_fit.as_ref().or(self.fit_in_flight.as_ref()) {
                 Some(fit) => fit.points,
                 None => policy.map_or(0, |p| p.points() as i32),
             },

@@ -54,6 +54,27 @@ const END: DVec3 = DVec3::new(0.6, 0.1, 0.3);
 
 /// Records a 4 s straight demonstration at 100 Hz and trains; returns the core and the time.
 fn trained() -> (AttractorCore, Teacher, i64) {
+    let (mut core, t, us, training) = recorded();
+    let out = core.finish_training(us);
+    assert_eq!(core.phase(), Phase::Idle);
+    let ep = &out.episodes[0];
+    assert_eq!(
+        ep.points, training.points,
+        "the status announced the points"
+    );
+    assert_eq!(ep.kind, Episode::KIND_DEMONSTRATION);
+    assert!(
+        (ep.duration_s - 4.0).abs() < 0.1,
+        "demo duration {}",
+        ep.duration_s
+    );
+    assert!(ep.points >= 30, "{} points", ep.points);
+    (core, t, us)
+}
+
+/// Records the demonstration of [`trained`] and stops: the fit waits. Returns the Training
+/// status too.
+fn recorded() -> (AttractorCore, Teacher, i64, MudsStatus) {
     let mut core = AttractorCore::new(cfg());
     let mut t = Teacher { seq: 0 };
     let mut us = 0;
@@ -97,21 +118,78 @@ fn trained() -> (AttractorCore, Teacher, i64) {
     assert!(out.episodes.is_empty(), "no fit yet");
     let training = out.status.expect("a status as training starts");
     assert_eq!(training.phase, MudsStatus::PHASE_TRAINING);
-    let out = core.finish_training(us);
+    (core, t, us, training)
+}
+
+#[test]
+fn a_fit_taken_out_of_the_core_leaves_it_holding_until_it_comes_back() {
+    let (mut core, mut t, mut us, training) = recorded();
+    let job = core.take_training_job().expect("a fit waits");
+    assert!(!core.training_pending() && core.training_in_flight());
+    assert!(core.take_training_job().is_none(), "taken once");
+    // Half a second of the loop while the fit is away: the robot is held, Training is
+    // reported, and commands that would replace the recording or the policies are refused.
+    let dropped = core.dropped_inputs();
+    let (mut holds, mut statuses) = (0, 0);
+    for k in 0..50 {
+        us += 10_000;
+        let teleop = match k {
+            10 => t.say(us, Teleop::CMD_EXECUTE),
+            20 => t.say(us, Teleop::CMD_RECORD_START),
+            30 => t.say(us, Teleop::CMD_LOAD),
+            40 => t.say(us, Teleop::CMD_GO_TO_START),
+            _ => t.hold(us),
+        };
+        let out = core.step(
+            us,
+            Inputs {
+                state: Some(&state(us, END, DVec3::ZERO)),
+                teleop: &[teleop],
+                ..Default::default()
+            },
+        );
+        let cmd = out.command.expect("a command every 10 ms");
+        assert_eq!(cmd.kind, FrankaCommand::KIND_HOLD);
+        holds += 1;
+        if let Some(s) = out.status {
+            assert_eq!(
+                (s.phase, s.points),
+                (MudsStatus::PHASE_TRAINING, training.points)
+            );
+            statuses += 1;
+        }
+        assert!(out.episodes.is_empty() && out.requests.is_empty());
+    }
+    assert_eq!((holds, statuses), (50, 5));
+    assert_eq!(core.dropped_inputs(), dropped + 4);
+    assert_eq!(core.phase(), Phase::Training);
+
+    let out = core.install_training(us, job.run());
     assert_eq!(core.phase(), Phase::Idle);
+    assert!(!core.training_in_flight());
     let ep = &out.episodes[0];
     assert_eq!(
-        ep.points, training.points,
-        "the status announced the points"
+        (ep.kind, ep.points),
+        (Episode::KIND_DEMONSTRATION, training.points)
     );
-    assert_eq!(ep.kind, Episode::KIND_DEMONSTRATION);
-    assert!(
-        (ep.duration_s - 4.0).abs() < 0.1,
-        "demo duration {}",
-        ep.duration_s
+    // A second answer has nobody waiting for it.
+    let out = core.install_training(us, TrainingOutcome::lost("late"));
+    assert!(out.episodes.is_empty());
+    execute_from(&mut core, &mut t, &mut us, START);
+    assert_eq!(core.phase(), Phase::Executing);
+}
+
+#[test]
+fn a_fit_that_never_comes_back_ends_the_training_with_its_reason() {
+    let (mut core, _, us, _) = recorded();
+    core.take_training_job().unwrap();
+    let out = core.install_training(us, TrainingOutcome::lost("the fit thread ended"));
+    assert_eq!(core.phase(), Phase::Idle);
+    assert_eq!(
+        out.episodes[0].note,
+        "training failed: the fit thread ended"
     );
-    assert!(ep.points >= 30, "{} points", ep.points);
-    (core, t, us)
+    assert!(core.policies().is_empty());
 }
 
 /// 10 ms on, presses "execute" with the robot resting at `at`.

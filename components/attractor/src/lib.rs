@@ -7,7 +7,9 @@ pub mod frame;
 pub mod glue;
 pub mod node;
 pub mod recorder;
+pub mod training;
 
 pub use config::{AttractorConfig, ConfigError, CorrectionStyle, DEFAULT_CONFIG_TOML};
 pub use core::{AttractorCore, Inputs, Outputs, Phase, Request};
 pub use node::{AttractorNode, run_live_until};
+pub use training::{TrainingJob, TrainingOutcome};

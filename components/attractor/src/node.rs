@@ -4,8 +4,10 @@
 use crate::config::AttractorConfig;
 use crate::core::{AttractorCore, Inputs, Outputs, Request};
 use crate::glue::{load_policies, save_policies};
+use crate::training::TrainingOutcome;
 use fluentpick_lcm::{Lcm, LcmError, TypedSubscription};
 use fluentpick_msgs::fluentpick::{ActiveFrame, FrankaState, Teleop};
+use std::sync::mpsc;
 
 /// Channel names (the data flow of docs/ARCHITECTURE.md).
 pub mod channels {
@@ -28,6 +30,14 @@ pub struct AttractorNode {
     frame: TypedSubscription<ActiveFrame>,
     teleop: TypedSubscription<Teleop>,
     teleop_buf: Vec<Teleop>,
+    /// Live: fits run on their own thread and come back here; `None` runs them in the loop.
+    background_fit: Option<BackgroundFit>,
+}
+
+/// Where a fit running on its own thread sends its outcome.
+#[derive(Debug, Default)]
+struct BackgroundFit {
+    running: Option<mpsc::Receiver<TrainingOutcome>>,
 }
 
 impl std::fmt::Debug for AttractorNode {
@@ -47,7 +57,19 @@ impl AttractorNode {
             frame: lcm.subscribe_typed(channels::ACTIVE_FRAME)?,
             teleop: lcm.subscribe_typed(channels::TELEOP)?,
             teleop_buf: Vec::with_capacity(TELEOP_PER_TICK),
+            background_fit: None,
         })
+    }
+
+    /// Fits on a thread of their own, so the loop keeps holding the robot and publishing while
+    /// one runs (live). Off by default: in lockstep the fit takes no simulated time. Turning it
+    /// off while a fit runs leaves that fit to finish on its thread.
+    pub fn set_background_fit(&mut self, on: bool) {
+        match (on, self.background_fit.is_some()) {
+            (true, false) => self.background_fit = Some(BackgroundFit::default()),
+            (false, true) if !self.core.training_in_flight() => self.background_fit = None,
+            _ => {}
+        }
     }
 
     pub fn core(&self) -> &AttractorCore {
@@ -69,6 +91,7 @@ impl AttractorNode {
                 None => break,
             }
         }
+        self.collect_fit(now_us)?;
         let out = self.core.step(
             now_us,
             Inputs {
@@ -78,12 +101,67 @@ impl AttractorNode {
             },
         );
         self.publish(out)?;
-        // The fit blocks the loop: it runs once the Training status is out, so a monitor sees it.
+        // The fit starts once the Training status is out, so a monitor sees it.
         if self.core.training_pending() {
-            let out = self.core.finish_training(now_us);
-            self.publish(out)?;
+            if self.background_fit.is_some() {
+                self.start_background_fit(now_us)?;
+            } else {
+                let out = self.core.finish_training(now_us);
+                self.publish(out)?;
+            }
         }
         Ok(())
+    }
+
+    fn start_background_fit(&mut self, now_us: i64) -> Result<(), LcmError> {
+        let Some(job) = self.core.take_training_job() else {
+            return Ok(());
+        };
+        let (tx, rx) = mpsc::channel();
+        let in_loop = job.clone();
+        let spawned = std::thread::Builder::new()
+            .name("attractor-fit".into())
+            .spawn(move || {
+                let _ = tx.send(job.run());
+            });
+        match spawned {
+            Ok(_) => {
+                if let Some(bg) = self.background_fit.as_mut() {
+                    bg.running = Some(rx);
+                }
+                Ok(())
+            }
+            Err(e) => {
+                // No thread to be had: fit in the loop rather than lose the demonstration.
+                tracing::warn!(error = %e, "attractor: no fit thread; fitting in the loop");
+                let out = self.core.install_training(now_us, in_loop.run());
+                self.publish(out)
+            }
+        }
+    }
+
+    /// Installs a background fit that has finished.
+    fn collect_fit(&mut self, now_us: i64) -> Result<(), LcmError> {
+        let Some(rx) = self
+            .background_fit
+            .as_mut()
+            .and_then(|bg| bg.running.as_ref())
+        else {
+            return Ok(());
+        };
+        let outcome = match rx.try_recv() {
+            Ok(outcome) => outcome,
+            Err(mpsc::TryRecvError::Empty) => return Ok(()),
+            Err(mpsc::TryRecvError::Disconnected) => {
+                tracing::error!("attractor: the fit thread ended without an answer");
+                TrainingOutcome::lost("the fit thread ended without an answer")
+            }
+        };
+        if let Some(bg) = self.background_fit.as_mut() {
+            bg.running = None;
+        }
+        let out = self.core.install_training(now_us, outcome);
+        self.publish(out)
     }
 
     fn publish(&mut self, out: Outputs) -> Result<(), LcmError> {
@@ -156,5 +234,7 @@ pub fn run_live_until(
     lcm: Lcm,
     stop: &std::sync::atomic::AtomicBool,
 ) -> Result<(), LcmError> {
-    AttractorNode::new(cfg, &lcm)?.run_live(stop)
+    let mut node = AttractorNode::new(cfg, &lcm)?;
+    node.set_background_fit(true);
+    node.run_live(stop)
 }

@@ -1,6 +1,6 @@
 //! The attractor node through the bus, with the lockstep harness of `tests/tests/attractor_bus.rs`
 //! (shared, not copied): the correction styles, executing from a pose part-way along the taught
-//! path, and the Training phase as a monitor sees it.
+//! path, and the Training phase as a monitor sees it (fitted in the loop, and on a thread).
 
 // Not every helper of the shared harness is used here.
 #[allow(dead_code)]
@@ -231,4 +231,46 @@ fn the_training_phase_is_on_the_bus_between_recording_and_idle() {
         .filter(|(_, s)| s.phase == MudsStatus::PHASE_TRAINING)
         .count();
     assert_eq!(once, 1);
+}
+
+#[test]
+fn a_fit_on_its_own_thread_leaves_the_loop_holding_and_reporting() {
+    let mut w = World::new(|_| {});
+    w.bus.node.set_background_fit(true);
+    let demo = w.record_demo(None);
+    w.run_for(0.2);
+    assert_eq!(
+        w.last_status().phase,
+        MudsStatus::PHASE_IDLE,
+        "idle after the fit"
+    );
+    let training: Vec<_> = w
+        .statuses
+        .iter()
+        .filter(|(_, s)| s.phase == MudsStatus::PHASE_TRAINING)
+        .collect();
+    assert!(!training.is_empty());
+    for (_, s) in &training {
+        assert_eq!(s.points, demo.episode.points, "the points being fitted");
+    }
+    // The fit came back in a later step than the one that started it (in the loop, the two
+    // are the same step), and meanwhile the robot was held at the command rate.
+    let (from, to) = (training[0].0, demo.episode.utime);
+    assert!(to > from, "installed at {to}, started at {from}");
+    let held: Vec<_> = w
+        .commands
+        .iter()
+        .filter(|(t, _)| *t >= from && *t < to)
+        .collect();
+    let expected = ((to - from) / 10_000) as usize;
+    assert!(
+        held.len() + 1 >= expected && held.len() <= expected + 1,
+        "{} commands in {} ms of training",
+        held.len(),
+        (to - from) / 1000
+    );
+    assert!(held.iter().all(|(_, c)| c.kind == FrankaCommand::KIND_HOLD));
+    // The policy it installed executes.
+    w.go_to_start();
+    assert_eq!(w.execute_round(|_, _| {}).note, "goal reached");
 }

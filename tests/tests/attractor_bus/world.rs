@@ -327,10 +327,16 @@ impl World {
         let stop = self.now;
         let n = self.episodes.len();
         self.press(Teleop::CMD_RECORD_STOP);
-        assert!(
-            self.run_until(0.5, |w| w.episodes.len() > n),
-            "no EPISODE after the recording"
-        );
+        let trained = self.run_until(0.5, |w| w.episodes.len() > n) || {
+            // A fit on its own thread takes wall time: go on ticking until it is back.
+            let give_up = std::time::Instant::now() + std::time::Duration::from_secs(20);
+            while self.episodes.len() <= n && std::time::Instant::now() < give_up {
+                self.tick();
+                std::thread::sleep(std::time::Duration::from_micros(200));
+            }
+            self.episodes.len() > n
+        };
+        assert!(trained, "no EPISODE after the recording");
         self.robot.hand_origin = None;
         self.demo_path = (0..=((STILL_S + MOVE_S) * 1000.0) as i64)
             .map(|ms| hand(ms as f64 * 1e-3))
