@@ -163,6 +163,15 @@ fn demo_json_has_exactly_the_table_fields_and_the_outputs_are_written() {
         .filter(|l| l.trim_start().starts_with("execution"))
         .count();
     assert_eq!(executions, 10, "{err}");
+    // A clean run warns of nothing but the round limit it was given (no start-up noise).
+    let warnings: Vec<_> = err
+        .lines()
+        .filter(|l| l.contains("WARN") || l.contains("ERROR"))
+        .collect();
+    assert!(
+        warnings.iter().all(|l| l.contains("round limit reached")),
+        "{warnings:#?}"
+    );
     let stdout = String::from_utf8(out.stdout).unwrap();
     assert_eq!(stdout.lines().count(), 1, "{stdout}");
     let json: serde_json::Value = serde_json::from_str(&stdout).unwrap();

@@ -192,7 +192,12 @@ impl ShimCore {
     pub fn on_command(&mut self, now_us: i64, c: &Command) -> Verdict {
         // The dead-man first: whatever else the message says, released means halt, now.
         if !c.deadman {
-            if self.mode != Mode::Halted {
+            if self.mode == Mode::Idle {
+                // Never commanded yet (a node starting before the teacher): nothing to stop.
+                tracing::info!(utime = now_us, "franka shim: dead-man not held: holding");
+                self.mode = Mode::Halted;
+                self.hold_here();
+            } else if self.mode != Mode::Halted {
                 self.log(now_us, Why::Halt, "dead-man released: halted");
                 self.mode = Mode::Halted;
                 self.hold_here();
