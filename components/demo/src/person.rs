@@ -59,6 +59,9 @@ pub struct Temperament {
     pub close_lead_s: f64,
     /// The earliest the person will close, s before contact.
     pub max_close_lead_s: f64,
+    /// Fingers seen closing more than this long (s) before contact are too early: the person
+    /// presses open.
+    pub early_close_s: f64,
     /// Presses of "close" per round: one gesture, enough steps to cross the closing
     /// threshold. Every press also lowers the taught width around it, so a person holding the
     /// button down until the fingers move would spread "closed" back to the start.
@@ -97,6 +100,7 @@ impl Default for Temperament {
             stall_s: 1.5,
             close_lead_s: 0.5,
             max_close_lead_s: 0.8,
+            early_close_s: 0.2,
             close_presses: 2,
             aim: 0.95,
             trial_aim: 0.97,
@@ -242,8 +246,9 @@ pub struct Person {
     records: Vec<RoundRecord>,
     last_gamma_press_us: i64,
     last_gripper_press_us: i64,
-    /// Gripper presses given this round.
+    /// Gripper presses given this round: close, and open against an early closing.
     gripper_presses: u32,
+    open_presses: u32,
     /// The fingers were seen moving closed this round.
     fingers_seen_closing: bool,
     round: i32,
@@ -311,6 +316,7 @@ impl Person {
             last_gamma_press_us: i64::MIN / 2,
             last_gripper_press_us: i64::MIN / 2,
             gripper_presses: 0,
+            open_presses: 0,
             fingers_seen_closing: false,
             round: 0,
             grasped_seen: false,
@@ -550,6 +556,7 @@ impl Person {
                     self.press(Teleop::CMD_EXECUTE);
                     self.fingers_seen_closing = false;
                     self.gripper_presses = 0;
+                    self.open_presses = 0;
                     self.grasped_seen = false;
                     self.missed_seen = false;
                     self.toppled_seen = false;
@@ -730,6 +737,21 @@ impl Person {
         } else {
             f64::INFINITY
         };
+        // The fingers already closing while the object is still well off: they will be
+        // narrower than it by the time it comes. Press open (one gesture per round), which
+        // moves the closing towards the object in the rounds after this one.
+        if self.fingers_seen_closing
+            && !self.grasped_seen
+            && !touching
+            && gripper_due
+            && self.open_presses < self.temper.close_presses
+            && time_to_contact > self.temper.early_close_s
+        {
+            teleop.gripper_step = 1;
+            self.last_gripper_press_us = now_us;
+            self.open_presses += 1;
+            return;
+        }
         if self.grasped_seen
             || self.fingers_seen_closing
             || !gripper_due

@@ -397,3 +397,40 @@ fn an_object_knocked_over_on_the_way_in_teaches_a_gentler_approach() {
         Temperament::default().min_contact_speed
     );
 }
+
+#[test]
+fn fingers_closing_well_before_contact_get_an_open_press() {
+    // The approach of `approach` (along +x at 0.1 m/s), with the fingers seen closing already.
+    let presses_at = |x0: f64| {
+        let mut p = person();
+        p.stage = Stage::Execute { since_us: 0 };
+        let w = world(SimWorld::STATE_UPRIGHT);
+        let closing = GripperState {
+            width: 0.07,
+            moving: true,
+            ..open_hand()
+        };
+        let mut opens = 0;
+        for k in 0..30 {
+            let x = x0 + 0.001 * k as f64;
+            let r = robot(DVec3::new(x, -0.30, 0.10), DVec3::new(0.1, 0.0, 0.0));
+            let acts = p.step(
+                1_000_000 + k * 10_000,
+                &Sight {
+                    robot: Some(&r),
+                    world: Some(&w),
+                    gripper: Some(&closing),
+                    status: None,
+                    episodes: &[],
+                },
+            );
+            opens += i32::from(acts.teleop.unwrap().gripper_step == 1);
+        }
+        opens
+    };
+    // The touch point is 0.5055 m: from 0.40 m the object is 1 s away, so the fingers are early:
+    // one gesture of two presses, 0.1 s apart, however long they go on closing.
+    assert_eq!(presses_at(0.40), 2);
+    // From 0.49 m it is 0.15 s away: the fingers will still be wide enough; no press.
+    assert_eq!(presses_at(0.49), 0);
+}
