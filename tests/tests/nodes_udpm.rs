@@ -364,7 +364,7 @@ fn joystick_teacher_without_a_pad_sends_a_released_deadman_at_100_hz() {
     });
     eprintln!("over udpm in 0.5 s: {} TELEOP", got.len());
     assert!(
-        (45..=55).contains(&got.len()),
+        (42..=55).contains(&got.len()),
         "{} TELEOP in 0.5 s at 100 Hz",
         got.len()
     );

@@ -114,6 +114,7 @@ pub struct AttractorCore {
     pending_fit: Option<PendingFit>,
     /// A fit taken out of the core that has not come back.
     fit_in_flight: Option<PendingFit>,
+    fits_taken_out: bool,
     last_query: Option<Query>,
     /// Discrete steps received since the last tick: every TELEOP message with a step is one.
     pending_gamma_steps: i32,
@@ -175,6 +176,7 @@ impl AttractorCore {
             last_tick_us: None,
             pending_fit: None,
             fit_in_flight: None,
+            fits_taken_out: false,
             last_query: None,
             pending_gamma_steps: 0,
             hold_pose: None,
@@ -199,9 +201,9 @@ impl AttractorCore {
     /// teacher sees a failing disk before the teaching is lost.
     pub fn note_save(&mut self, saved: bool) {
         if saved {
-            self.saves += 1;
+            self.saves = self.saves.saturating_add(1);
         } else {
-            self.save_failures += 1;
+            self.save_failures = self.save_failures.saturating_add(1);
         }
     }
 
@@ -314,8 +316,9 @@ impl AttractorCore {
         }
         self.last_command_sequence = Some(t.command_sequence);
         if t.command != Teleop::CMD_NONE {
-            // A command in the same tick as the stop acts on the trained policy, as it would a
-            // tick later (the Training status still goes out with this tick's output).
+            // In the loop, a command in the same tick as the stop acts on the trained policy, as
+            // it would a tick later (the Training status still goes out with this tick's
+            // output). With fits taken out, it meets the Training phase, as it would later.
             self.run_pending_fit(now_us, out);
         }
         let recording = self.phase == Phase::Recording;
@@ -359,7 +362,12 @@ impl AttractorCore {
                     self.phase = Phase::Idle;
                     tracing::info!("attractor: recording discarded");
                 }
-                Phase::Training => self.drop_input(DropReason::CommandOutOfPhase),
+                // A fit away from the loop that the teacher gives up on: its answer, if it
+                // ever comes, is ignored, and the last policies stay.
+                Phase::Training if self.fit_in_flight.take().is_some() => {
+                    self.phase = Phase::Idle;
+                    tracing::warn!("attractor: training abandoned by the teacher");
+                }
                 _ => self.phase = Phase::Idle,
             },
             Teleop::CMD_GO_TO_START if settled => {
@@ -376,7 +384,14 @@ impl AttractorCore {
                 self.round = 0;
                 tracing::info!("attractor: policies reset to the last training");
             }
-            Teleop::CMD_SAVE if !recording => out.requests.push(Request::Save),
+            // Not while a fit is away: the policies it will install are the ones to save.
+            Teleop::CMD_SAVE if !recording && self.phase != Phase::Training => {
+                if self.policies.is_empty() {
+                    self.drop_input(DropReason::NoPolicy);
+                } else {
+                    out.requests.push(Request::Save);
+                }
+            }
             Teleop::CMD_LOAD if settled => out.requests.push(Request::Load),
             Teleop::CMD_TOGGLE_STYLE => {
                 self.style = match self.style {
@@ -407,8 +422,12 @@ impl AttractorCore {
         out.status = Some(self.status(now_us));
     }
 
-    /// Runs a waiting fit here and now (lockstep, tests, and any step while one waits).
+    /// Runs a waiting fit here and now (lockstep, tests, and any step while one waits), unless
+    /// fits are taken out of the core (see [`AttractorCore::take_fits_out`]).
     fn run_pending_fit(&mut self, now_us: i64, out: &mut Outputs) {
+        if self.fits_taken_out {
+            return;
+        }
         if let Some(job) = self.take_training_job() {
             let outcome = job.run();
             self.apply_training(now_us, outcome, out);
@@ -429,6 +448,12 @@ impl AttractorCore {
             cfg: self.cfg.clone(),
             style: self.style,
         })
+    }
+
+    /// From now on the core never fits in its step: a waiting fit stays in Training until
+    /// [`AttractorCore::take_training_job`] takes it (the node running fits on a thread).
+    pub fn take_fits_out(&mut self) {
+        self.fits_taken_out = true;
     }
 
     /// Whether a fit taken by [`AttractorCore::take_training_job`] has not come back yet.
@@ -453,8 +478,8 @@ impl AttractorCore {
         let trained = outcome.trained;
         let points: i32 = trained.values().map(|p| p.points() as i32).sum();
         if !trained.is_empty() {
-            self.start_pose = self.recorder.start_pose();
-            self.final_frame = self.recorder.segments().last().map(|s| s.frame.clone());
+            self.start_pose = Some(outcome.start);
+            self.final_frame = outcome.final_frame;
             self.policies = trained;
             self.round = 0;
             if self.cfg.autosave {

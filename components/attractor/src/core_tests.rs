@@ -138,6 +138,8 @@ fn a_fit_taken_out_of_the_core_leaves_it_holding_until_it_comes_back() {
             20 => t.say(us, Teleop::CMD_RECORD_START),
             30 => t.say(us, Teleop::CMD_LOAD),
             40 => t.say(us, Teleop::CMD_GO_TO_START),
+            // The policies to save are the ones the fit will bring.
+            45 => t.say(us, Teleop::CMD_SAVE),
             _ => t.hold(us),
         };
         let out = core.step(
@@ -161,7 +163,7 @@ fn a_fit_taken_out_of_the_core_leaves_it_holding_until_it_comes_back() {
         assert!(out.episodes.is_empty() && out.requests.is_empty());
     }
     assert_eq!((holds, statuses), (50, 5));
-    assert_eq!(core.dropped_inputs(), dropped + 4);
+    assert_eq!(core.dropped_inputs(), dropped + 5);
     assert_eq!(core.phase(), Phase::Training);
 
     let out = core.install_training(us, job.run());
@@ -797,4 +799,56 @@ fn the_configured_style_is_the_style_at_start() {
         out.status.unwrap().correction_style,
         MudsStatus::STYLE_ATTRACTOR_ONLY
     );
+}
+
+#[test]
+fn with_fits_taken_out_the_step_never_fits_and_stop_abandons_one_away() {
+    let (mut core, mut t, mut us, _) = recorded();
+    core.take_fits_out();
+    // A command right after the stop meets the Training phase instead of running the fit.
+    us += 10_000;
+    let go = t.say(us, Teleop::CMD_EXECUTE);
+    let out = core.step(
+        us,
+        Inputs {
+            state: Some(&state(us, END, DVec3::ZERO)),
+            teleop: &[go],
+            ..Default::default()
+        },
+    );
+    assert!(out.episodes.is_empty() && core.training_pending());
+    assert_eq!(core.phase(), Phase::Training);
+    let job = core.take_training_job().unwrap();
+    // The teacher gives up on it: idle at once, and the late answer changes nothing.
+    us += 10_000;
+    let stop = t.say(us, Teleop::CMD_STOP);
+    core.step(
+        us,
+        Inputs {
+            state: Some(&state(us, END, DVec3::ZERO)),
+            teleop: &[stop],
+            ..Default::default()
+        },
+    );
+    assert_eq!(core.phase(), Phase::Idle);
+    assert!(!core.training_in_flight());
+    let out = core.install_training(us, job.run());
+    assert!(out.episodes.is_empty() && core.policies().is_empty());
+}
+
+#[test]
+fn saving_with_no_policy_is_refused_not_counted() {
+    let mut core = AttractorCore::new(cfg());
+    let mut t = Teacher { seq: 0 };
+    let save = t.say(0, Teleop::CMD_SAVE);
+    let out = core.step(
+        0,
+        Inputs {
+            state: Some(&state(0, START, DVec3::ZERO)),
+            teleop: &[save],
+            ..Default::default()
+        },
+    );
+    assert!(out.requests.is_empty());
+    assert_eq!(core.dropped_inputs(), 1);
 }

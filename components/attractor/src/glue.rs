@@ -324,6 +324,13 @@ pub fn load_policies(dir: &Path) -> Result<BTreeMap<String, FramePolicy>, Policy
             )));
         }
         let (policy_path, _) = paths(dir, &meta.frame);
+        if meta.version >= 2 && meta.policy_crc32.is_none() {
+            return Err(PolicyError::Invalid(format!(
+                "{}: version {} needs policy_crc32",
+                meta_path.display(),
+                meta.version
+            )));
+        }
         if let Some(crc) = meta.policy_crc32 {
             let found = crc32fast::hash(&read(&policy_path)?);
             if found != crc {
@@ -467,5 +474,10 @@ mod tests {
                 .policy_crc32
                 .is_none()
         );
+        // A version-2 file must carry it.
+        meta["version"] = 2.into();
+        std::fs::write(&meta_path, serde_json::to_vec(&meta).unwrap()).unwrap();
+        let err = load_policies(old.path()).unwrap_err().to_string();
+        assert!(err.contains("needs policy_crc32"), "{err}");
     }
 }

@@ -4,7 +4,7 @@
 use crate::config::AttractorConfig;
 use crate::core::{AttractorCore, Inputs, Outputs, Request};
 use crate::glue::{load_policies, save_policies};
-use crate::training::TrainingOutcome;
+use crate::training::{TrainingJob, TrainingOutcome};
 use fluentpick_lcm::{Lcm, LcmError, TypedSubscription};
 use fluentpick_msgs::fluentpick::{ActiveFrame, FrankaState, Teleop};
 use std::sync::mpsc;
@@ -19,6 +19,9 @@ pub mod channels {
     pub const MUDS_STATUS: &str = "MUDS_STATUS";
     pub const EPISODE: &str = "EPISODE";
 }
+
+/// How long a stopping node waits for a fit still running (N = 2000 takes about 10 s).
+const FIT_GRACE: std::time::Duration = std::time::Duration::from_secs(60);
 
 /// At most this many TELEOP messages are taken per tick; the rest wait for the next tick.
 const TELEOP_PER_TICK: usize = 64;
@@ -61,15 +64,34 @@ impl AttractorNode {
         })
     }
 
-    /// Fits on a thread of their own, so the loop keeps holding the robot and publishing while
-    /// one runs (live). Off by default: in lockstep the fit takes no simulated time. Turning it
-    /// off while a fit runs leaves that fit to finish on its thread.
-    pub fn set_background_fit(&mut self, on: bool) {
-        match (on, self.background_fit.is_some()) {
-            (true, false) => self.background_fit = Some(BackgroundFit::default()),
-            (false, true) if !self.core.training_in_flight() => self.background_fit = None,
-            _ => {}
-        }
+    /// From now on, fits run on a thread of their own, so the loop keeps holding the robot and
+    /// publishing while one runs (live). Off by default: in lockstep the fit takes no
+    /// simulated time.
+    pub fn enable_background_fit(&mut self) {
+        self.background_fit
+            .get_or_insert_with(BackgroundFit::default);
+        self.core.take_fits_out();
+    }
+
+    /// Waits up to `timeout` for a fit running on its thread and installs it (saving it when
+    /// autosave is on), so that stopping the node right after a recording keeps it.
+    pub fn finish_background_fit(&mut self, timeout: std::time::Duration) -> Result<(), LcmError> {
+        let Some(rx) = self
+            .background_fit
+            .as_mut()
+            .and_then(|bg| bg.running.take())
+        else {
+            return Ok(());
+        };
+        tracing::info!("attractor: waiting for the fit before stopping");
+        let outcome = rx.recv_timeout(timeout).unwrap_or_else(|e| {
+            tracing::error!(error = %e, "attractor: the fit did not come back; demonstration lost");
+            TrainingOutcome::lost("the node stopped before the fit came back")
+        });
+        let out = self
+            .core
+            .install_training(fluentpick_lcm::now_utime(), outcome);
+        self.publish(out)
     }
 
     pub fn core(&self) -> &AttractorCore {
@@ -117,15 +139,20 @@ impl AttractorNode {
         let Some(job) = self.core.take_training_job() else {
             return Ok(());
         };
+        // The job goes to the thread once it exists, so a failed spawn still has it here.
+        let (job_tx, job_rx) = mpsc::channel::<TrainingJob>();
         let (tx, rx) = mpsc::channel();
-        let in_loop = job.clone();
         let spawned = std::thread::Builder::new()
             .name("attractor-fit".into())
             .spawn(move || {
-                let _ = tx.send(job.run());
+                if let Ok(job) = job_rx.recv() {
+                    let _ = tx.send(job.run());
+                }
             });
         match spawned {
             Ok(_) => {
+                // The thread holds the receiver until it has the job: the send cannot fail.
+                let _ = job_tx.send(job);
                 if let Some(bg) = self.background_fit.as_mut() {
                     bg.running = Some(rx);
                 }
@@ -134,7 +161,7 @@ impl AttractorNode {
             Err(e) => {
                 // No thread to be had: fit in the loop rather than lose the demonstration.
                 tracing::warn!(error = %e, "attractor: no fit thread; fitting in the loop");
-                let out = self.core.install_training(now_us, in_loop.run());
+                let out = self.core.install_training(now_us, job.run());
                 self.publish(out)
             }
         }
@@ -224,7 +251,7 @@ impl AttractorNode {
                 next = now;
             }
         }
-        Ok(())
+        self.finish_background_fit(FIT_GRACE)
     }
 }
 
@@ -235,6 +262,6 @@ pub fn run_live_until(
     stop: &std::sync::atomic::AtomicBool,
 ) -> Result<(), LcmError> {
     let mut node = AttractorNode::new(cfg, &lcm)?;
-    node.set_background_fit(true);
+    node.enable_background_fit();
     node.run_live(stop)
 }

@@ -23,6 +23,9 @@ pub struct TrainingJob {
 pub struct TrainingOutcome {
     pub(crate) trained: BTreeMap<String, FramePolicy>,
     pub(crate) error: Option<String>,
+    /// Where the demonstration began, and the frame of its last segment (execution ends there).
+    pub(crate) start: (DVec3, DQuat),
+    pub(crate) final_frame: Option<String>,
 }
 
 impl TrainingJob {
@@ -43,6 +46,8 @@ impl TrainingJob {
         TrainingOutcome {
             trained,
             error: error.map(|e| e.to_string()),
+            start: self.start,
+            final_frame: self.segments.last().map(|s| s.frame.clone()),
         }
     }
 }
@@ -53,6 +58,8 @@ impl TrainingOutcome {
         Self {
             trained: BTreeMap::new(),
             error: Some(why.to_string()),
+            start: (DVec3::ZERO, DQuat::IDENTITY),
+            final_frame: None,
         }
     }
 

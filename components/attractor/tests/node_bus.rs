@@ -236,7 +236,7 @@ fn the_training_phase_is_on_the_bus_between_recording_and_idle() {
 #[test]
 fn a_fit_on_its_own_thread_leaves_the_loop_holding_and_reporting() {
     let mut w = World::new(|_| {});
-    w.bus.node.set_background_fit(true);
+    w.bus.node.enable_background_fit();
     let demo = w.record_demo(None);
     w.run_for(0.2);
     assert_eq!(
@@ -273,4 +273,32 @@ fn a_fit_on_its_own_thread_leaves_the_loop_holding_and_reporting() {
     // The policy it installed executes.
     w.go_to_start();
     assert_eq!(w.execute_round(|_, _| {}).note, "goal reached");
+}
+
+#[test]
+fn a_node_stopped_while_a_fit_runs_waits_for_it_and_saves_the_policy() {
+    let mut w = World::new(|_| {});
+    w.bus.node.enable_background_fit();
+    w.robot.hand_origin = Some(w.now);
+    w.press(Teleop::CMD_RECORD_START);
+    w.run_for(2.0 * STILL_S + MOVE_S);
+    w.press(Teleop::CMD_RECORD_STOP);
+    assert!(
+        w.bus.node.core().training_in_flight(),
+        "the fit is on its thread"
+    );
+    // What `run_live` does when told to stop.
+    w.bus
+        .node
+        .finish_background_fit(std::time::Duration::from_secs(30))
+        .unwrap();
+    w.run_for(0.01);
+    let demo = w
+        .episodes
+        .iter()
+        .find(|e| e.kind == Episode::KIND_DEMONSTRATION)
+        .expect("the demonstration's episode");
+    assert!(demo.note.starts_with("trained 1 frame"), "{}", demo.note);
+    let (policy, meta) = w.policy_files("world");
+    assert!(policy.is_file() && meta.is_file(), "autosaved");
 }

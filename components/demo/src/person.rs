@@ -69,10 +69,11 @@ pub struct Temperament {
     /// Fraction of the targets a corrected round must reach before the person tries the policy
     /// hands-off: corrections make a round faster than the policy alone.
     pub aim: f64,
-    /// ... and the fraction a hands-off trial must reach to end the teaching.
+    /// ... and the fraction of the targets the mean of `trials` hands-off trials in a row must
+    /// reach to end the teaching (each trial a success within the targets themselves).
     pub trial_aim: f64,
-    /// Hands-off trials in a row whose mean must reach it: one trial is one draw of the
-    /// gripper's delay, and a lucky draw would end the teaching on a policy slower than it looked.
+    /// How many trials: one trial is one draw of the gripper's delay, and a lucky draw would
+    /// end the teaching on a policy slower than it looked.
     pub trials: u32,
     /// A demonstration leg ends once the robot has rested this long (s) at the hand's aim,
     /// even if it hangs lower than aimed (a heavy object on the compliant arm).
@@ -399,8 +400,9 @@ impl Person {
                 && matches!(self.stage, Stage::Execute { .. })
             {
                 // Knocked over on the way in: this object wants a gentler approach.
+                // The speed the hand met it at, along the table (as objects are pushed).
                 if let Some((_, v)) = ee {
-                    self.learn_topple_speed(v.length());
+                    self.learn_topple_speed(v.truncate().length());
                 }
             }
             self.toppled_seen = true;
@@ -766,13 +768,16 @@ impl Person {
         }
     }
 
-    /// The object's base over the goal region and at most `release_height` above its floor
-    /// (or below it: the simulated shelf board does not stop a held object).
+    /// The object's base over the goal region, standing on the shelf board or at most
+    /// `release_height` above it. (Carried in under the board, it is not at the shelf:
+    /// letting go there drops it on the table.)
     fn at_the_shelf(&self, object: DVec3) -> bool {
         let (g, h) = (self.scene.goal, self.scene.goal_half_extent);
+        let board = g.z - h.z;
         (object.x - g.x).abs() <= h.x
             && (object.y - g.y).abs() <= h.y
-            && object.z <= g.z - h.z + self.temper.release_height
+            && object.z >= board - 0.001
+            && object.z <= board + self.temper.release_height
     }
 
     fn approach_direction(&self) -> DVec3 {

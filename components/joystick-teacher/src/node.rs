@@ -116,7 +116,7 @@ impl TeacherNode {
     /// Polls the source and the status channels; publishes TELEOP when due.
     pub fn step(&mut self, now_us: i64) -> Result<Option<Teleop>, NodeError> {
         while let Some((_, s)) = self.status_sub.try_recv() {
-            self.status = Some(StatusView {
+            let mut view = StatusView {
                 phase: s.phase,
                 round: s.round,
                 gamma: s.gamma,
@@ -124,8 +124,12 @@ impl TeacherNode {
                 arrested: s.arrested,
                 frame: s.frame,
                 correction_style: s.correction_style,
+                saves: s.saves,
                 save_failures: s.save_failures,
-            });
+                last_save_failed: false,
+            };
+            view.follow_saves(self.status.as_ref());
+            self.status = Some(view);
         }
         while let Some((_, e)) = self.episode_sub.try_recv() {
             self.last_episode = Some(EpisodeView {

@@ -12,7 +12,25 @@ pub struct StatusView {
     pub frame: String,
     /// muds_status_t STYLE_* code.
     pub correction_style: i8,
+    /// MUDS_STATUS's counters, and whether the newest of the saves they count failed.
+    pub saves: i32,
     pub save_failures: i32,
+    pub last_save_failed: bool,
+}
+
+impl StatusView {
+    /// The view of `next`'s counters given the view before it: a failure counted since then
+    /// means the last save failed; a success since then, that it worked.
+    pub fn follow_saves(&mut self, before: Option<&StatusView>) {
+        let (saves, failures) = before.map_or((0, 0), |b| (b.saves, b.save_failures));
+        self.last_save_failed = if self.save_failures > failures {
+            true
+        } else if self.saves > saves {
+            false
+        } else {
+            before.is_some_and(|b| b.last_save_failed)
+        };
+    }
 }
 
 /// What the line shows from the last EPISODE.
@@ -82,7 +100,7 @@ pub fn status_line(status: Option<&StatusView>, last: Option<&EpisodeView>) -> S
             if s.arrested {
                 l.push_str(" | ARRESTED");
             }
-            if s.save_failures > 0 {
+            if s.last_save_failed {
                 l.push_str(&format!(" | SAVE FAILED ×{}", s.save_failures));
             }
             l
@@ -120,7 +138,7 @@ mod tests {
             arrested: false,
             frame: "goal".into(),
             correction_style: 0,
-            save_failures: 0,
+            ..Default::default()
         };
         let e = EpisodeView {
             kind: 2,
@@ -144,12 +162,27 @@ mod tests {
             line.contains("attractor style | ARRESTED | last: none"),
             "{line}"
         );
-        let s = StatusView {
+        // Two saves fail, then one works: the line warns only while the newest failed.
+        let mut failed = StatusView {
+            saves: 3,
             save_failures: 2,
-            ..s
+            ..s.clone()
         };
-        let line = status_line(Some(&s), None);
+        failed.follow_saves(Some(&StatusView {
+            saves: 3,
+            ..s.clone()
+        }));
+        let line = status_line(Some(&failed), None);
         assert!(line.contains("ARRESTED | SAVE FAILED ×2 | last"), "{line}");
+        let mut still = failed.clone();
+        still.follow_saves(Some(&failed));
+        assert!(still.last_save_failed, "no new save: the warning stays");
+        let mut saved = StatusView {
+            saves: 4,
+            ..failed.clone()
+        };
+        saved.follow_saves(Some(&failed));
+        assert!(!status_line(Some(&saved), None).contains("SAVE FAILED"));
         assert_eq!(
             status_line(None, None),
             "waiting for MUDS_STATUS | last: none"

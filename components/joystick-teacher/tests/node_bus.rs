@@ -119,6 +119,19 @@ fn status_line_follows_muds_status_and_episode() {
         "{line}"
     );
     assert!(line.ends_with("last: execution 2 2.50 s success"), "{line}");
+    assert!(!line.contains("SAVE FAILED"), "{line}");
+    // The attractor's autosave fails, then the next one works.
+    for (saves, save_failures, warned) in [(0, 1, true), (1, 1, false)] {
+        let s = MudsStatus {
+            saves,
+            save_failures,
+            ..s.clone()
+        };
+        lcm.publish("MUDS_STATUS", &s).unwrap();
+        node.step(2000).unwrap();
+        let line = node.status_line();
+        assert_eq!(line.contains("SAVE FAILED ×1"), warned, "{line}");
+    }
     // No pad: TELEOP says disconnected, dead-man released.
     assert!(!node.core().connected() && !node.core().deadman());
 }

@@ -439,27 +439,6 @@ impl World {
         let mut v = e.linear_velocity + (f_ctrl + f_ext) / m * dt;
         let mut x = e.position + v * dt;
 
-        // The table top is a floor for the fingertips, and whatever a held object is lowered
-        // onto (the shelf board, the table) is a floor for it: the surface then carries its
-        // weight instead of the arm.
-        let t = &self.scenario.table;
-        let over = x.x >= t.x[0] && x.x <= t.x[1] && x.y >= t.y[0] && x.y <= t.y[1];
-        let mut floor = if over { t.height } else { f64::NEG_INFINITY };
-        for o in &self.objects {
-            if let (ObjectState::Grasped, Some((rp, _))) = (o.state, o.grip) {
-                let base = e.orientation * rp;
-                floor = floor.max(self.surface_below(x + base, e.position.z + base.z) - base.z);
-            }
-        }
-        let mut f_table = DVec3::ZERO;
-        if x.z < floor {
-            x.z = floor;
-            if v.z < 0.0 {
-                v.z = 0.0;
-            }
-            f_table.z = (-(f_ctrl.z + f_ext.z)).max(0.0);
-        }
-
         // Rotation: the same law on the rotation vector from the current to the attractor pose.
         let mut q_err = a.attractor_orientation * e.orientation.inverse();
         if q_err.w < 0.0 {
@@ -470,6 +449,28 @@ impl World {
         let tau = kr * q_err.to_scaled_axis() - dr * e.angular_velocity;
         let w = e.angular_velocity + tau / inertia * dt;
         let q = (DQuat::from_scaled_axis(w * dt) * e.orientation).normalize();
+
+        // The table top is a floor for the fingertips, and whatever a held object is lowered
+        // onto (the shelf board, the table) is a floor for it: the surface then carries its
+        // weight instead of the arm.
+        let t = &self.scenario.table;
+        let over = x.x >= t.x[0] && x.x <= t.x[1] && x.y >= t.y[0] && x.y <= t.y[1];
+        let mut floor = if over { t.height } else { f64::NEG_INFINITY };
+        for o in &self.objects {
+            if let (ObjectState::Grasped, Some((rp, _))) = (o.state, o.grip) {
+                // Where the base will be with this step's orientation, and where it was.
+                let base = q * rp;
+                floor = floor.max(self.surface_below(x + base, o.position.z) - base.z);
+            }
+        }
+        let mut f_table = DVec3::ZERO;
+        if x.z < floor {
+            x.z = floor;
+            if v.z < 0.0 {
+                v.z = 0.0;
+            }
+            f_table.z = (-(f_ctrl.z + f_ext.z)).max(0.0);
+        }
 
         if x.is_finite() && v.is_finite() && w.is_finite() && q.is_finite() {
             self.ee = EeState {

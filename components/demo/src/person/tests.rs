@@ -342,7 +342,8 @@ fn holding_the_object_down_at_the_shelf_the_person_presses_open() {
         teleop.gripper_step
     };
     assert_eq!(open_pressed(0.005), 1);
-    assert_eq!(open_pressed(-0.03), 1, "pushed below the board's top");
+    assert_eq!(open_pressed(0.0), 1, "standing on the board");
+    assert_eq!(open_pressed(-0.03), 0, "carried in under the board");
     assert_eq!(open_pressed(0.05), 0, "still above the shelf");
 }
 
@@ -351,7 +352,8 @@ fn an_object_knocked_over_on_the_way_in_teaches_a_gentler_approach() {
     let see_it_fall = |p: &mut Person, speed: f64| {
         p.toppled_seen = false;
         p.stage = Stage::Execute { since_us: 0 };
-        let r = robot(scene().object, DVec3::new(speed, 0.0, 0.0));
+        // Still descending a little: only the speed along the table pushes the object.
+        let r = robot(scene().object, DVec3::new(speed, 0.0, -0.1));
         let w = world(SimWorld::STATE_TOPPLED);
         p.step(
             500_000,
