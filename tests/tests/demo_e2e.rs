@@ -49,6 +49,7 @@ fn check(seed: Option<u64>) {
         "object.meta.json",
         "goal.policy.json",
         "goal.meta.json",
+        "policies.set.json",
     ] {
         assert!(r.policy_dir.join(f).exists(), "{f} saved");
     }

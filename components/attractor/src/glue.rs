@@ -263,6 +263,10 @@ pub fn save_policies(
         path: dir.to_path_buf(),
         source,
     })?;
+    let mut set = PolicySet {
+        version: SET_VERSION,
+        frames: BTreeMap::new(),
+    };
     for (frame, p) in policies {
         if !file_name_ok(frame) {
             return Err(PolicyError::Invalid(format!(
@@ -273,14 +277,66 @@ pub fn save_policies(
         p.policy.save(&policy_path)?;
         let meta = FrameMeta {
             version: META_VERSION,
+            // The file name and the content name the same frame.
+            frame: frame.clone(),
             policy_crc32: Some(crc32fast::hash(&read(&policy_path)?)),
             ..p.meta.clone()
         };
+        set.frames
+            .insert(frame.clone(), meta.policy_crc32.unwrap_or_default());
         let meta =
             serde_json::to_vec_pretty(&meta).map_err(|e| PolicyError::Invalid(e.to_string()))?;
         fluentpick_policy::persist::write_atomic(&meta_path, &meta)?;
     }
+    // Last: the set names the frames of this save, so a later load skips frames of older
+    // demonstrations and notices a save cut off between two frames.
+    let set = serde_json::to_vec_pretty(&set).map_err(|e| PolicyError::Invalid(e.to_string()))?;
+    fluentpick_policy::persist::write_atomic(&dir.join(SET_FILE), &set)?;
     Ok(policies.len())
+}
+
+/// `policies.set.json`: the frames of the last save, each with its policy file's CRC-32.
+#[derive(Debug, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct PolicySet {
+    version: u32,
+    frames: BTreeMap<String, u32>,
+}
+
+const SET_FILE: &str = "policies.set.json";
+const SET_VERSION: u32 = 1;
+
+/// A JSON file of ours, with the line and column of what is wrong in it.
+fn parse_json<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T, PolicyError> {
+    serde_json::from_slice(&read(path)?).map_err(|e| {
+        PolicyError::Invalid(format!(
+            "{}: line {}, column {}: {e}",
+            path.display(),
+            e.line(),
+            e.column()
+        ))
+    })
+}
+
+fn check_version(path: &Path, version: u32, supported: u32) -> Result<(), PolicyError> {
+    if version > supported {
+        return Err(PolicyError::Invalid(format!(
+            "{}: version {version} is newer than this build supports ({supported})",
+            path.display()
+        )));
+    }
+    Ok(())
+}
+
+/// The set file of `dir`, if one was written (directories saved before it had none).
+fn read_set(dir: &Path) -> Result<Option<PolicySet>, PolicyError> {
+    let path = dir.join(SET_FILE);
+    if !path.exists() {
+        return Ok(None);
+    }
+    let set: PolicySet = parse_json(&path)?;
+    check_version(&path, set.version, SET_VERSION)?;
+    Ok(Some(set))
 }
 
 fn read(path: &Path) -> Result<Vec<u8>, PolicyError> {
@@ -290,78 +346,93 @@ fn read(path: &Path) -> Result<Vec<u8>, PolicyError> {
     })
 }
 
-/// Loads every `<frame>.meta.json` with its policy from `dir`. Any bad file fails the whole load,
-/// so a half-loaded set never replaces the policies in memory.
+/// Loads the policies of the last save in `dir`: the frames its `policies.set.json` names, or,
+/// in a directory saved before that file existed, every `<frame>.meta.json`. Any bad file fails
+/// the whole load, so a half-loaded set never replaces the policies in memory.
 pub fn load_policies(dir: &Path) -> Result<BTreeMap<String, FramePolicy>, PolicyError> {
     let io = |source| PolicyError::Io {
         path: dir.to_path_buf(),
         source,
     };
-    let mut out = BTreeMap::new();
-    let mut entries: Vec<PathBuf> = std::fs::read_dir(dir)
+    let mut metas: Vec<PathBuf> = std::fs::read_dir(dir)
         .map_err(io)?
         .filter_map(|e| e.ok().map(|e| e.path()))
-        .collect();
-    entries.sort();
-    for meta_path in entries
-        .into_iter()
         .filter(|p| p.to_string_lossy().ends_with(".meta.json"))
-    {
-        let text = read(&meta_path)?;
-        let meta: FrameMeta = serde_json::from_slice(&text).map_err(|e| {
-            PolicyError::Invalid(format!(
-                "{}: line {}, column {}: {e}",
-                meta_path.display(),
-                e.line(),
-                e.column()
-            ))
-        })?;
-        if meta.version > META_VERSION {
-            return Err(PolicyError::Invalid(format!(
-                "{}: version {} is newer than this build supports ({META_VERSION})",
-                meta_path.display(),
-                meta.version
-            )));
+        .collect();
+    metas.sort();
+    let set = read_set(dir)?;
+    if let Some(set) = &set {
+        let listed: Vec<PathBuf> = set.frames.keys().map(|f| paths(dir, f).1).collect();
+        for stale in metas.iter().filter(|m| !listed.contains(m)) {
+            tracing::warn!(file = %stale.display(), "attractor: not in the last save's set; ignored");
         }
-        let (policy_path, _) = paths(dir, &meta.frame);
-        if meta.version >= 2 && meta.policy_crc32.is_none() {
-            return Err(PolicyError::Invalid(format!(
-                "{}: version {} needs policy_crc32",
-                meta_path.display(),
-                meta.version
-            )));
-        }
-        if let Some(crc) = meta.policy_crc32 {
-            let found = crc32fast::hash(&read(&policy_path)?);
-            if found != crc {
+        metas = listed;
+    }
+    let mut out = BTreeMap::new();
+    for meta_path in metas {
+        let p = load_frame(dir, &meta_path)?;
+        if let Some(set) = &set {
+            let frame = &p.meta.frame;
+            if set.frames.get(frame) != p.meta.policy_crc32.as_ref() {
                 return Err(PolicyError::Invalid(format!(
-                    "{} is not the policy {} was saved with (CRC-32 {found:08x}, expected \
-                     {crc:08x}): the two files come from different saves, perhaps one cut off \
-                     between them",
-                    policy_path.display(),
-                    meta_path.display()
+                    "{} is not the {frame} policy that {} lists: the frames come from different \
+                     saves, perhaps one cut off between them",
+                    meta_path.display(),
+                    dir.join(SET_FILE).display()
                 )));
             }
         }
-        let policy = MudsPolicy::load(&policy_path)?;
-        if meta.demo_points == 0 || meta.demo_points > policy.points() {
-            return Err(PolicyError::Invalid(format!(
-                "{}: demo_points {} does not fit a policy of {} points",
-                meta_path.display(),
-                meta.demo_points,
-                policy.points()
-            )));
-        }
-        out.insert(
-            meta.frame.clone(),
-            FramePolicy {
-                meta,
-                trained: policy.clone(),
-                policy,
-            },
-        );
+        out.insert(p.meta.frame.clone(), p);
     }
     Ok(out)
+}
+
+/// One `<frame>.meta.json` and the policy file it was saved with.
+fn load_frame(dir: &Path, meta_path: &Path) -> Result<FramePolicy, PolicyError> {
+    let meta: FrameMeta = parse_json(meta_path)?;
+    check_version(meta_path, meta.version, META_VERSION)?;
+    let (policy_path, own_meta_path) = paths(dir, &meta.frame);
+    if own_meta_path != meta_path {
+        return Err(PolicyError::Invalid(format!(
+            "{}: frame {:?} belongs in {}",
+            meta_path.display(),
+            meta.frame,
+            own_meta_path.display()
+        )));
+    }
+    if meta.version >= 2 && meta.policy_crc32.is_none() {
+        return Err(PolicyError::Invalid(format!(
+            "{}: version {} needs policy_crc32",
+            meta_path.display(),
+            meta.version
+        )));
+    }
+    if let Some(crc) = meta.policy_crc32 {
+        let found = crc32fast::hash(&read(&policy_path)?);
+        if found != crc {
+            return Err(PolicyError::Invalid(format!(
+                "{} is not the policy {} was saved with (CRC-32 {found:08x}, expected \
+                 {crc:08x}): the two files come from different saves, perhaps one cut off \
+                 between them",
+                policy_path.display(),
+                meta_path.display()
+            )));
+        }
+    }
+    let policy = MudsPolicy::load(&policy_path)?;
+    if meta.demo_points == 0 || meta.demo_points > policy.points() {
+        return Err(PolicyError::Invalid(format!(
+            "{}: demo_points {} does not fit a policy of {} points",
+            meta_path.display(),
+            meta.demo_points,
+            policy.points()
+        )));
+    }
+    Ok(FramePolicy {
+        meta,
+        trained: policy.clone(),
+        policy,
+    })
 }
 
 #[cfg(test)]
@@ -460,7 +531,8 @@ mod tests {
                 && err.contains("different saves"),
             "{err}"
         );
-        // Meta files written before the check (version 1, no CRC) load as before.
+        // Meta files written before the check (version 1, no CRC, no set file) load as before.
+        std::fs::remove_file(old.path().join(SET_FILE)).unwrap();
         let meta_path = old.path().join("object.meta.json");
         let mut meta: serde_json::Value =
             serde_json::from_slice(&std::fs::read(&meta_path).unwrap()).unwrap();
@@ -479,5 +551,46 @@ mod tests {
         std::fs::write(&meta_path, serde_json::to_vec(&meta).unwrap()).unwrap();
         let err = load_policies(old.path()).unwrap_err().to_string();
         assert!(err.contains("needs policy_crc32"), "{err}");
+    }
+
+    #[test]
+    fn a_load_takes_the_frames_of_the_last_save_and_refuses_a_save_cut_between_frames() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = trained();
+        let two = BTreeMap::from([
+            ("goal".to_string(), p.clone()),
+            ("object".to_string(), p.clone()),
+        ]);
+        save_policies(dir.path(), &two).unwrap();
+        // A later demonstration in the world frame only: the object and goal files stay on
+        // disk, but they are not what was saved last.
+        save_policies(
+            dir.path(),
+            &BTreeMap::from([("world".to_string(), p.clone())]),
+        )
+        .unwrap();
+        let loaded = load_policies(dir.path()).unwrap();
+        assert_eq!(loaded.keys().collect::<Vec<_>>(), ["world"]);
+
+        // Both frames saved, then a second save that got as far as the object frame only.
+        save_policies(dir.path(), &two).unwrap();
+        let mut corrected = p.clone();
+        corrected.correct_gamma(DVec3::new(0.45, 0.0, 0.2), 1);
+        let other = tempfile::tempdir().unwrap();
+        save_policies(
+            other.path(),
+            &BTreeMap::from([("object".to_string(), corrected)]),
+        )
+        .unwrap();
+        for f in ["object.policy.json", "object.meta.json"] {
+            std::fs::copy(other.path().join(f), dir.path().join(f)).unwrap();
+        }
+        let err = load_policies(dir.path()).unwrap_err().to_string();
+        assert!(
+            err.contains("object.meta.json")
+                && err.contains(SET_FILE)
+                && err.contains("different saves"),
+            "{err}"
+        );
     }
 }
