@@ -201,6 +201,29 @@ fn releasing_the_deadman_halts_within_one_cycle() {
 }
 
 #[test]
+fn a_released_deadman_before_any_command_holds_the_start_pose() {
+    // Nodes starting before the teacher: the first commands say the dead-man is not held.
+    let mut r = Rig::new();
+    assert_eq!(r.core.mode(), Mode::Idle);
+    let start = r.ee();
+    let mut c = cmd(KIND_IMPEDANCE, start + DVec3::new(0.09, 0.0, 0.0), 3000.0);
+    c.deadman = false;
+    for i in 0..300 {
+        let (a, v) = r.cycle((i % 10 == 0).then_some(&c));
+        assert!((a.attractor_position - start).length() < 1e-9);
+        if let Some(v) = v {
+            assert_eq!(v, Verdict::Accepted);
+        }
+    }
+    assert_eq!(r.core.mode(), Mode::Halted);
+    assert!((r.ee() - start).length() < 1e-3, "held where it started");
+    // The dead-man held: commands move it again.
+    c.deadman = true;
+    r.cycle(Some(&c));
+    assert_eq!(r.core.mode(), Mode::Impedance);
+}
+
+#[test]
 fn invalid_commands_are_rejected_and_counted() {
     let mut r = Rig::new();
     let p = r.ee();
