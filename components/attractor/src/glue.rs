@@ -407,8 +407,9 @@ fn load_frame(dir: &Path, meta_path: &Path) -> Result<FramePolicy, PolicyError> 
             meta.version
         )));
     }
+    let policy_bytes = read(&policy_path)?;
     if let Some(crc) = meta.policy_crc32 {
-        let found = crc32fast::hash(&read(&policy_path)?);
+        let found = crc32fast::hash(&policy_bytes);
         if found != crc {
             return Err(PolicyError::Invalid(format!(
                 "{} is not the policy {} was saved with (CRC-32 {found:08x}, expected \
@@ -419,7 +420,7 @@ fn load_frame(dir: &Path, meta_path: &Path) -> Result<FramePolicy, PolicyError> 
             )));
         }
     }
-    let policy = MudsPolicy::load(&policy_path)?;
+    let policy = MudsPolicy::from_file_bytes(&policy_bytes, &policy_path)?;
     if meta.demo_points == 0 || meta.demo_points > policy.points() {
         return Err(PolicyError::Invalid(format!(
             "{}: demo_points {} does not fit a policy of {} points",

@@ -97,8 +97,13 @@ fn load(path: &Path) -> Result<(MudsPolicy, Option<String>)> {
         path: path.to_path_buf(),
         source,
     })?;
+    parse(&bytes, path)
+}
+
+/// A policy file's contents, read already; `path` names it in errors.
+fn parse(bytes: &[u8], path: &Path) -> Result<(MudsPolicy, Option<String>)> {
     // Read the header first, so a newer version is reported as such rather than as a field error.
-    let v: serde_json::Value = serde_json::from_slice(&bytes).map_err(|e| {
+    let v: serde_json::Value = serde_json::from_slice(bytes).map_err(|e| {
         let what = if e.is_eof() { "truncated" } else { "corrupt" };
         file_err(
             path,
@@ -152,6 +157,12 @@ impl MudsPolicy {
     /// Loads a policy saved by [`MudsPolicy::save`] or [`FramedPolicy::save`].
     pub fn load(path: impl AsRef<Path>) -> Result<Self> {
         load(path.as_ref()).map(|r| r.0)
+    }
+
+    /// Parses the contents of a policy file read by the caller (who may have checked them);
+    /// `path` names the file in errors.
+    pub fn from_file_bytes(bytes: &[u8], path: impl AsRef<Path>) -> Result<Self> {
+        parse(bytes, path.as_ref()).map(|r| r.0)
     }
 }
 
