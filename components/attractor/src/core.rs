@@ -362,9 +362,11 @@ impl AttractorCore {
                     self.phase = Phase::Idle;
                     tracing::info!("attractor: recording discarded");
                 }
-                // A fit away from the loop that the teacher gives up on: its answer, if it
-                // ever comes, is ignored, and the last policies stay.
-                Phase::Training if self.fit_in_flight.take().is_some() => {
+                // A fit away from the loop (or about to go) that the teacher gives up on: its
+                // answer, if it ever comes, is ignored, and the last policies stay.
+                Phase::Training
+                    if self.fit_in_flight.take().is_some() | self.pending_fit.take().is_some() =>
+                {
                     self.phase = Phase::Idle;
                     tracing::warn!("attractor: training abandoned by the teacher");
                 }
@@ -499,7 +501,9 @@ impl AttractorCore {
             points,
             note,
         });
-        self.phase = Phase::Idle;
+        if self.phase == Phase::Training {
+            self.phase = Phase::Idle;
+        }
     }
 
     fn end_execution(&mut self, now_us: i64, outcome: i8, note: &str, out: &mut Outputs) {

@@ -22,6 +22,18 @@ fn state(us: i64, p: DVec3, v: DVec3) -> FrankaState {
     }
 }
 
+/// One step with the robot resting at `p` and these TELEOP messages.
+fn step_at_rest(core: &mut AttractorCore, us: i64, p: DVec3, teleop: &[Teleop]) -> Outputs {
+    core.step(
+        us,
+        Inputs {
+            state: Some(&state(us, p, DVec3::ZERO)),
+            teleop,
+            ..Default::default()
+        },
+    )
+}
+
 struct Teacher {
     seq: i32,
 }
@@ -79,14 +91,7 @@ fn recorded() -> (AttractorCore, Teacher, i64, MudsStatus) {
     let mut t = Teacher { seq: 0 };
     let mut us = 0;
     let rec = t.say(us, Teleop::CMD_RECORD_START);
-    core.step(
-        us,
-        Inputs {
-            state: Some(&state(us, START, DVec3::ZERO)),
-            teleop: &[rec],
-            ..Default::default()
-        },
-    );
+    step_at_rest(&mut core, us, START, &[rec]);
     assert_eq!(core.phase(), Phase::Recording);
     for i in 1..=400 {
         us = i * 10_000;
@@ -105,14 +110,7 @@ fn recorded() -> (AttractorCore, Teacher, i64, MudsStatus) {
     }
     us += 10_000;
     let stop = t.say(us, Teleop::CMD_RECORD_STOP);
-    let out = core.step(
-        us,
-        Inputs {
-            state: Some(&state(us, END, DVec3::ZERO)),
-            teleop: &[stop],
-            ..Default::default()
-        },
-    );
+    let out = step_at_rest(&mut core, us, END, &[stop]);
     // The stop reports Training (with the points to fit) before the fit runs.
     assert_eq!(core.phase(), Phase::Training);
     assert!(out.episodes.is_empty(), "no fit yet");
@@ -142,14 +140,7 @@ fn a_fit_taken_out_of_the_core_leaves_it_holding_until_it_comes_back() {
             45 => t.say(us, Teleop::CMD_SAVE),
             _ => t.hold(us),
         };
-        let out = core.step(
-            us,
-            Inputs {
-                state: Some(&state(us, END, DVec3::ZERO)),
-                teleop: &[teleop],
-                ..Default::default()
-            },
-        );
+        let out = step_at_rest(&mut core, us, END, &[teleop]);
         let cmd = out.command.expect("a command every 10 ms");
         assert_eq!(cmd.kind, FrankaCommand::KIND_HOLD);
         holds += 1;
@@ -198,14 +189,7 @@ fn a_fit_that_never_comes_back_ends_the_training_with_its_reason() {
 fn execute_from(core: &mut AttractorCore, t: &mut Teacher, us: &mut i64, at: DVec3) {
     *us += 10_000;
     let go = t.say(*us, Teleop::CMD_EXECUTE);
-    core.step(
-        *us,
-        Inputs {
-            state: Some(&state(*us, at, DVec3::ZERO)),
-            teleop: &[go],
-            ..Default::default()
-        },
-    );
+    step_at_rest(core, *us, at, &[go]);
 }
 
 #[test]
@@ -224,14 +208,7 @@ fn executes_toward_the_taught_motion_and_stops_at_the_goal() {
     let mut episodes = Vec::new();
     for _ in 0..2000 {
         us += 10_000;
-        let out = core.step(
-            us,
-            Inputs {
-                state: Some(&state(us, p, DVec3::ZERO)),
-                teleop: &[t.hold(us)],
-                ..Default::default()
-            },
-        );
+        let out = step_at_rest(&mut core, us, p, &[t.hold(us)]);
         episodes.extend(out.episodes);
         if core.phase() != Phase::Executing {
             break;
@@ -261,14 +238,7 @@ fn releasing_the_deadman_aborts_and_holds() {
         deadman: false,
         ..t.hold(us)
     };
-    let out = core.step(
-        us,
-        Inputs {
-            state: Some(&state(us, START, DVec3::ZERO)),
-            teleop: &[released],
-            ..Default::default()
-        },
-    );
+    let out = step_at_rest(&mut core, us, START, &[released]);
     assert_eq!(core.phase(), Phase::Idle);
     assert_eq!(out.episodes[0].outcome, Episode::OUTCOME_ABORTED);
     let cmd = out.command.unwrap();
@@ -331,26 +301,12 @@ fn gamma_corrections_lengthen_the_attractor_and_reset_undoes_them() {
     );
     us += 10_000;
     let stop = t.say(us, Teleop::CMD_STOP);
-    let out = core.step(
-        us,
-        Inputs {
-            state: Some(&state(us, mid, DVec3::ZERO)),
-            teleop: &[stop],
-            ..Default::default()
-        },
-    );
+    let out = step_at_rest(&mut core, us, mid, &[stop]);
     assert_eq!(out.episodes[0].kind, Episode::KIND_CORRECTION_ROUND);
     assert!(out.episodes[0].feedback_s > 0.05);
     us += 10_000;
     let reset = t.say(us, Teleop::CMD_RESET);
-    core.step(
-        us,
-        Inputs {
-            state: Some(&state(us, mid, DVec3::ZERO)),
-            teleop: &[reset],
-            ..Default::default()
-        },
-    );
+    step_at_rest(&mut core, us, mid, &[reset]);
     us += 10_000;
     let go = t.say(us, Teleop::CMD_EXECUTE);
     let again = attractor_at(&mut core, us, &[go]);
@@ -365,14 +321,7 @@ fn goes_to_the_recorded_start() {
     let (mut core, mut t, mut us) = trained();
     us += 10_000;
     let home = t.say(us, Teleop::CMD_GO_TO_START);
-    let out = core.step(
-        us,
-        Inputs {
-            state: Some(&state(us, END, DVec3::ZERO)),
-            teleop: &[home],
-            ..Default::default()
-        },
-    );
+    let out = step_at_rest(&mut core, us, END, &[home]);
     assert_eq!(core.phase(), Phase::GoingToStart);
     let cmd = out.command.unwrap();
     assert_eq!(cmd.kind, FrankaCommand::KIND_GO_TO);
@@ -383,14 +332,7 @@ fn goes_to_the_recorded_start() {
         "the hand opens on the way to the start"
     );
     us += 10_000;
-    core.step(
-        us,
-        Inputs {
-            state: Some(&state(us, START, DVec3::ZERO)),
-            teleop: &[t.hold(us)],
-            ..Default::default()
-        },
-    );
+    step_at_rest(&mut core, us, START, &[t.hold(us)]);
     assert_eq!(core.phase(), Phase::Idle);
 }
 
@@ -455,14 +397,7 @@ fn repeated_datagrams_are_not_second_presses() {
     let (mut core, mut t, mut us) = trained();
     us += 10_000;
     let toggle = t.say(us, Teleop::CMD_TOGGLE_STYLE);
-    core.step(
-        us,
-        Inputs {
-            state: Some(&state(us, START, DVec3::ZERO)),
-            teleop: &[toggle.clone(), toggle.clone()],
-            ..Default::default()
-        },
-    );
+    step_at_rest(&mut core, us, START, &[toggle.clone(), toggle.clone()]);
     assert_eq!(core.style(), CorrectionStyle::AttractorOnly);
 }
 
@@ -500,14 +435,7 @@ fn each_step_message_is_one_step_however_the_ticks_fall() {
             );
         }
         us += 100_000;
-        let out = core.step(
-            us,
-            Inputs {
-                state: Some(&state(us, mid, DVec3::ZERO)),
-                teleop: &[t.hold(us)],
-                ..Default::default()
-            },
-        );
+        let out = step_at_rest(&mut core, us, mid, &[t.hold(us)]);
         out.status.expect("status due").gamma
     }
     let one = gamma_after(1, 0);
@@ -670,17 +598,7 @@ fn feedback_over(ticks: impl Fn(i64) -> Vec<i64>) -> Episode {
     assert_eq!(core.phase(), Phase::Executing);
     us += 10_000;
     let stop = t.say(us, Teleop::CMD_STOP);
-    out.extend(
-        core.step(
-            us,
-            Inputs {
-                state: Some(&state(us, mid, DVec3::ZERO)),
-                teleop: &[stop],
-                ..Default::default()
-            },
-        )
-        .episodes,
-    );
+    out.extend(step_at_rest(&mut core, us, mid, &[stop]).episodes);
     assert_eq!(out.len(), 1);
     out.remove(0)
 }
@@ -706,38 +624,17 @@ fn training_is_reported_before_the_fit_and_commands_wait_for_it() {
     // so the execute acts on the new policy instead of being dropped as out of phase.
     let mut us = us + 10_000;
     let rec = t.say(us, Teleop::CMD_RECORD_START);
-    core.step(
-        us,
-        Inputs {
-            state: Some(&state(us, END, DVec3::ZERO)),
-            teleop: &[rec],
-            ..Default::default()
-        },
-    );
+    step_at_rest(&mut core, us, END, &[rec]);
     for i in 1..=300 {
         us += 10_000;
         let p = END.lerp(START, i as f64 / 300.0);
-        core.step(
-            us,
-            Inputs {
-                state: Some(&state(us, p, DVec3::ZERO)),
-                teleop: &[t.hold(us)],
-                ..Default::default()
-            },
-        );
+        step_at_rest(&mut core, us, p, &[t.hold(us)]);
     }
     us += 10_000;
     let stop = t.say(us, Teleop::CMD_RECORD_STOP);
     let go = t.say(us, Teleop::CMD_EXECUTE);
     // At END, where this demonstration began (its goal is START).
-    let out = core.step(
-        us,
-        Inputs {
-            state: Some(&state(us, END, DVec3::ZERO)),
-            teleop: &[stop, go],
-            ..Default::default()
-        },
-    );
+    let out = step_at_rest(&mut core, us, END, &[stop, go]);
     assert_eq!(core.dropped_inputs(), 0);
     assert_eq!(core.phase(), Phase::Executing);
     assert_eq!(out.episodes[0].kind, Episode::KIND_DEMONSTRATION);
@@ -745,14 +642,7 @@ fn training_is_reported_before_the_fit_and_commands_wait_for_it() {
     // And a fit left pending runs at the next step even if nobody calls finish_training.
     let (mut core, mut t, mut us) = (AttractorCore::new(cfg()), Teacher { seq: 0 }, 0);
     let rec = t.say(us, Teleop::CMD_RECORD_START);
-    core.step(
-        us,
-        Inputs {
-            state: Some(&state(us, START, DVec3::ZERO)),
-            teleop: &[rec],
-            ..Default::default()
-        },
-    );
+    step_at_rest(&mut core, us, START, &[rec]);
     for i in 1..=200 {
         us = i * 10_000;
         core.step(
@@ -808,32 +698,27 @@ fn with_fits_taken_out_the_step_never_fits_and_stop_abandons_one_away() {
     // A command right after the stop meets the Training phase instead of running the fit.
     us += 10_000;
     let go = t.say(us, Teleop::CMD_EXECUTE);
-    let out = core.step(
-        us,
-        Inputs {
-            state: Some(&state(us, END, DVec3::ZERO)),
-            teleop: &[go],
-            ..Default::default()
-        },
-    );
+    let out = step_at_rest(&mut core, us, END, &[go]);
     assert!(out.episodes.is_empty() && core.training_pending());
     assert_eq!(core.phase(), Phase::Training);
     let job = core.take_training_job().unwrap();
     // The teacher gives up on it: idle at once, and the late answer changes nothing.
     us += 10_000;
     let stop = t.say(us, Teleop::CMD_STOP);
-    core.step(
-        us,
-        Inputs {
-            state: Some(&state(us, END, DVec3::ZERO)),
-            teleop: &[stop],
-            ..Default::default()
-        },
-    );
+    step_at_rest(&mut core, us, END, &[stop]);
     assert_eq!(core.phase(), Phase::Idle);
     assert!(!core.training_in_flight());
     let out = core.install_training(us, job.run());
     assert!(out.episodes.is_empty() && core.policies().is_empty());
+
+    // A stop before the fit has even been taken out abandons it too.
+    let (mut core, mut t, mut us, _) = recorded();
+    core.take_fits_out();
+    us += 10_000;
+    let stop = t.say(us, Teleop::CMD_STOP);
+    step_at_rest(&mut core, us, END, &[stop]);
+    assert_eq!(core.phase(), Phase::Idle);
+    assert!(!core.training_pending() && core.take_training_job().is_none());
 }
 
 #[test]
@@ -841,14 +726,7 @@ fn saving_with_no_policy_is_refused_not_counted() {
     let mut core = AttractorCore::new(cfg());
     let mut t = Teacher { seq: 0 };
     let save = t.say(0, Teleop::CMD_SAVE);
-    let out = core.step(
-        0,
-        Inputs {
-            state: Some(&state(0, START, DVec3::ZERO)),
-            teleop: &[save],
-            ..Default::default()
-        },
-    );
+    let out = step_at_rest(&mut core, 0, START, &[save]);
     assert!(out.requests.is_empty());
     assert_eq!(core.dropped_inputs(), 1);
 }

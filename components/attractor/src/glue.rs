@@ -54,7 +54,8 @@ pub struct FrameMeta {
     pub policy_crc32: Option<u32>,
 }
 
-const META_VERSION: u32 = 2;
+/// 3: saved with a `policies.set.json`, which a load then requires.
+const META_VERSION: u32 = 3;
 
 #[derive(Debug, Clone)]
 pub struct FramePolicy {
@@ -254,11 +255,23 @@ fn paths(dir: &Path, frame: &str) -> (PathBuf, PathBuf) {
     )
 }
 
-/// Saves every frame's policy (each file written atomically); returns how many.
+/// Saves every frame's policy (each file written atomically); returns how many. Nothing is
+/// written unless every frame can be: a bad name or an empty set is refused first.
 pub fn save_policies(
     dir: &Path,
     policies: &BTreeMap<String, FramePolicy>,
 ) -> Result<usize, PolicyError> {
+    if policies.is_empty() {
+        return Err(PolicyError::Invalid(
+            "no policies to save (the last save stays as it is)".into(),
+        ));
+    }
+    if let Some(frame) = policies.keys().find(|f| !file_name_ok(f)) {
+        return Err(PolicyError::Invalid(format!(
+            "frame name {frame:?} cannot be a file name (letters, digits, '_' and '-' only); \
+             nothing saved"
+        )));
+    }
     std::fs::create_dir_all(dir).map_err(|source| PolicyError::Io {
         path: dir.to_path_buf(),
         source,
@@ -268,11 +281,6 @@ pub fn save_policies(
         frames: BTreeMap::new(),
     };
     for (frame, p) in policies {
-        if !file_name_ok(frame) {
-            return Err(PolicyError::Invalid(format!(
-                "frame name {frame:?} cannot be a file name"
-            )));
-        }
         let (policy_path, meta_path) = paths(dir, frame);
         p.policy.save(&policy_path)?;
         let meta = FrameMeta {
@@ -331,11 +339,19 @@ fn check_version(path: &Path, version: u32, supported: u32) -> Result<(), Policy
 /// The set file of `dir`, if one was written (directories saved before it had none).
 fn read_set(dir: &Path) -> Result<Option<PolicySet>, PolicyError> {
     let path = dir.join(SET_FILE);
-    if !path.exists() {
-        return Ok(None);
+    match std::fs::metadata(&path) {
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
+        Err(source) => return Err(PolicyError::Io { path, source }),
+        Ok(_) => {}
     }
     let set: PolicySet = parse_json(&path)?;
     check_version(&path, set.version, SET_VERSION)?;
+    if let Some(frame) = set.frames.keys().find(|f| !file_name_ok(f)) {
+        return Err(PolicyError::Invalid(format!(
+            "{}: frame name {frame:?} cannot be a file name",
+            path.display()
+        )));
+    }
     Ok(Some(set))
 }
 
@@ -368,9 +384,19 @@ pub fn load_policies(dir: &Path) -> Result<BTreeMap<String, FramePolicy>, Policy
         }
         metas = listed;
     }
+    let set_required = set.is_none();
     let mut out = BTreeMap::new();
     for meta_path in metas {
         let p = load_frame(dir, &meta_path)?;
+        if set_required && p.meta.version >= 3 {
+            // Its save ended by writing the set: without it, the save was cut off.
+            return Err(PolicyError::Invalid(format!(
+                "{} was saved with a {} that is missing: the save was cut off, and the frames \
+                 may come from different saves",
+                meta_path.display(),
+                dir.join(SET_FILE).display()
+            )));
+        }
         if let Some(set) = &set {
             let frame = &p.meta.frame;
             if set.frames.get(frame) != p.meta.policy_crc32.as_ref() {
@@ -591,6 +617,47 @@ mod tests {
             err.contains("object.meta.json")
                 && err.contains(SET_FILE)
                 && err.contains("different saves"),
+            "{err}"
+        );
+    }
+
+    #[test]
+    fn a_save_that_cannot_be_whole_writes_nothing_and_a_missing_set_file_is_noticed() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = trained();
+        save_policies(
+            dir.path(),
+            &BTreeMap::from([("object".to_string(), p.clone())]),
+        )
+        .unwrap();
+        let before = std::fs::read(dir.path().join("object.policy.json")).unwrap();
+        let mut corrected = p.clone();
+        corrected.correct_gamma(DVec3::new(0.45, 0.0, 0.2), 1);
+        // "object" sorts before the bad name: it must not be overwritten either.
+        let bad = BTreeMap::from([
+            ("object".to_string(), corrected),
+            ("shelf.top".to_string(), p.clone()),
+        ]);
+        let err = save_policies(dir.path(), &bad).unwrap_err().to_string();
+        assert!(
+            err.contains("shelf.top") && err.contains("nothing saved"),
+            "{err}"
+        );
+        assert!(save_policies(dir.path(), &BTreeMap::new()).is_err());
+        assert_eq!(
+            std::fs::read(dir.path().join("object.policy.json")).unwrap(),
+            before
+        );
+        assert_eq!(
+            load_policies(dir.path()).unwrap().len(),
+            1,
+            "the last save still loads"
+        );
+        // A save cut off before its set file, in a directory that had none before.
+        std::fs::remove_file(dir.path().join(SET_FILE)).unwrap();
+        let err = load_policies(dir.path()).unwrap_err().to_string();
+        assert!(
+            err.contains("is missing") && err.contains(SET_FILE),
             "{err}"
         );
     }

@@ -83,6 +83,10 @@ impl AttractorNode {
         else {
             return Ok(());
         };
+        if !self.core.training_in_flight() {
+            // The teacher abandoned it: nothing waits for its answer.
+            return Ok(());
+        }
         tracing::info!("attractor: waiting for the fit before stopping");
         let outcome = rx.recv_timeout(timeout).unwrap_or_else(|e| {
             tracing::error!(error = %e, "attractor: the fit did not come back; demonstration lost");

@@ -292,6 +292,10 @@ fn a_node_stopped_while_a_fit_runs_waits_for_it_and_saves_the_policy() {
         .node
         .finish_background_fit(std::time::Duration::from_secs(30))
         .unwrap();
+    // Installed and saved by the call itself, before any further step.
+    assert!(!w.bus.node.core().training_in_flight());
+    let (policy, meta) = w.policy_files("world");
+    assert!(policy.is_file() && meta.is_file(), "autosaved");
     w.run_for(0.01);
     let demo = w
         .episodes
@@ -299,6 +303,4 @@ fn a_node_stopped_while_a_fit_runs_waits_for_it_and_saves_the_policy() {
         .find(|e| e.kind == Episode::KIND_DEMONSTRATION)
         .expect("the demonstration's episode");
     assert!(demo.note.starts_with("trained 1 frame"), "{}", demo.note);
-    let (policy, meta) = w.policy_files("world");
-    assert!(policy.is_file() && meta.is_file(), "autosaved");
 }

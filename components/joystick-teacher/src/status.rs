@@ -19,9 +19,12 @@ pub struct StatusView {
 }
 
 impl StatusView {
-    /// The view of `next`'s counters given the view before it: a failure counted since then
-    /// means the last save failed; a success since then, that it worked.
+    /// Sets `last_save_failed` from this view's counters and the view before it: a failure
+    /// counted since then means the last save failed; a success since then, that it worked.
+    /// Counters that went down (the attractor restarted) start afresh.
     pub fn follow_saves(&mut self, before: Option<&StatusView>) {
+        let before =
+            before.filter(|b| b.saves <= self.saves && b.save_failures <= self.save_failures);
         let (saves, failures) = before.map_or((0, 0), |b| (b.saves, b.save_failures));
         self.last_save_failed = if self.save_failures > failures {
             true
@@ -183,6 +186,14 @@ mod tests {
         };
         saved.follow_saves(Some(&failed));
         assert!(!status_line(Some(&saved), None).contains("SAVE FAILED"));
+        // The attractor restarted (counters from zero) and its first save worked.
+        let mut restarted = StatusView {
+            saves: 1,
+            save_failures: 0,
+            ..failed.clone()
+        };
+        restarted.follow_saves(Some(&failed));
+        assert!(!restarted.last_save_failed);
         assert_eq!(
             status_line(None, None),
             "waiting for MUDS_STATUS | last: none"

@@ -55,7 +55,8 @@ fn to_file(p: &MudsPolicy, frame: Option<&str>) -> PolicyFile {
     }
 }
 
-/// Writes `bytes` to `path` atomically: a sibling temp file, fsync, rename over the target.
+/// Writes `bytes` to `path` atomically: a sibling temp file, fsync, rename over the target,
+/// fsync of the directory (so renames reach the disk in the order they were made).
 /// On any error the previous file (if any) is untouched and the temp file is removed.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     let io = |source| PolicyError::Io {
@@ -78,7 +79,11 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
         let mut f = std::fs::File::create(&tmp)?;
         f.write_all(bytes)?;
         f.sync_all()?;
-        std::fs::rename(&tmp, path)
+        std::fs::rename(&tmp, path)?;
+        // A directory opens read-only for its fsync on Unix; elsewhere this is a no-op error.
+        #[cfg(unix)]
+        std::fs::File::open(dir)?.sync_all()?;
+        Ok(())
     })();
     if result.is_err() {
         let _ = std::fs::remove_file(&tmp);
