@@ -695,8 +695,11 @@ impl Person {
         let object = object.unwrap_or(self.scene.object);
         let grasp_point = self.legs[self.leg_of(Arrival::Close)].to;
         let to_object = DVec3::new(grasp_point.x - p.x, grasp_point.y - p.y, 0.0);
-        let near = to_object.length() < self.temper.gentle_radius && !self.grasped_seen;
         let touching = (p - object).truncate().length() < self.scene.object_radius + 0.03;
+        // Near the object: by where it was taught, or by where it is now (pushed along, it is
+        // still the object, not the transfer, however far it went).
+        let near =
+            (to_object.length() < self.temper.gentle_radius || touching) && !self.grasped_seen;
         let press_due =
             now_us - self.last_gamma_press_us >= (self.temper.gamma_press_period_s * 1e6) as i64;
         if press_due {

@@ -436,3 +436,27 @@ fn fingers_closing_well_before_contact_get_an_open_press() {
     // From 0.49 m it is 0.15 s away: the fingers will still be wide enough; no press.
     assert_eq!(presses_at(0.49), 0);
 }
+
+#[test]
+fn an_object_pushed_far_along_is_still_the_object_not_the_transfer() {
+    // Speeding up along the transfers, the person presses γ+ away from the object. Pushed
+    // 12 cm past where it was taught (a heavy bottle slides), it is still the object: no γ+.
+    let mut p = person();
+    p.plan.speed_up = true;
+    let grasp_point = p.legs[p.leg_of(Arrival::Close)].to;
+    let object = scene().object + DVec3::X * 0.12;
+    let hand = grasp_point + DVec3::X * 0.12;
+    let mut teleop = p.teleop(1_000_000, true);
+    p.correct(1_000_000, hand, DVec3::X * 0.1, Some(object), &mut teleop);
+    assert_eq!(teleop.gamma_step, 0);
+    // The same speed on the transfer, far from it, earns a press.
+    let mut teleop = p.teleop(2_000_000, true);
+    p.correct(
+        2_000_000,
+        grasp_point - DVec3::X * 0.2,
+        DVec3::X * 0.1,
+        Some(scene().object),
+        &mut teleop,
+    );
+    assert_eq!(teleop.gamma_step, 1);
+}
