@@ -7,6 +7,7 @@ pub mod frame;
 pub mod glue;
 pub mod node;
 pub mod recorder;
+pub mod store;
 pub mod training;
 
 pub use config::{AttractorConfig, ConfigError, CorrectionStyle, DEFAULT_CONFIG_TOML};

@@ -3,7 +3,7 @@
 
 use crate::config::AttractorConfig;
 use crate::core::{AttractorCore, Inputs, Outputs, Request};
-use crate::glue::{load_policies, save_policies};
+use crate::store::{load_policies, save_policies};
 use crate::training::{TrainingJob, TrainingOutcome};
 use fluentpick_lcm::{Lcm, LcmError, TypedSubscription};
 use fluentpick_msgs::fluentpick::{ActiveFrame, FrankaState, Teleop};
