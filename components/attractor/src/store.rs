@@ -1,6 +1,7 @@
 //! A directory of frame policies: per frame `<frame>.policy.json` (the policy core's format)
 //! and `<frame>.meta.json` (the generator's), and `policies.set.json`, which names the frames
-//! of the last save with their policy files' CRC-32s.
+//! of the last save with their policy files' CRC-32s. The save before the last is kept beside
+//! them as `*.prev.json` (hard links), so a save cut off half way leaves a whole one to load.
 
 use crate::glue::{FrameMeta, FramePolicy, META_VERSION, PolicyError};
 use fluentpick_policy::muds::MudsPolicy;
@@ -15,11 +16,74 @@ fn file_name_ok(frame: &str) -> bool {
             .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
 }
 
-fn paths(dir: &Path, frame: &str) -> (PathBuf, PathBuf) {
+/// Which save's files: the last, or the one before it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Generation {
+    Last,
+    BeforeLast,
+}
+
+impl Generation {
+    fn file(self, dir: &Path, stem: &str) -> PathBuf {
+        dir.join(match self {
+            Generation::Last => format!("{stem}.json"),
+            Generation::BeforeLast => format!("{stem}.prev.json"),
+        })
+    }
+}
+
+fn paths(dir: &Path, frame: &str, g: Generation) -> (PathBuf, PathBuf) {
     (
-        dir.join(format!("{frame}.policy.json")),
-        dir.join(format!("{frame}.meta.json")),
+        g.file(dir, &format!("{frame}.policy")),
+        g.file(dir, &format!("{frame}.meta")),
     )
+}
+
+fn set_path(dir: &Path, g: Generation) -> PathBuf {
+    g.file(dir, "policies.set")
+}
+
+/// Before a save overwrites the last one: if the last is whole, keep it as the one before
+/// (hard links, so nothing is copied; its set file last, as in a save). A last save that is not
+/// whole leaves the kept one as it is.
+fn keep_last_save(dir: &Path) -> Result<(), PolicyError> {
+    let Ok(Some(set)) = read_set(dir, Generation::Last) else {
+        return Ok(());
+    };
+    if load_generation(dir, Generation::Last).is_err() {
+        return Ok(());
+    }
+    let io = |path: &Path| {
+        let path = path.to_path_buf();
+        move |source| PolicyError::Io { path, source }
+    };
+    for entry in std::fs::read_dir(dir).map_err(io(dir))?.flatten() {
+        let path = entry.path();
+        if path.to_string_lossy().ends_with(".prev.json") {
+            std::fs::remove_file(&path).map_err(io(&path))?;
+        }
+    }
+    let link = |from: PathBuf, to: PathBuf| {
+        std::fs::hard_link(&from, &to)
+            .or_else(|_| std::fs::copy(&from, &to).map(|_| ()))
+            .map_err(io(&to))
+    };
+    for frame in set.frames.keys() {
+        let (policy, meta) = paths(dir, frame, Generation::Last);
+        let (kept_policy, kept_meta) = paths(dir, frame, Generation::BeforeLast);
+        link(policy, kept_policy)?;
+        link(meta, kept_meta)?;
+    }
+    link(
+        set_path(dir, Generation::Last),
+        set_path(dir, Generation::BeforeLast),
+    )?;
+    // The kept files reach the disk before the save overwrites the last ones.
+    #[cfg(unix)]
+    std::fs::File::open(dir)
+        .and_then(|d| d.sync_all())
+        .map_err(io(dir))?;
+    Ok(())
 }
 
 /// Saves every frame's policy (each file written atomically); returns how many. Nothing is
@@ -43,12 +107,13 @@ pub fn save_policies(
         path: dir.to_path_buf(),
         source,
     })?;
+    keep_last_save(dir)?;
     let mut set = PolicySet {
         version: SET_VERSION,
         frames: BTreeMap::new(),
     };
     for (frame, p) in policies {
-        let (policy_path, meta_path) = paths(dir, frame);
+        let (policy_path, meta_path) = paths(dir, frame, Generation::Last);
         p.policy.save(&policy_path)?;
         let meta = FrameMeta {
             version: META_VERSION,
@@ -66,7 +131,7 @@ pub fn save_policies(
     // Last: the set names the frames of this save, so a later load skips frames of older
     // demonstrations and notices a save cut off between two frames.
     let set = serde_json::to_vec_pretty(&set).map_err(|e| PolicyError::Invalid(e.to_string()))?;
-    fluentpick_policy::persist::write_atomic(&dir.join(SET_FILE), &set)?;
+    fluentpick_policy::persist::write_atomic(&set_path(dir, Generation::Last), &set)?;
     Ok(policies.len())
 }
 
@@ -78,6 +143,7 @@ struct PolicySet {
     frames: BTreeMap<String, u32>,
 }
 
+#[cfg(test)]
 const SET_FILE: &str = "policies.set.json";
 const SET_VERSION: u32 = 1;
 
@@ -104,8 +170,8 @@ fn check_version(path: &Path, version: u32, supported: u32) -> Result<(), Policy
 }
 
 /// The set file of `dir`, if one was written (directories saved before it had none).
-fn read_set(dir: &Path) -> Result<Option<PolicySet>, PolicyError> {
-    let path = dir.join(SET_FILE);
+fn read_set(dir: &Path, g: Generation) -> Result<Option<PolicySet>, PolicyError> {
+    let path = set_path(dir, g);
     match std::fs::metadata(&path) {
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
         Err(source) => return Err(PolicyError::Io { path, source }),
@@ -130,9 +196,26 @@ fn read(path: &Path) -> Result<Vec<u8>, PolicyError> {
 }
 
 /// Loads the policies of the last save in `dir`: the frames its `policies.set.json` names, or,
-/// in a directory saved before that file existed, every `<frame>.meta.json`. Any bad file fails
-/// the whole load, so a half-loaded set never replaces the policies in memory.
+/// in a directory saved before that file existed, every `<frame>.meta.json`. If the last save
+/// is not whole (cut off half way), the save before it is loaded instead, with a warning. Any
+/// bad file fails the whole load, so a half-loaded set never replaces the policies in memory.
 pub fn load_policies(dir: &Path) -> Result<BTreeMap<String, FramePolicy>, PolicyError> {
+    match load_generation(dir, Generation::Last) {
+        Ok(p) => Ok(p),
+        Err(last) => match load_generation(dir, Generation::BeforeLast) {
+            Ok(p) if !p.is_empty() => {
+                tracing::warn!(error = %last, "attractor: the last save is not whole; loaded the one before it");
+                Ok(p)
+            }
+            _ => Err(last),
+        },
+    }
+}
+
+fn load_generation(
+    dir: &Path,
+    g: Generation,
+) -> Result<BTreeMap<String, FramePolicy>, PolicyError> {
     let io = |source| PolicyError::Io {
         path: dir.to_path_buf(),
         source,
@@ -143,9 +226,13 @@ pub fn load_policies(dir: &Path) -> Result<BTreeMap<String, FramePolicy>, Policy
         .filter(|p| p.to_string_lossy().ends_with(".meta.json"))
         .collect();
     metas.sort();
-    let set = read_set(dir)?;
+    let set = read_set(dir, g)?;
+    if set.is_none() && g == Generation::BeforeLast {
+        // A kept save is whole only with its set file, which is kept last.
+        return Ok(BTreeMap::new());
+    }
     if let Some(set) = &set {
-        let listed: Vec<PathBuf> = set.frames.keys().map(|f| paths(dir, f).1).collect();
+        let listed: Vec<PathBuf> = set.frames.keys().map(|f| paths(dir, f, g).1).collect();
         for stale in metas.iter().filter(|m| !listed.contains(m)) {
             tracing::warn!(file = %stale.display(), "attractor: not in the last save's set; ignored");
         }
@@ -154,14 +241,14 @@ pub fn load_policies(dir: &Path) -> Result<BTreeMap<String, FramePolicy>, Policy
     let set_required = set.is_none();
     let mut out = BTreeMap::new();
     for meta_path in metas {
-        let p = load_frame(dir, &meta_path)?;
+        let p = load_frame(dir, &meta_path, g)?;
         if set_required && p.meta.version >= 3 {
             // Its save ended by writing the set: without it, the save was cut off.
             return Err(PolicyError::Invalid(format!(
                 "{} was saved with a {} that is missing: the save was cut off, and the frames \
                  may come from different saves",
                 meta_path.display(),
-                dir.join(SET_FILE).display()
+                set_path(dir, g).display()
             )));
         }
         if let Some(set) = &set {
@@ -171,7 +258,7 @@ pub fn load_policies(dir: &Path) -> Result<BTreeMap<String, FramePolicy>, Policy
                     "{} is not the {frame} policy that {} lists: the frames come from different \
                      saves, perhaps one cut off between them",
                     meta_path.display(),
-                    dir.join(SET_FILE).display()
+                    set_path(dir, g).display()
                 )));
             }
         }
@@ -181,10 +268,10 @@ pub fn load_policies(dir: &Path) -> Result<BTreeMap<String, FramePolicy>, Policy
 }
 
 /// One `<frame>.meta.json` and the policy file it was saved with.
-fn load_frame(dir: &Path, meta_path: &Path) -> Result<FramePolicy, PolicyError> {
+fn load_frame(dir: &Path, meta_path: &Path, g: Generation) -> Result<FramePolicy, PolicyError> {
     let meta: FrameMeta = parse_json(meta_path)?;
     check_version(meta_path, meta.version, META_VERSION)?;
-    let (policy_path, own_meta_path) = paths(dir, &meta.frame);
+    let (policy_path, own_meta_path) = paths(dir, &meta.frame, g);
     if own_meta_path != meta_path {
         return Err(PolicyError::Invalid(format!(
             "{}: frame {:?} belongs in {}",
@@ -343,13 +430,47 @@ mod tests {
         for f in ["object.policy.json", "object.meta.json"] {
             std::fs::copy(other.path().join(f), dir.path().join(f)).unwrap();
         }
-        let err = load_policies(dir.path()).unwrap_err().to_string();
+        // The last save is not whole: the one before it (the world frame alone) loads.
+        let err = load_generation(dir.path(), Generation::Last)
+            .unwrap_err()
+            .to_string();
         assert!(
             err.contains("object.meta.json")
                 && err.contains(SET_FILE)
                 && err.contains("different saves"),
             "{err}"
         );
+        let loaded = load_policies(dir.path()).unwrap();
+        assert_eq!(loaded.keys().collect::<Vec<_>>(), ["world"]);
+        // Without a whole save before it, the last one's error is the answer.
+        std::fs::remove_file(set_path(dir.path(), Generation::BeforeLast)).unwrap();
+        let err = load_policies(dir.path()).unwrap_err().to_string();
+        assert!(err.contains("different saves"), "{err}");
+    }
+
+    #[test]
+    fn a_save_after_a_cut_off_one_keeps_the_last_whole_save() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = trained();
+        let mut q = p.clone();
+        q.correct_gamma(DVec3::new(0.45, 0.0, 0.2), 1);
+        let one = |p: &FramePolicy| BTreeMap::from([("object".to_string(), p.clone())]);
+        save_policies(dir.path(), &one(&p)).unwrap();
+        save_policies(dir.path(), &one(&q)).unwrap();
+        let kept = paths(dir.path(), "object", Generation::BeforeLast).0;
+        let first = std::fs::read(&kept).unwrap();
+        // A save cut off after its policy file: the last save is not whole ...
+        let (policy, _) = paths(dir.path(), "object", Generation::Last);
+        let mut r = q.clone();
+        r.correct_gamma(DVec3::new(0.45, 0.0, 0.2), 1);
+        r.policy.save(&policy).unwrap();
+        // ... so the next save keeps the whole one before it instead of the broken one.
+        save_policies(dir.path(), &one(&r)).unwrap();
+        assert_eq!(std::fs::read(&kept).unwrap(), first);
+        assert_eq!(load_policies(dir.path()).unwrap().len(), 1);
+        // And a whole last save is kept by the next one.
+        save_policies(dir.path(), &one(&p)).unwrap();
+        assert_ne!(std::fs::read(&kept).unwrap(), first);
     }
 
     #[test]
