@@ -458,6 +458,10 @@ impl AttractorCore {
         self.fits_taken_out = true;
     }
 
+    pub fn fits_taken_out(&self) -> bool {
+        self.fits_taken_out
+    }
+
     /// Whether a fit taken by [`AttractorCore::take_training_job`] has not come back yet.
     pub fn training_in_flight(&self) -> bool {
         self.fit_in_flight.is_some()

@@ -33,14 +33,8 @@ pub struct AttractorNode {
     frame: TypedSubscription<ActiveFrame>,
     teleop: TypedSubscription<Teleop>,
     teleop_buf: Vec<Teleop>,
-    /// Live: fits run on their own thread and come back here; `None` runs them in the loop.
-    background_fit: Option<BackgroundFit>,
-}
-
-/// Where a fit running on its own thread sends its outcome.
-#[derive(Debug, Default)]
-struct BackgroundFit {
-    running: Option<mpsc::Receiver<TrainingOutcome>>,
+    /// Where a fit running on its own thread (live) sends its outcome.
+    running_fit: Option<mpsc::Receiver<TrainingOutcome>>,
 }
 
 impl std::fmt::Debug for AttractorNode {
@@ -60,7 +54,7 @@ impl AttractorNode {
             frame: lcm.subscribe_typed(channels::ACTIVE_FRAME)?,
             teleop: lcm.subscribe_typed(channels::TELEOP)?,
             teleop_buf: Vec::with_capacity(TELEOP_PER_TICK),
-            background_fit: None,
+            running_fit: None,
         })
     }
 
@@ -68,19 +62,13 @@ impl AttractorNode {
     /// publishing while one runs (live). Off by default: in lockstep the fit takes no
     /// simulated time.
     pub fn enable_background_fit(&mut self) {
-        self.background_fit
-            .get_or_insert_with(BackgroundFit::default);
         self.core.take_fits_out();
     }
 
     /// Waits up to `timeout` for a fit running on its thread and installs it (saving it when
     /// autosave is on), so that stopping the node right after a recording keeps it.
     pub fn finish_background_fit(&mut self, timeout: std::time::Duration) -> Result<(), LcmError> {
-        let Some(rx) = self
-            .background_fit
-            .as_mut()
-            .and_then(|bg| bg.running.take())
-        else {
+        let Some(rx) = self.running_fit.take() else {
             return Ok(());
         };
         if !self.core.training_in_flight() {
@@ -129,7 +117,7 @@ impl AttractorNode {
         self.publish(out)?;
         // The fit starts once the Training status is out, so a monitor sees it.
         if self.core.training_pending() {
-            if self.background_fit.is_some() {
+            if self.core.fits_taken_out() {
                 self.start_background_fit(now_us)?;
             } else {
                 let out = self.core.finish_training(now_us);
@@ -157,9 +145,7 @@ impl AttractorNode {
             Ok(_) => {
                 // The thread holds the receiver until it has the job: the send cannot fail.
                 let _ = job_tx.send(job);
-                if let Some(bg) = self.background_fit.as_mut() {
-                    bg.running = Some(rx);
-                }
+                self.running_fit = Some(rx);
                 Ok(())
             }
             Err(e) => {
@@ -173,11 +159,7 @@ impl AttractorNode {
 
     /// Installs a background fit that has finished.
     fn collect_fit(&mut self, now_us: i64) -> Result<(), LcmError> {
-        let Some(rx) = self
-            .background_fit
-            .as_mut()
-            .and_then(|bg| bg.running.as_ref())
-        else {
+        let Some(rx) = &self.running_fit else {
             return Ok(());
         };
         let outcome = match rx.try_recv() {
@@ -188,9 +170,7 @@ impl AttractorNode {
                 TrainingOutcome::lost("the fit thread ended without an answer")
             }
         };
-        if let Some(bg) = self.background_fit.as_mut() {
-            bg.running = None;
-        }
+        self.running_fit = None;
         let out = self.core.install_training(now_us, outcome);
         self.publish(out)
     }
