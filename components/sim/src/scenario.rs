@@ -75,6 +75,13 @@ pub struct TableSpec {
     pub floor_height: f64,
 }
 
+impl TableSpec {
+    /// `p` (x, y) is over the table top.
+    pub fn covers(&self, p: DVec3) -> bool {
+        p.x >= self.x[0] && p.x <= self.x[1] && p.y >= self.y[0] && p.y <= self.y[1]
+    }
+}
+
 /// The Franka Hand's geometry and limits. Contact uses a top-down model: fingers hang below the
 /// palm, and the hand's yaw sets the closing axis (the hand's local y).
 #[derive(Debug, Clone, PartialEq, Deserialize)]
@@ -154,6 +161,19 @@ pub struct GoalSpec {
     /// Degrees from vertical an object may lean when released and still count as upright.
     #[serde(default = "tilt")]
     pub max_tilt_deg: f64,
+}
+
+impl GoalSpec {
+    /// The height of the region's floor (the shelf board's top).
+    pub fn floor(&self) -> f64 {
+        self.position[2] - self.half_extent[2]
+    }
+
+    /// `p` (x, y) is over the region's floor.
+    pub fn covers(&self, p: DVec3) -> bool {
+        (p.x - self.position[0]).abs() <= self.half_extent[0]
+            && (p.y - self.position[1]).abs() <= self.half_extent[1]
+    }
 }
 
 /// One object: an upright cylinder standing on its base.

@@ -351,7 +351,7 @@ impl World {
         let o = &mut self.objects[i];
         o.grip = None;
         if placed {
-            o.position.z = self.scenario.goal.position[2] - self.scenario.goal.half_extent[2];
+            o.position.z = self.scenario.goal.floor();
             o.state = ObjectState::Placed;
             self.events
                 .push((self.time_us, WorldEvent::Placed { object: i }));
@@ -374,14 +374,9 @@ impl World {
     /// to the region's top.
     fn in_goal(&self, p: DVec3) -> bool {
         let g = &self.scenario.goal;
-        let (gp, gh) = (
-            DVec3::from_array(g.position),
-            DVec3::from_array(g.half_extent),
-        );
-        (p.x - gp.x).abs() <= gh.x
-            && (p.y - gp.y).abs() <= gh.y
-            && p.z >= gp.z - gh.z - SURFACE_TOLERANCE
-            && p.z <= gp.z + gh.z
+        g.covers(p)
+            && p.z >= g.floor() - SURFACE_TOLERANCE
+            && p.z <= g.position[2] + g.half_extent[2]
     }
 
     /// The height of the surface under a point at `p` (x, y) that was at height `was_z`: the
@@ -389,13 +384,9 @@ impl World {
     /// the board passes under it (the shelf's sides and front are not modelled).
     fn surface_below(&self, p: DVec3, was_z: f64) -> f64 {
         let (g, t) = (&self.scenario.goal, &self.scenario.table);
-        let board = g.position[2] - g.half_extent[2];
-        let over_goal = (p.x - g.position[0]).abs() <= g.half_extent[0]
-            && (p.y - g.position[1]).abs() <= g.half_extent[1];
-        let over_table = p.x >= t.x[0] && p.x <= t.x[1] && p.y >= t.y[0] && p.y <= t.y[1];
-        if over_goal && was_z >= board - SURFACE_TOLERANCE {
-            board
-        } else if over_table {
+        if g.covers(p) && was_z >= g.floor() - SURFACE_TOLERANCE {
+            g.floor()
+        } else if t.covers(p) {
             t.height
         } else {
             t.floor_height
@@ -454,8 +445,11 @@ impl World {
         // onto (the shelf board, the table) is a floor for it: the surface then carries its
         // weight instead of the arm.
         let t = &self.scenario.table;
-        let over = x.x >= t.x[0] && x.x <= t.x[1] && x.y >= t.y[0] && x.y <= t.y[1];
-        let mut floor = if over { t.height } else { f64::NEG_INFINITY };
+        let mut floor = if t.covers(x) {
+            t.height
+        } else {
+            f64::NEG_INFINITY
+        };
         for o in &self.objects {
             if let (ObjectState::Grasped, Some((rp, _))) = (o.state, o.grip) {
                 // Where the base will be with this step's orientation, and where it was.
@@ -563,7 +557,7 @@ impl World {
             }
             // Pushed off the table edge: it falls to the floor.
             let p = o.position;
-            if p.x < table.x[0] || p.x > table.x[1] || p.y < table.y[0] || p.y > table.y[1] {
+            if !table.covers(p) {
                 o.position.z = table.floor_height;
                 o.orientation = DQuat::from_axis_angle(
                     DVec3::new(-n_world.y, n_world.x, 0.0),
