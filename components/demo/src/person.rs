@@ -26,6 +26,13 @@ pub struct Scene {
     pub start: DVec3,
 }
 
+impl Scene {
+    /// The height of the goal region's floor: the shelf board's top.
+    pub fn shelf_height(&self) -> f64 {
+        self.goal.z - self.goal_half_extent.z
+    }
+}
+
 /// How the person demonstrates and corrects; the defaults are a patient teacher.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Temperament {
@@ -617,7 +624,7 @@ impl Person {
             }
             Stage::Finished => {}
         }
-        self.hold_up_the_load(now_us, ee.map(|e| e.0), object_state, &mut acts);
+        self.hold_up_the_load(now_us, ee.map(|e| e.0), &mut acts);
         acts.teleop = Some(teleop);
         // A press is sent in one message; the sequence number says it was one press.
         self.command = Teleop::CMD_NONE;
@@ -627,13 +634,7 @@ impl Person {
     /// Carrying, a person holds the object where they aim it: a 900 g bottle would hang the
     /// compliant arm 2 cm below their hand. They lift by what they see missing (integral
     /// action, 1/`LOAD_RATE` s), and relax again once the weight has left the hand.
-    fn hold_up_the_load(
-        &mut self,
-        now_us: i64,
-        ee: Option<DVec3>,
-        object_state: Option<i8>,
-        acts: &mut Acts,
-    ) {
+    fn hold_up_the_load(&mut self, now_us: i64, ee: Option<DVec3>, acts: &mut Acts) {
         let dt = self
             .last_step_us
             .map_or(0.0, |t| (now_us - t).clamp(0, 50_000) as f64 * 1e-6);
@@ -642,7 +643,7 @@ impl Person {
             self.load_lift = 0.0;
             return;
         };
-        if object_state == Some(SimWorld::STATE_GRASPED) {
+        if self.holding {
             if let Some(p) = ee {
                 let missing = hand.target_position[2] - p.z;
                 self.load_lift =
@@ -776,7 +777,7 @@ impl Person {
     /// letting go there drops it on the table.)
     fn at_the_shelf(&self, object: DVec3) -> bool {
         let (g, h) = (self.scene.goal, self.scene.goal_half_extent);
-        let board = g.z - h.z;
+        let board = self.scene.shelf_height();
         (object.x - g.x).abs() <= h.x
             && (object.y - g.y).abs() <= h.y
             && object.z >= board - 0.001
@@ -928,7 +929,7 @@ fn demonstration_legs(scene: &Scene) -> Vec<Leg> {
         + approach * (scene.object_radius + 0.012);
     let before = touch + approach * 0.10;
     // Carry the object clear of the shelf board, rising on the way rather than straight up.
-    let shelf = scene.goal.z - scene.goal_half_extent.z;
+    let shelf = scene.shelf_height();
     let carry_z = (shelf + scene.object_height * 0.5 + 0.05).max(grasp_z + 0.05);
     let lift = touch
         .lerp(DVec3::new(scene.goal.x, scene.goal.y, touch.z), 0.25)

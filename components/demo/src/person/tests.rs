@@ -53,6 +53,26 @@ fn idle() -> MudsStatus {
     }
 }
 
+/// One step of the person seeing the robot, the world and the hand (no status).
+fn step_seeing(
+    p: &mut Person,
+    now_us: i64,
+    robot: &FrankaState,
+    world: &SimWorld,
+    gripper: &GripperState,
+) -> Acts {
+    p.step(
+        now_us,
+        &Sight {
+            robot: Some(robot),
+            world: Some(world),
+            gripper: Some(gripper),
+            status: None,
+            episodes: &[],
+        },
+    )
+}
+
 fn press(acts: &Acts) -> i8 {
     acts.teleop.as_ref().map_or(Teleop::CMD_NONE, |t| t.command)
 }
@@ -115,16 +135,7 @@ fn approach(p: &mut Person, speed: f64) -> Vec<(i64, f64, Teleop)> {
         let t_us = 400_000 + k * 10_000;
         let x = 0.30 + speed * (t_us - 400_000) as f64 * 1e-6;
         let r = robot(DVec3::new(x, -0.30, 0.10), DVec3::new(speed, 0.0, 0.0));
-        let acts = p.step(
-            t_us,
-            &Sight {
-                robot: Some(&r),
-                world: Some(&w),
-                gripper: Some(&hand),
-                status: None,
-                episodes: &[],
-            },
-        );
+        let acts = step_seeing(p, t_us, &r, &w, &hand);
         out.push((t_us, x, acts.teleop.unwrap()));
     }
     out
@@ -247,16 +258,7 @@ fn demonstrate(p: &mut Person, sag: f64, steps: i64) -> Vec<DVec3> {
     let mut aims = Vec::new();
     for k in 0..steps {
         let r = robot(at - DVec3::Z * sag, DVec3::ZERO);
-        let acts = p.step(
-            (k + 1) * 10_000,
-            &Sight {
-                robot: Some(&r),
-                world: Some(&w),
-                gripper: Some(&hand),
-                status: None,
-                episodes: &[],
-            },
-        );
+        let acts = step_seeing(p, (k + 1) * 10_000, &r, &w, &hand);
         if let Some(aim) = acts.hand.filter(|h| h.active) {
             at = DVec3::from_array(aim.target_position);
             aims.push(at);
@@ -308,7 +310,8 @@ fn carrying_a_heavy_object_the_person_lifts_by_what_is_missing() {
                 ..Default::default()
             };
             let ee = aim.with_z(commanded - sag);
-            p.hold_up_the_load(from_us + k * 10_000, Some(ee), Some(state), &mut acts);
+            p.holding = state == SimWorld::STATE_GRASPED;
+            p.hold_up_the_load(from_us + k * 10_000, Some(ee), &mut acts);
             commanded = acts.hand.unwrap().target_position[2];
         }
         commanded
@@ -330,7 +333,7 @@ fn carrying_a_heavy_object_the_person_lifts_by_what_is_missing() {
 
 #[test]
 fn holding_the_object_down_at_the_shelf_the_person_presses_open() {
-    let shelf = scene().goal.z - scene().goal_half_extent.z;
+    let shelf = scene().shelf_height();
     let open_pressed = |base_above_shelf: f64| {
         let mut p = person();
         p.grasped_seen = true;
@@ -355,16 +358,7 @@ fn an_object_knocked_over_on_the_way_in_teaches_a_gentler_approach() {
         // Still descending a little: only the speed along the table pushes the object.
         let r = robot(scene().object, DVec3::new(speed, 0.0, -0.1));
         let w = world(SimWorld::STATE_TOPPLED);
-        p.step(
-            500_000,
-            &Sight {
-                robot: Some(&r),
-                world: Some(&w),
-                gripper: Some(&open_hand()),
-                status: None,
-                episodes: &[],
-            },
-        );
+        step_seeing(p, 500_000, &r, &w, &open_hand());
     };
     // Near the object at `speed`, speeding up: which way does the person press γ?
     let gamma_near = |p: &mut Person, speed: f64| {
@@ -416,16 +410,7 @@ fn fingers_closing_well_before_contact_get_an_open_press() {
         for k in 0..30 {
             let x = x0 + 0.001 * k as f64;
             let r = robot(DVec3::new(x, -0.30, 0.10), DVec3::new(0.1, 0.0, 0.0));
-            let acts = p.step(
-                1_000_000 + k * 10_000,
-                &Sight {
-                    robot: Some(&r),
-                    world: Some(&w),
-                    gripper: Some(&closing),
-                    status: None,
-                    episodes: &[],
-                },
-            );
+            let acts = step_seeing(&mut p, 1_000_000 + k * 10_000, &r, &w, &closing);
             opens += i32::from(acts.teleop.unwrap().gripper_step == 1);
         }
         opens
