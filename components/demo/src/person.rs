@@ -51,6 +51,13 @@ pub struct Temperament {
     /// Below this speed near the object the person pushes the stick forward, m/s.
     pub keep_moving_speed: f64,
     pub push_strength: f64,
+    /// The fastest the hand may push the object along before the fingers hold it, m/s: any
+    /// faster and the object is far past its place by the time the fingers close (their delay
+    /// spreads over a second).
+    pub push_speed: f64,
+    /// Slower than this (m/s) short of the object, the robot has come to rest on its way there:
+    /// the person nudges it on with the stick.
+    pub stuck_speed: f64,
     /// The fastest the person lets the hand meet the object, m/s, until they see it knocked
     /// over at a lower speed ...
     pub contact_speed: f64,
@@ -77,7 +84,7 @@ pub struct Temperament {
     /// hands-off: corrections make a round faster than the policy alone.
     pub aim: f64,
     /// ... and the fraction of the targets the mean of `trials` hands-off trials in a row must
-    /// reach to end the teaching (each trial a success within the targets themselves).
+    /// reach to end the teaching (each trial a success).
     pub trial_aim: f64,
     /// How many trials: one trial is one draw of the gripper's delay, and a lucky draw would
     /// end the teaching on a policy slower than it looked.
@@ -100,8 +107,10 @@ impl Default for Temperament {
             target_speedup: 4.0,
             gamma_press_period_s: 0.1,
             gentle_radius: 0.08,
-            keep_moving_speed: 0.08,
+            keep_moving_speed: 0.03,
             push_strength: 0.35,
+            push_speed: 0.05,
+            stuck_speed: 0.02,
             contact_speed: 0.25,
             topple_margin: 0.8,
             min_contact_speed: 0.05,
@@ -111,7 +120,7 @@ impl Default for Temperament {
             early_close_s: 0.2,
             close_presses: 2,
             aim: 0.95,
-            trial_aim: 0.97,
+            trial_aim: 0.95,
             trials: 3,
             sag_rest_s: 0.5,
             release_height: 0.01,
@@ -263,7 +272,8 @@ pub struct Person {
     grasped_seen: bool,
     /// The object is in the hand now.
     holding: bool,
-    missed_seen: bool,
+    /// The object slides along the table: the hand is pushing it.
+    sliding: bool,
     toppled_seen: bool,
     release_seen_us: Option<i64>,
     open_pressed: bool,
@@ -329,7 +339,7 @@ impl Person {
             round: 0,
             grasped_seen: false,
             holding: false,
-            missed_seen: false,
+            sliding: false,
             toppled_seen: false,
             release_seen_us: None,
             open_pressed: false,
@@ -398,6 +408,7 @@ impl Person {
             .and_then(|w| w.positions.first())
             .map(|p| DVec3::from_array(*p));
         self.holding = object_state == Some(SimWorld::STATE_GRASPED);
+        self.sliding = object_state == Some(SimWorld::STATE_PUSHED);
         if self.holding {
             self.grasped_seen = true;
         }
@@ -567,7 +578,6 @@ impl Person {
                     self.gripper_presses = 0;
                     self.open_presses = 0;
                     self.grasped_seen = false;
-                    self.missed_seen = false;
                     self.toppled_seen = false;
                     self.stop_pressed = false;
                     self.still_since_us = None;
@@ -706,13 +716,18 @@ impl Person {
         if press_due {
             // Coming at the object too fast knocks it over: slow the approach down.
             let rushing = near && v.length() > self.plan.contact_speed;
+            // Pushing it along faster than the fingers can follow: it goes off past its place.
+            let pushing = touching && self.sliding && !self.grasped_seen;
+            // (Never γ+ while pushing: it spreads back along the approach, and the next
+            // hands-off approach knocks a light object over.)
+            let shoving = pushing && v.length() > self.temper.push_speed;
             // Creeping up to it wastes the time the fingers have to close on it.
             let creeping = near
                 && !touching
                 && self.plan.speed_up
                 && !self.plan.slow_down_near_object
                 && v.length() < 0.8 * self.plan.contact_speed;
-            if rushing || (near && self.plan.slow_down_near_object) {
+            if rushing || shoving || (near && self.plan.slow_down_near_object) {
                 teleop.gamma_step = -1;
                 self.last_gamma_press_us = now_us;
             } else if creeping || (!near && self.plan.speed_up && v.length() > 0.02) {
@@ -720,9 +735,13 @@ impl Person {
                 self.last_gamma_press_us = now_us;
             }
         }
-        // Keep moving through the object rather than stopping at it (the demonstration stopped).
+        // Keep moving through the object rather than stopping at it (the demonstration stopped),
+        // and nudge on a robot that came to rest on its way there.
         if touching && !self.grasped_seen && v.length() < self.temper.keep_moving_speed {
             let dir = self.approach_direction();
+            teleop.attractor_correction = (dir * self.temper.push_strength).to_array();
+        } else if !near && !self.grasped_seen && v.length() < self.temper.stuck_speed {
+            let dir = (grasp_point - p).normalize_or_zero();
             teleop.attractor_correction = (dir * self.temper.push_strength).to_array();
         }
         // Still holding the object when it is down at the shelf: let go there. (Heavy objects
@@ -832,8 +851,9 @@ impl Person {
         }
         // A corrected round that makes the targets (with a margin) earns hands-off trials.
         // The targets are about the mean over executions and one trial is one draw of the
-        // gripper's delay, so the person judges the mean of `trials` trials in a row, each a
-        // success and none over the targets themselves.
+        // gripper's delay (a pick on the move pushes the object until the fingers hold it, so
+        // the draw sets the time), so the person judges the mean of `trials` successful trials
+        // in a row.
         let trial = std::mem::take(&mut self.plan.trial);
         let aim = if trial {
             self.temper.trial_aim
@@ -847,7 +867,7 @@ impl Person {
         let success = outcome == Outcome::Success;
         let mut fast_enough = meets(exec_time_s, aim);
         let mut more_trials = false;
-        if trial && success && meets(exec_time_s, 1.0) {
+        if trial && success {
             self.plan.trial_times_s.push(exec_time_s);
             let n = self.plan.trial_times_s.len();
             if n >= self.temper.trials as usize {

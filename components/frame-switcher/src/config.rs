@@ -27,6 +27,12 @@ pub struct Config {
     /// motion goes on in the goal frame (the paper's heuristic); record, go-to-start and reset
     /// always return to the object frame. An arrested switch is undone by a release either way.
     pub return_on_release: bool,
+    /// Arrest when the fingers close on nothing in the object frame: with the object frame
+    /// tracked, a missed pick would otherwise push the object along the table until the
+    /// execution times out.
+    pub arrest_on_missed_grasp: bool,
+    /// Fingers narrower than this (m), not grasping and not moving, closed on nothing.
+    pub missed_grasp_width: f64,
     pub publish_rate_hz: f64,
     pub poses_from_bus: bool,
     pub confidence: ConfidenceConfig,
@@ -75,6 +81,8 @@ impl Default for Config {
             grasp_debounce_s: 0.05,
             release_debounce_s: 0.1,
             return_on_release: false,
+            arrest_on_missed_grasp: true,
+            missed_grasp_width: 0.005,
             publish_rate_hz: 10.0,
             poses_from_bus: true,
             confidence: ConfidenceConfig::default(),
@@ -139,6 +147,7 @@ impl Config {
         for (key, v) in [
             ("grasp_debounce_s", self.grasp_debounce_s),
             ("release_debounce_s", self.release_debounce_s),
+            ("missed_grasp_width", self.missed_grasp_width),
             (
                 "confidence.answer_timeout_s",
                 self.confidence.answer_timeout_s,

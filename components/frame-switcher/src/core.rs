@@ -90,12 +90,21 @@ pub struct PoseUpdate {
 pub struct Inputs {
     /// FRANKA_GRIPPER_STATE.is_grasped.
     pub grasped: Option<bool>,
+    /// ... and its width and busy flag, from the same message.
+    pub fingers: Option<Fingers>,
     pub object_pose: Option<PoseUpdate>,
     pub goal_pose: Option<PoseUpdate>,
     /// End-effector position in the base frame (FRANKA_STATE).
     pub ee_position: Option<DVec3>,
     /// A teaching command that starts over (record start, go to start, reset).
     pub reset: bool,
+}
+
+/// The fingers as FRANKA_GRIPPER_STATE reports them.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Fingers {
+    pub width: f64,
+    pub busy: bool,
 }
 
 /// One ACTIVE_FRAME message.
@@ -126,6 +135,8 @@ pub struct FrameSwitcher {
     raw_grasped: bool,
     raw_since_us: i64,
     grasped: bool,
+    /// The fingers were last seen closed on nothing (a miss arrests on the change to it).
+    closed_empty: bool,
     arrest: bool,
     reason: String,
     switches: i32,
@@ -155,6 +166,7 @@ impl FrameSwitcher {
             raw_grasped: false,
             raw_since_us: 0,
             grasped: false,
+            closed_empty: false,
             arrest: false,
             reason: reason.to_string(),
             switches: 0,
@@ -217,6 +229,9 @@ impl FrameSwitcher {
                 self.reset(now_us);
             }
             self.debounce(now_us);
+            if let Some(f) = inputs.fingers {
+                self.watch_for_a_miss(f);
+            }
             self.check_confidence(now_us, confidence);
         }
         self.output(now_us)
@@ -229,12 +244,33 @@ impl FrameSwitcher {
         let ok = |u: &PoseUpdate| {
             u.valid && u.pose.position.is_finite() && u.pose.orientation.is_finite()
         };
+        // The active frame's new pose goes out at once: the policy follows a tracked object.
         if let Some(u) = inputs.object_pose.filter(ok) {
+            self.changed |= self.frame == Frame::Object && u.pose != self.object;
             self.object = u.pose;
         }
         if let Some(u) = inputs.goal_pose.filter(ok) {
+            self.changed |= self.frame == Frame::Goal && u.pose != self.goal;
             self.goal = u.pose;
         }
+    }
+
+    /// Fingers that close on nothing while the object frame leads: the pick missed. Only the
+    /// change to closed-and-empty arrests, so fingers still closed after a reset do not.
+    fn watch_for_a_miss(&mut self, f: Fingers) {
+        let empty = !self.raw_grasped && !f.busy && f.width < self.cfg.missed_grasp_width;
+        if empty
+            && !self.closed_empty
+            && self.cfg.arrest_on_missed_grasp
+            && self.frame == Frame::Object
+            && !self.arrest
+        {
+            self.arrest(format!(
+                "arrest: the fingers closed on nothing ({:.3} m) in the object frame; the pick missed",
+                f.width
+            ));
+        }
+        self.closed_empty = empty;
     }
 
     fn debounce(&mut self, now_us: i64) {

@@ -248,6 +248,95 @@ fn poses_follow_the_bus_unless_invalid() {
     );
 }
 
+fn object_seen_at(x: f64) -> Inputs {
+    Inputs {
+        object_pose: Some(PoseUpdate {
+            valid: true,
+            pose: Pose::from_wxyz([x, 0.0, 0.0], [1.0, 0.0, 0.0, 0.0]),
+        }),
+        ..Inputs::default()
+    }
+}
+
+#[test]
+fn a_tracked_object_is_followed_at_its_own_rate() {
+    let mut s = switcher();
+    assert!(s.step(0, &Inputs::default(), &NoConfidence).is_some());
+    // Each new pose of the active frame goes out at once, between the 10 Hz messages ...
+    let m = s
+        .step(30_000, &object_seen_at(0.51), &NoConfidence)
+        .unwrap();
+    assert_eq!(m.pose.position.x, 0.51);
+    let m = s
+        .step(60_000, &object_seen_at(0.52), &NoConfidence)
+        .unwrap();
+    assert_eq!((m.utime, m.pose.position.x), (60_000, 0.52));
+    // ... an unchanged one does not.
+    assert!(
+        s.step(70_000, &object_seen_at(0.52), &NoConfidence)
+            .is_none()
+    );
+    // In the goal frame the object's pose is not the active one: no extra message.
+    run(&mut s, 100_000, 10, true, &confident);
+    assert_eq!(s.frame(), Frame::Goal);
+    let mut grasped = object_seen_at(0.60);
+    grasped.grasped = Some(true);
+    let m = s.step(195_000, &grasped, &confident);
+    assert!(m.is_none(), "{m:?}");
+}
+
+fn fingers(width: f64, busy: bool) -> Inputs {
+    Inputs {
+        grasped: Some(false),
+        fingers: Some(Fingers { width, busy }),
+        ..Inputs::default()
+    }
+}
+
+#[test]
+fn fingers_closed_on_nothing_arrest_the_object_frame() {
+    let mut s = switcher();
+    s.step(0, &fingers(0.08, false), &NoConfidence);
+    // Closing is not a miss, nor is a grasp that holds something wide.
+    s.step(10_000, &fingers(0.03, true), &NoConfidence);
+    s.step(20_000, &fingers(0.002, true), &NoConfidence);
+    assert!(!s.arrested());
+    // Closed all the way, at rest, holding nothing: the pick missed.
+    let m = s.step(30_000, &fingers(0.0, false), &NoConfidence).unwrap();
+    assert!(
+        m.arrest && m.reason.contains("closed on nothing"),
+        "{}",
+        m.reason
+    );
+    // Go-to-start lifts it, and fingers still closed then are not a new miss ...
+    let mut reset = fingers(0.0, false);
+    reset.reset = true;
+    let m = s.step(40_000, &reset, &NoConfidence).unwrap();
+    assert!(!m.arrest && m.frame == Frame::Object);
+    s.step(50_000, &fingers(0.0, false), &NoConfidence);
+    assert!(!s.arrested());
+    // ... until they open and close on nothing again.
+    s.step(60_000, &fingers(0.08, false), &NoConfidence);
+    s.step(70_000, &fingers(0.0, false), &NoConfidence);
+    assert!(s.arrested());
+
+    // Switched off by config; and never in the goal frame (a release at the shelf opens).
+    let mut off = FrameSwitcher::new(Config {
+        arrest_on_missed_grasp: false,
+        ..Config::default()
+    });
+    off.step(0, &fingers(0.08, false), &NoConfidence);
+    off.step(10_000, &fingers(0.0, false), &NoConfidence);
+    assert!(!off.arrested());
+    let mut s = switcher();
+    run(&mut s, 0, 10, true, &confident);
+    assert_eq!(s.frame(), Frame::Goal);
+    let mut closed = fingers(0.0, false);
+    closed.grasped = Some(true);
+    s.step(200_000, &closed, &confident);
+    assert!(!s.arrested());
+}
+
 #[test]
 fn world_mode_never_switches() {
     let cfg = Config {

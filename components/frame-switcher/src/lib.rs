@@ -11,6 +11,6 @@ pub mod node;
 
 pub use config::{Config, ConfigError, DEFAULT_CONFIG_TOML, Mode};
 pub use core::{
-    ActiveFrame, Confidence, Frame, FrameSwitcher, Inputs, NoConfidence, Pose, PoseUpdate,
+    ActiveFrame, Confidence, Fingers, Frame, FrameSwitcher, Inputs, NoConfidence, Pose, PoseUpdate,
 };
 pub use node::{FrameSwitcherNode, StatusConfidence, run_live, run_live_until};

@@ -2,7 +2,7 @@
 //! TELEOP in, ACTIVE_FRAME out. Single-threaded: a lockstep runner calls `step(now_us)`.
 
 use crate::config::Config;
-use crate::core::{ActiveFrame, Confidence, FrameSwitcher, Inputs, Pose, PoseUpdate};
+use crate::core::{ActiveFrame, Confidence, Fingers, FrameSwitcher, Inputs, Pose, PoseUpdate};
 use fluentpick_lcm::{Lcm, LcmError, Message, TypedSubscription, literal_channel};
 use fluentpick_msgs::fluentpick::{
     ActiveFrame as ActiveFrameMsg, FrankaState, GripperState, MudsStatus, NamedPose, Teleop,
@@ -110,6 +110,10 @@ impl FrameSwitcherNode {
         let mut inputs = Inputs::default();
         while let Some((_, g)) = self.gripper.try_recv() {
             inputs.grasped = Some(g.is_grasped);
+            inputs.fingers = Some(Fingers {
+                width: g.width,
+                busy: g.busy,
+            });
         }
         if let Some((_, s)) = self.state.latest() {
             inputs.ee_position = Some(DVec3::from_array(s.position));

@@ -25,6 +25,9 @@ impl Bus {
         let g = GripperState {
             utime: now,
             is_grasped: grasped,
+            // Open, or closed on the bottle (fingers at zero holding nothing would be a miss).
+            width: if grasped { 0.065 } else { 0.08 },
+            max_width: 0.08,
             last_sequence: -1,
             ..Default::default()
         };

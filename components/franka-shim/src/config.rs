@@ -44,6 +44,8 @@ pub struct Channels {
     pub sim_world: String,
     pub sim_hand: String,
     pub sim_reset: String,
+    /// The simulator's perception: the pose of the object to pick.
+    pub object_frame: String,
 }
 
 #[derive(Debug, Clone, PartialEq, Deserialize)]
@@ -51,6 +53,8 @@ pub struct Channels {
 pub struct Rates {
     pub gripper_state_hz: f64,
     pub sim_world_hz: f64,
+    /// The simulator's object tracking (OBJECT_FRAME), a camera's rate; 0 switches it off.
+    pub object_frame_hz: f64,
 }
 
 /// The safety envelope: what no bus input can get past.
@@ -148,6 +152,7 @@ impl Default for Channels {
             sim_world: "SIM_WORLD".into(),
             sim_hand: "SIM_HAND".into(),
             sim_reset: "SIM_RESET".into(),
+            object_frame: "OBJECT_FRAME".into(),
         }
     }
 }
@@ -157,6 +162,7 @@ impl Default for Rates {
         Rates {
             gripper_state_hz: 50.0,
             sim_world_hz: 100.0,
+            object_frame_hz: 30.0,
         }
     }
 }
@@ -237,6 +243,13 @@ impl ShimConfig {
             if !(v.is_finite() && v > 0.0) {
                 return bad(key, "must be a positive number");
             }
+        }
+        let hz = self.rates.object_frame_hz;
+        if !(hz.is_finite() && hz >= 0.0) {
+            return bad(
+                "rates.object_frame_hz",
+                "must be 0 (off) or a positive number",
+            );
         }
         if !(e.hold_stiffness_translational >= 0.0
             && e.hold_stiffness_translational <= e.max_stiffness_translational)

@@ -10,7 +10,9 @@ use std::time::{Duration, Instant};
 
 use fluentpick_lcm::{Lcm, LcmError, Schedule, TypedSubscription, literal_channel};
 use fluentpick_msgs::fluentpick as msg;
-use fluentpick_sim::{GripperAction, GripperCommand, HandSpring, Scenario, ScenarioError};
+use fluentpick_sim::{
+    GripperAction, GripperCommand, HandSpring, ObjectState, Scenario, ScenarioError, WorldSnapshot,
+};
 use glam::{DQuat, DVec3};
 use thiserror::Error;
 
@@ -50,6 +52,8 @@ pub struct ShimNode {
     ee_mass: f64,
     gripper_schedule: Schedule,
     world_schedule: Schedule,
+    /// The simulator's object tracking; `None` when switched off.
+    object_frame_schedule: Option<Schedule>,
     steps: u64,
     state: msg::FrankaState,
 }
@@ -85,6 +89,8 @@ impl ShimNode {
             ee_mass: 1.0,
             gripper_schedule: Schedule::new(cfg.rates.gripper_state_hz),
             world_schedule: Schedule::new(cfg.rates.sim_world_hz),
+            object_frame_schedule: (cfg.rates.object_frame_hz > 0.0)
+                .then(|| Schedule::new(cfg.rates.object_frame_hz)),
             steps: 0,
             state: msg::FrankaState::default(),
         })
@@ -246,9 +252,36 @@ impl ShimNode {
                 self.lcm.publish(&self.cfg.channels.sim_world, &m)?;
             }
         }
+        if self
+            .object_frame_schedule
+            .as_mut()
+            .is_some_and(|s| s.due(now_us))
+        {
+            if let Some(w) = self.backend.world() {
+                let m = tracked_object(now_us, &w);
+                self.lcm.publish(&self.cfg.channels.object_frame, &m)?;
+            }
+        }
         self.backend.advance(DT)?;
         self.steps += 1;
         Ok(())
+    }
+}
+
+/// What a camera tracking the object to pick (the scenario's first) reports: the centre of its
+/// base, valid while it stands free on the table (upright, or pushed along). Held, fallen or
+/// placed, it is no longer the thing to pick. Round objects: no yaw is reported.
+fn tracked_object(now_us: i64, w: &WorldSnapshot) -> msg::NamedPose {
+    let free = w
+        .states
+        .first()
+        .is_some_and(|s| matches!(s, ObjectState::Upright | ObjectState::Pushed));
+    msg::NamedPose {
+        utime: now_us,
+        name: w.names.first().cloned().unwrap_or_default(),
+        valid: free,
+        position: w.positions.first().copied().unwrap_or_default(),
+        orientation: [1.0, 0.0, 0.0, 0.0],
     }
 }
 

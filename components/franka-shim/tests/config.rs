@@ -55,6 +55,11 @@ fn errors_name_the_key() {
         shipped_file_error("max_acceleration = 1.0", "max_acceleration = 14.0"),
         "c.toml: `go_to_limits.max_acceleration`: must be within (0, 13] (Franka's limit)"
     );
+    let e = ShimConfig::from_toml_str("[rates]\nobject_frame_hz = -1.0\n", "c.toml").unwrap_err();
+    assert!(
+        matches!(&e, ConfigError::Invalid { key, .. } if key == "rates.object_frame_hz"),
+        "{e}"
+    );
     let e = ShimConfig::from_toml_str(
         "[envelope]\nmax_force = 150.0\nmax_torque = = 3\n",
         "c.toml",

@@ -25,9 +25,13 @@ fn command(utime: i64, p: [f64; 3], kind: i8) -> msg::FrankaCommand {
 /// A scripted pick: sweep into the bottle, close, lift. Returns every message on the bus, in
 /// order, as (channel, bytes).
 fn scripted_run(scenario: &Scenario, ms: i64) -> Vec<(String, Vec<u8>)> {
+    scripted_run_with(&ShimConfig::default(), scenario, ms)
+}
+
+fn scripted_run_with(cfg: &ShimConfig, scenario: &Scenario, ms: i64) -> Vec<(String, Vec<u8>)> {
     let lcm = Lcm::new("memq://").unwrap();
     let all = lcm.subscribe_with_capacity(".*", 1 << 20).unwrap();
-    let mut node = ShimNode::new_sim(&ShimConfig::default(), scenario, &lcm).unwrap();
+    let mut node = ShimNode::new_sim(cfg, scenario, &lcm).unwrap();
     let mut out = Vec::new();
     for t in 0..ms {
         let now = t * 1000;
@@ -96,6 +100,7 @@ fn publishes_at_its_rates() {
     assert_eq!(count("FRANKA_STATE"), 1000);
     assert_eq!(count("FRANKA_GRIPPER_STATE"), 50);
     assert_eq!(count("SIM_WORLD"), 100);
+    assert_eq!(count("OBJECT_FRAME"), 30);
     let states: Vec<msg::FrankaState> = msgs
         .iter()
         .filter(|(c, _)| c == "FRANKA_STATE")
@@ -105,6 +110,56 @@ fn publishes_at_its_rates() {
     let last = states.last().unwrap();
     assert_eq!(last.mode, msg::FrankaState::MODE_IMPEDANCE);
     assert_eq!(last.commands_accepted, 100);
+}
+
+#[test]
+fn tracks_the_object_to_pick_until_it_is_held() {
+    let msgs = scripted_run(&random_delay(), 2500);
+    let mut world: Option<msg::SimWorld> = None;
+    let (mut pushed_seen, mut paired, mut valid_after_grasp, mut invalid) = (false, 0, 0, 0);
+    for (c, d) in &msgs {
+        match c.as_str() {
+            "SIM_WORLD" => world = Some(msg::SimWorld::decode(d).unwrap()),
+            "OBJECT_FRAME" => {
+                let f = msg::NamedPose::decode(d).unwrap();
+                let w = world.as_ref().expect("SIM_WORLD comes first");
+                assert_eq!(f.name, "bottle");
+                // The 30 Hz and 100 Hz grids meet every 330 ms: there the two agree exactly.
+                if w.utime == f.utime {
+                    paired += 1;
+                    let free = w.states[0] == msg::SimWorld::STATE_UPRIGHT
+                        || w.states[0] == msg::SimWorld::STATE_PUSHED;
+                    assert_eq!(f.valid, free, "{f:?} {w:?}");
+                    if free {
+                        assert_eq!(f.position, w.positions[0], "the base centre");
+                    }
+                }
+                if f.valid {
+                    let dx = f.position[0] - w.positions[0][0];
+                    assert!(dx.abs() < 0.005, "follows the bottle: {f:?} {w:?}");
+                    pushed_seen |= f.position[0] > 0.551;
+                } else {
+                    invalid += 1;
+                }
+                if w.states[0] == msg::SimWorld::STATE_GRASPED && w.utime < f.utime && f.valid {
+                    valid_after_grasp += 1;
+                }
+            }
+            _ => {}
+        }
+    }
+    assert!(paired >= 5, "{paired}");
+    assert!(
+        pushed_seen,
+        "the pose followed the bottle as the hand pushed it"
+    );
+    assert!(invalid > 0, "a held bottle is no longer reported");
+    assert_eq!(valid_after_grasp, 0);
+
+    let mut off = ShimConfig::default();
+    off.rates.object_frame_hz = 0.0;
+    let msgs = scripted_run_with(&off, &random_delay(), 500);
+    assert!(!msgs.iter().any(|(c, _)| c == "OBJECT_FRAME"), "0 Hz: off");
 }
 
 #[test]

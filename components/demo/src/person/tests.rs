@@ -178,20 +178,15 @@ fn hands_off_trials_decide_the_end_of_the_teaching() {
     assert!(steps.iter().all(|(_, _, t)| t.gamma_step == 0
         && t.gripper_step == 0
         && t.attractor_correction == [0.0; 3]));
-    // A trial over the targets themselves sends the teacher back to correcting, faster.
-    p.judge(placed, (3.05, 0.0), None);
-    assert!(!p.plan.trial && p.plan.speed_up && p.teaching());
-    assert!(approach(&mut p, 0.2).iter().any(|s| s.2.gripper_step == -1));
-    // Another good round, then three trials: one slowish draw of the gripper's delay (2.95 s)
-    // among them is fine, since the targets are about the mean (2.84 s here, under 97 % of 3 s).
-    p.judge(placed, (2.7, 1.0), None);
-    for t in [2.95, 2.7] {
+    // One slow draw of the gripper's delay (3.05 s) does not end the trials: the targets are
+    // about the mean (2.83 s over these three, under 97 % of 3 s).
+    for t in [3.05, 2.7] {
         p.judge(placed, (t, 0.0), None);
         assert!(p.plan.trial && p.teaching());
     }
-    p.judge(placed, (2.88, 0.0), None);
+    p.judge(placed, (2.75, 0.0), None);
     assert!(!p.teaching(), "trusted alone");
-    assert_eq!(p.teaching_rounds(), 6);
+    assert_eq!(p.teaching_rounds(), 4);
 }
 
 #[test]
@@ -444,4 +439,59 @@ fn an_object_pushed_far_along_is_still_the_object_not_the_transfer() {
         &mut teleop,
     );
     assert_eq!(teleop.gamma_step, 1);
+}
+
+#[test]
+fn pushing_the_object_along_the_person_keeps_the_push_slow() {
+    let mut p = person();
+    p.plan.speed_up = true;
+    let object = scene().object;
+    // The palm against the bottle (its centre 4.3 cm ahead).
+    let hand = DVec3::new(object.x - 0.043, object.y, 0.10);
+    let push = |p: &mut Person, t_s: i64, speed: f64| {
+        let mut teleop = p.teleop(t_s * 1_000_000, true);
+        p.correct(
+            t_s * 1_000_000,
+            hand,
+            DVec3::X * speed,
+            Some(object),
+            &mut teleop,
+        );
+        teleop
+    };
+    // Touching but the object not yet sliding: 8 cm/s is a gentle contact, no press.
+    assert_eq!(push(&mut p, 1, 0.08).gamma_step, 0);
+    // Sliding along at 8 cm/s: by the time the fingers close it is far past its place.
+    p.sliding = true;
+    assert_eq!(push(&mut p, 2, 0.08).gamma_step, -1);
+    // At 4 cm/s it may go on; slower than 3 cm/s the person pushes the stick on, never γ+
+    // (it would spread back along the approach).
+    let t = push(&mut p, 3, 0.04);
+    assert_eq!((t.gamma_step, t.attractor_correction), (0, [0.0; 3]));
+    let t = push(&mut p, 4, 0.01);
+    assert_eq!(t.gamma_step, 0);
+    assert!(t.attractor_correction[0] > 0.3, "{t:?}");
+    // Held: this is the transfer now, sped up rather than held back.
+    p.grasped_seen = true;
+    let t = push(&mut p, 5, 0.08);
+    assert_eq!((t.gamma_step, t.attractor_correction), (1, [0.0; 3]));
+}
+
+#[test]
+fn a_robot_at_rest_short_of_the_object_is_nudged_on() {
+    let mut p = person();
+    let grasp_point = p.legs[p.leg_of(Arrival::Close)].to;
+    let short = grasp_point - DVec3::new(0.12, 0.0, -0.03);
+    let mut teleop = p.teleop(1_000_000, true);
+    p.correct(1_000_000, short, DVec3::X * 0.005, None, &mut teleop);
+    let u = DVec3::from_array(teleop.attractor_correction);
+    let toward = (grasp_point - short).normalize();
+    assert!(
+        (u - toward * p.temper.push_strength).length() < 1e-12,
+        "{u}"
+    );
+    // Moving on its own, it is left alone.
+    let mut teleop = p.teleop(2_000_000, true);
+    p.correct(2_000_000, short, DVec3::X * 0.1, None, &mut teleop);
+    assert_eq!(teleop.attractor_correction, [0.0; 3]);
 }
