@@ -272,7 +272,7 @@ pub struct Person {
     grasped_seen: bool,
     /// The object is in the hand now.
     holding: bool,
-    /// The object slides along the table: the hand is pushing it.
+    /// The object has been pushed from where it stood (and not yet held, fallen or put back).
     sliding: bool,
     toppled_seen: bool,
     release_seen_us: Option<i64>,
@@ -716,7 +716,8 @@ impl Person {
         if press_due {
             // Coming at the object too fast knocks it over: slow the approach down.
             let rushing = near && v.length() > self.plan.contact_speed;
-            // Pushing it along faster than the fingers can follow: it goes off past its place.
+            // Pushing it along (touching an object already pushed from its place) faster than
+            // the fingers can follow: it goes off past its place.
             let pushing = touching && self.sliding && !self.grasped_seen;
             // (Never γ+ while pushing: it spreads back along the approach, and the next
             // hands-off approach knocks a light object over.)
@@ -740,7 +741,11 @@ impl Person {
         if touching && !self.grasped_seen && v.length() < self.temper.keep_moving_speed {
             let dir = self.approach_direction();
             teleop.attractor_correction = (dir * self.temper.push_strength).to_array();
-        } else if !near && !self.grasped_seen && v.length() < self.temper.stuck_speed {
+        } else if !near
+            && !self.grasped_seen
+            && v.length() < self.temper.stuck_speed
+            && (grasp_point - p).dot(self.approach_direction()) > 0.0
+        {
             let dir = (grasp_point - p).normalize_or_zero();
             teleop.attractor_correction = (dir * self.temper.push_strength).to_array();
         }

@@ -166,7 +166,8 @@ impl FrameSwitcher {
             raw_grasped: false,
             raw_since_us: 0,
             grasped: false,
-            closed_empty: false,
+            // Fingers found closed at start-up are not a miss: only a closing is.
+            closed_empty: true,
             arrest: false,
             reason: reason.to_string(),
             switches: 0,
@@ -219,7 +220,13 @@ impl FrameSwitcher {
             self.ee = Some(p);
         }
         if self.cfg.mode == Mode::ObjectGoal {
-            if let Some(g) = inputs.grasped {
+            // Fingers closed to (almost) nothing hold nothing, whatever the gripper says: the
+            // Franka Hand reports a grasp that closed on air as successful within its 8 cm
+            // tolerance.
+            let on_nothing = inputs
+                .fingers
+                .is_some_and(|f| f.width < self.cfg.missed_grasp_width);
+            if let Some(g) = inputs.grasped.map(|g| g && !on_nothing) {
                 if g != self.raw_grasped {
                     self.raw_grasped = g;
                     self.raw_since_us = now_us;
@@ -256,9 +263,10 @@ impl FrameSwitcher {
     }
 
     /// Fingers that close on nothing while the object frame leads: the pick missed. Only the
-    /// change to closed-and-empty arrests, so fingers still closed after a reset do not.
+    /// change to closed-and-empty arrests, so fingers already closed at start-up or still
+    /// closed after a reset do not.
     fn watch_for_a_miss(&mut self, f: Fingers) {
-        let empty = !self.raw_grasped && !f.busy && f.width < self.cfg.missed_grasp_width;
+        let empty = !f.busy && f.width < self.cfg.missed_grasp_width;
         if empty
             && !self.closed_empty
             && self.cfg.arrest_on_missed_grasp

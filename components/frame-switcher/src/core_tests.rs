@@ -329,12 +329,30 @@ fn fingers_closed_on_nothing_arrest_the_object_frame() {
     off.step(10_000, &fingers(0.0, false), &NoConfidence);
     assert!(!off.arrested());
     let mut s = switcher();
-    run(&mut s, 0, 10, true, &confident);
+    s.step(0, &fingers(0.08, false), &NoConfidence);
+    run(&mut s, 10_000, 10, true, &confident);
     assert_eq!(s.frame(), Frame::Goal);
-    let mut closed = fingers(0.0, false);
-    closed.grasped = Some(true);
-    s.step(200_000, &closed, &confident);
+    // Dropped in the goal frame, fingers closing all the way: no arrest there.
+    s.step(200_000, &fingers(0.0, false), &confident);
     assert!(!s.arrested());
+    // Fingers found closed at start-up are no miss.
+    let mut s = switcher();
+    s.step(0, &fingers(0.0, false), &NoConfidence);
+    assert!(!s.arrested());
+}
+
+#[test]
+fn a_grasp_reported_on_closed_fingers_is_a_miss_not_a_grasp() {
+    // The Franka Hand calls a grasp that closed on air successful (8 cm tolerance).
+    let mut s = switcher();
+    s.step(0, &fingers(0.08, false), &NoConfidence);
+    let mut on_air = fingers(0.0, false);
+    on_air.grasped = Some(true);
+    for i in 1..20 {
+        s.step(i * TICK_US, &on_air, &confident);
+    }
+    assert_eq!(s.frame(), Frame::Object, "no switch to the goal frame");
+    assert!(s.arrested());
 }
 
 #[test]

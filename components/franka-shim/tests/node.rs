@@ -124,7 +124,7 @@ fn tracks_the_object_to_pick_until_it_is_held() {
                 let f = msg::NamedPose::decode(d).unwrap();
                 let w = world.as_ref().expect("SIM_WORLD comes first");
                 assert_eq!(f.name, "bottle");
-                // The 30 Hz and 100 Hz grids meet every 330 ms: there the two agree exactly.
+                // Where the 30 Hz and 100 Hz outputs fall in one step, the two agree exactly.
                 if w.utime == f.utime {
                     paired += 1;
                     let free = w.states[0] == msg::SimWorld::STATE_UPRIGHT

@@ -179,7 +179,7 @@ fn hands_off_trials_decide_the_end_of_the_teaching() {
         && t.gripper_step == 0
         && t.attractor_correction == [0.0; 3]));
     // One slow draw of the gripper's delay (3.05 s) does not end the trials: the targets are
-    // about the mean (2.83 s over these three, under 97 % of 3 s).
+    // about the mean (2.83 s over these three, under 95 % of 3 s).
     for t in [3.05, 2.7] {
         p.judge(placed, (t, 0.0), None);
         assert!(p.plan.trial && p.teaching());
@@ -194,7 +194,7 @@ fn three_trials_whose_mean_is_slow_send_the_teacher_back() {
     let mut p = person();
     let placed = Some(SimWorld::STATE_PLACED);
     p.judge(placed, (2.7, 1.0), None);
-    // Each under 3 s, but their mean (2.95 s) over 97 % of it: back to correcting, faster.
+    // Each under 3 s, but their mean (2.95 s) over 95 % of it: back to correcting, faster.
     for t in [2.9, 2.98, 2.97] {
         p.judge(placed, (t, 0.0), None);
     }
