@@ -31,8 +31,11 @@ pub struct Config {
     /// tracked, a missed pick would otherwise push the object along the table until the
     /// execution times out.
     pub arrest_on_missed_grasp: bool,
-    /// Fingers narrower than this (m), not grasping and not moving, closed on nothing.
+    /// Fingers narrower than this (m), with no command under way, closed on nothing.
     pub missed_grasp_width: f64,
+    /// Arrest when a tracked object has been pushed further than this (m) from where it stood
+    /// at "execute" without being held; 0 = no limit.
+    pub max_object_travel: f64,
     pub publish_rate_hz: f64,
     pub poses_from_bus: bool,
     pub confidence: ConfidenceConfig,
@@ -83,6 +86,7 @@ impl Default for Config {
             return_on_release: false,
             arrest_on_missed_grasp: true,
             missed_grasp_width: 0.005,
+            max_object_travel: 0.20,
             publish_rate_hz: 10.0,
             poses_from_bus: true,
             confidence: ConfidenceConfig::default(),
@@ -148,6 +152,7 @@ impl Config {
             ("grasp_debounce_s", self.grasp_debounce_s),
             ("release_debounce_s", self.release_debounce_s),
             ("missed_grasp_width", self.missed_grasp_width),
+            ("max_object_travel", self.max_object_travel),
             (
                 "confidence.answer_timeout_s",
                 self.confidence.answer_timeout_s,

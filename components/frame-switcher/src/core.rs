@@ -98,12 +98,16 @@ pub struct Inputs {
     pub ee_position: Option<DVec3>,
     /// A teaching command that starts over (record start, go to start, reset).
     pub reset: bool,
+    /// An "execute" press: the tracked object's travel is measured from here.
+    pub execute: bool,
 }
 
 /// The fingers as FRANKA_GRIPPER_STATE reports them.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Fingers {
     pub width: f64,
+    /// A command is under way (moving, or still waiting out its delay): an "open" already sent
+    /// after a closing on nothing is a recovery, not a miss.
     pub busy: bool,
 }
 
@@ -137,6 +141,9 @@ pub struct FrameSwitcher {
     grasped: bool,
     /// The fingers were last seen closed on nothing (a miss arrests on the change to it).
     closed_empty: bool,
+    /// Where the object stood at the last "execute" (until a reset): how far the hand may
+    /// push a tracked object is measured from there.
+    travel_from: Option<DVec3>,
     arrest: bool,
     reason: String,
     switches: i32,
@@ -168,6 +175,7 @@ impl FrameSwitcher {
             grasped: false,
             // Fingers found closed at start-up are not a miss: only a closing is.
             closed_empty: true,
+            travel_from: None,
             arrest: false,
             reason: reason.to_string(),
             switches: 0,
@@ -235,6 +243,10 @@ impl FrameSwitcher {
             if inputs.reset {
                 self.reset(now_us);
             }
+            if inputs.execute {
+                self.travel_from = Some(self.object.position);
+            }
+            self.watch_the_object_travel();
             self.debounce(now_us);
             if let Some(f) = inputs.fingers {
                 self.watch_for_a_miss(f);
@@ -305,7 +317,22 @@ impl FrameSwitcher {
         }
     }
 
+    /// A tracked object pushed further than `max_object_travel` from where it stood at
+    /// "execute", and not yet held: the pick is not happening, and the hand would follow it on.
+    fn watch_the_object_travel(&mut self) {
+        let limit = self.cfg.max_object_travel;
+        let Some(from) = self.travel_from else { return };
+        let d = self.object.position.distance(from);
+        if limit > 0.0 && d > limit && self.frame == Frame::Object && !self.arrest {
+            self.arrest(format!(
+                "arrest: the object was pushed {d:.2} m from where it stood at execute \
+                 (max_object_travel {limit:.2} m) and is still not held"
+            ));
+        }
+    }
+
     fn reset(&mut self, now_us: i64) {
+        self.travel_from = None;
         if self.frame != Frame::Object || self.arrest {
             self.switch_to(now_us, Frame::Object, "reset: object frame".into());
         }

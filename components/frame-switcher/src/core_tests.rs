@@ -356,6 +356,55 @@ fn a_grasp_reported_on_closed_fingers_is_a_miss_not_a_grasp() {
 }
 
 #[test]
+fn a_tracked_object_pushed_too_far_unheld_arrests() {
+    let mut s = switcher();
+    s.step(0, &object_seen_at(0.55), &NoConfidence);
+    // Before "execute" (the person putting the object back, say) nothing is measured.
+    s.step(10_000, &object_seen_at(0.90), &NoConfidence);
+    assert!(!s.arrested());
+    let mut execute = object_seen_at(0.55);
+    execute.execute = true;
+    s.step(20_000, &execute, &NoConfidence);
+    // Pushed 19 cm: still within the 20 cm (a first, fast round pushes 15 cm).
+    s.step(30_000, &object_seen_at(0.74), &NoConfidence);
+    assert!(!s.arrested());
+    let m = s
+        .step(40_000, &object_seen_at(0.76), &NoConfidence)
+        .unwrap();
+    assert!(
+        m.arrest && m.reason.contains("pushed 0.21 m"),
+        "{}",
+        m.reason
+    );
+    // Go-to-start lifts it and stops the measuring.
+    let mut reset = object_seen_at(0.55);
+    reset.reset = true;
+    s.step(50_000, &reset, &NoConfidence);
+    s.step(60_000, &object_seen_at(0.95), &NoConfidence);
+    assert!(!s.arrested());
+    // Held, it may travel: the goal frame leads.
+    let mut execute = object_seen_at(0.55);
+    execute.execute = true;
+    s.step(70_000, &execute, &NoConfidence);
+    run(&mut s, 80_000, 10, true, &confident);
+    assert_eq!(s.frame(), Frame::Goal);
+    let mut carried = object_seen_at(0.9);
+    carried.grasped = Some(true);
+    s.step(200_000, &carried, &confident);
+    assert!(!s.arrested());
+    // 0: no limit.
+    let mut s = FrameSwitcher::new(Config {
+        max_object_travel: 0.0,
+        ..Config::default()
+    });
+    let mut execute = object_seen_at(0.55);
+    execute.execute = true;
+    s.step(0, &execute, &NoConfidence);
+    s.step(10_000, &object_seen_at(0.95), &NoConfidence);
+    assert!(!s.arrested());
+}
+
+#[test]
 fn world_mode_never_switches() {
     let cfg = Config {
         mode: Mode::World,

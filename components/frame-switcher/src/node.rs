@@ -136,6 +136,7 @@ impl FrameSwitcherNode {
                     t.command,
                     Teleop::CMD_RECORD_START | Teleop::CMD_GO_TO_START | Teleop::CMD_RESET
                 );
+                inputs.execute |= t.command == Teleop::CMD_EXECUTE;
             }
         }
         // Only a status received after the switch speaks for the new frame; a switch in this

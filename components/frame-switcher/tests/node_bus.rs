@@ -42,6 +42,16 @@ impl Bus {
     }
 }
 
+/// One gamepad press, as the teacher node sends it.
+fn press(command: i8, command_sequence: i32) -> Teleop {
+    Teleop {
+        command,
+        command_sequence,
+        connected: true,
+        ..Default::default()
+    }
+}
+
 fn run(
     bus: &Bus,
     node: &mut FrameSwitcherNode,
@@ -133,12 +143,7 @@ fn unconfident_status_after_the_switch_arrests() {
     );
     // A go-to-start press clears it and returns to the object frame; a repeated datagram of the
     // same press does nothing more.
-    let press = Teleop {
-        command: Teleop::CMD_GO_TO_START,
-        command_sequence: 7,
-        connected: true,
-        ..Default::default()
-    };
+    let press = press(Teleop::CMD_GO_TO_START, 7);
     bus.lcm.publish("TELEOP", &press).unwrap();
     let msgs = run(&bus, &mut node, 1_000_000, 1_100_000, true, None);
     assert_eq!((msgs[0].frame.as_str(), msgs[0].arrest), ("object", false));
@@ -202,4 +207,56 @@ fn a_status_from_before_the_switch_does_not_answer() {
     bus.lcm.publish("MUDS_STATUS", &s).unwrap();
     msgs.extend(run(&bus, &mut node, 160_000, 300_000, true, None));
     assert!(msgs.iter().any(|m| m.arrest), "{msgs:?}");
+}
+
+#[test]
+fn a_tracked_object_pushed_far_after_execute_arrests_over_the_bus() {
+    let bus = Bus::new();
+    let mut node = FrameSwitcherNode::new(Config::default(), &bus.lcm).unwrap();
+    let seen = |x: f64| NamedPose {
+        name: "bottle".into(),
+        valid: true,
+        position: [x, -0.3, 0.0],
+        orientation: [1.0, 0.0, 0.0, 0.0],
+        ..Default::default()
+    };
+    bus.lcm.publish("OBJECT_FRAME", &seen(0.55)).unwrap();
+    bus.lcm
+        .publish("TELEOP", &press(Teleop::CMD_EXECUTE, 3))
+        .unwrap();
+    run(&bus, &mut node, 0, 100_000, false, None);
+    // Followed as it is pushed ...
+    bus.lcm.publish("OBJECT_FRAME", &seen(0.65)).unwrap();
+    let msgs = run(&bus, &mut node, 100_000, 110_000, false, None);
+    assert_eq!(msgs.len(), 1, "a new pose goes out at once");
+    assert_eq!((msgs[0].position[0], msgs[0].arrest), (0.65, false));
+    // ... until it has gone 25 cm without being held.
+    bus.lcm.publish("OBJECT_FRAME", &seen(0.80)).unwrap();
+    let msgs = run(&bus, &mut node, 110_000, 120_000, false, None);
+    assert!(
+        msgs[0].arrest && msgs[0].reason.contains("pushed 0.25 m"),
+        "{:?}",
+        msgs[0]
+    );
+}
+
+#[test]
+fn fingers_closed_on_air_arrest_over_the_bus() {
+    let bus = Bus::new();
+    let mut node = FrameSwitcherNode::new(Config::default(), &bus.lcm).unwrap();
+    run(&bus, &mut node, 0, 100_000, false, None);
+    // The Franka Hand reports a grasp on air as a grasp: fingers at 1 mm, not busy.
+    let on_air = GripperState {
+        utime: 100_000,
+        is_grasped: true,
+        width: 0.001,
+        max_width: 0.08,
+        ..Default::default()
+    };
+    bus.lcm.publish("FRANKA_GRIPPER_STATE", &on_air).unwrap();
+    node.step(100_000).unwrap();
+    let msgs = bus.drain();
+    let m = msgs.last().expect("published at once");
+    assert_eq!(m.frame, "object", "no switch to the goal frame");
+    assert!(m.arrest && m.reason.contains("closed on nothing"), "{m:?}");
 }
