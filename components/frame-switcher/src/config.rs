@@ -34,7 +34,7 @@ pub struct Config {
     /// Fingers narrower than this (m), with no command under way, closed on nothing.
     pub missed_grasp_width: f64,
     /// Arrest when a tracked object has been pushed further than this (m) from where it stood
-    /// at "execute" without being held; 0 = no limit.
+    /// as the execution began (its first pose seen in it) without being held; 0 = no limit.
     pub max_object_travel: f64,
     pub publish_rate_hz: f64,
     pub poses_from_bus: bool,

@@ -98,8 +98,9 @@ pub struct Inputs {
     pub ee_position: Option<DVec3>,
     /// A teaching command that starts over (record start, go to start, reset).
     pub reset: bool,
-    /// An "execute" press: the tracked object's travel is measured from here.
-    pub execute: bool,
+    /// Whether the attractor is executing (MUDS_STATUS.phase): a tracked object's travel is
+    /// measured within one execution.
+    pub executing: Option<bool>,
 }
 
 /// The fingers as FRANKA_GRIPPER_STATE reports them.
@@ -141,8 +142,9 @@ pub struct FrameSwitcher {
     grasped: bool,
     /// The fingers were last seen closed on nothing (a miss arrests on the change to it).
     closed_empty: bool,
-    /// Where the object stood at the last "execute" (until a reset): how far the hand may
-    /// push a tracked object is measured from there.
+    /// Within an execution, where the object stood when it was first seen in it (`None`
+    /// until then): how far the hand may push a tracked object is measured from there.
+    executing: bool,
     travel_from: Option<DVec3>,
     arrest: bool,
     reason: String,
@@ -175,6 +177,7 @@ impl FrameSwitcher {
             grasped: false,
             // Fingers found closed at start-up are not a miss: only a closing is.
             closed_empty: true,
+            executing: false,
             travel_from: None,
             arrest: false,
             reason: reason.to_string(),
@@ -243,8 +246,17 @@ impl FrameSwitcher {
             if inputs.reset {
                 self.reset(now_us);
             }
-            if inputs.execute {
-                self.travel_from = Some(self.object.position);
+            if let Some(e) = inputs.executing.filter(|e| *e != self.executing) {
+                // A new execution measures from the object's first pose seen in it; none
+                // measures outside one.
+                self.executing = e;
+                self.travel_from = None;
+            }
+            if self.executing && self.travel_from.is_none() {
+                self.travel_from = inputs
+                    .object_pose
+                    .filter(|u| u.valid && self.cfg.poses_from_bus)
+                    .map(|_| self.object.position);
             }
             self.watch_the_object_travel();
             self.debounce(now_us);
@@ -317,22 +329,22 @@ impl FrameSwitcher {
         }
     }
 
-    /// A tracked object pushed further than `max_object_travel` from where it stood at
-    /// "execute", and not yet held: the pick is not happening, and the hand would follow it on.
+    /// A tracked object pushed further than `max_object_travel` from where it stood at the
+    /// start of the execution, and not yet held: the pick is not happening, and the hand would
+    /// follow it on.
     fn watch_the_object_travel(&mut self) {
         let limit = self.cfg.max_object_travel;
         let Some(from) = self.travel_from else { return };
         let d = self.object.position.distance(from);
         if limit > 0.0 && d > limit && self.frame == Frame::Object && !self.arrest {
             self.arrest(format!(
-                "arrest: the object was pushed {d:.2} m from where it stood at execute \
+                "arrest: the object was pushed {d:.2} m from where it stood as the execution began \
                  (max_object_travel {limit:.2} m) and is still not held"
             ));
         }
     }
 
     fn reset(&mut self, now_us: i64) {
-        self.travel_from = None;
         if self.frame != Frame::Object || self.arrest {
             self.switch_to(now_us, Frame::Object, "reset: object frame".into());
         }

@@ -357,14 +357,17 @@ fn a_grasp_reported_on_closed_fingers_is_a_miss_not_a_grasp() {
 
 #[test]
 fn a_tracked_object_pushed_too_far_unheld_arrests() {
+    let executing = |x: f64, on: bool| Inputs {
+        executing: Some(on),
+        ..object_seen_at(x)
+    };
     let mut s = switcher();
     s.step(0, &object_seen_at(0.55), &NoConfidence);
-    // Before "execute" (the person putting the object back, say) nothing is measured.
+    // Outside an execution (the person putting the object back, say) nothing is measured.
     s.step(10_000, &object_seen_at(0.90), &NoConfidence);
     assert!(!s.arrested());
-    let mut execute = object_seen_at(0.55);
-    execute.execute = true;
-    s.step(20_000, &execute, &NoConfidence);
+    // The execution begins; its first pose seen is where the object stood.
+    s.step(20_000, &executing(0.55, true), &NoConfidence);
     // Pushed 19 cm: still within the 20 cm (a first, fast round pushes 15 cm).
     s.step(30_000, &object_seen_at(0.74), &NoConfidence);
     assert!(!s.arrested());
@@ -376,30 +379,43 @@ fn a_tracked_object_pushed_too_far_unheld_arrests() {
         "{}",
         m.reason
     );
-    // Go-to-start lifts it and stops the measuring.
-    let mut reset = object_seen_at(0.55);
+    // The next execution measures afresh, from its own first pose (not a stale one).
+    let mut reset = executing(0.76, false);
     reset.reset = true;
     s.step(50_000, &reset, &NoConfidence);
-    s.step(60_000, &object_seen_at(0.95), &NoConfidence);
-    assert!(!s.arrested());
+    s.step(
+        60_000,
+        &Inputs {
+            executing: Some(true),
+            ..Inputs::default()
+        },
+        &NoConfidence,
+    );
+    s.step(70_000, &object_seen_at(0.40), &NoConfidence);
+    s.step(80_000, &object_seen_at(0.55), &NoConfidence);
+    assert!(
+        !s.arrested(),
+        "measured from 0.40, the first pose of this execution"
+    );
+    s.step(90_000, &object_seen_at(0.61), &NoConfidence);
+    assert!(s.arrested());
     // Held, it may travel: the goal frame leads.
-    let mut execute = object_seen_at(0.55);
-    execute.execute = true;
-    s.step(70_000, &execute, &NoConfidence);
-    run(&mut s, 80_000, 10, true, &confident);
+    let mut reset = executing(0.55, false);
+    reset.reset = true;
+    s.step(100_000, &reset, &NoConfidence);
+    s.step(110_000, &executing(0.55, true), &NoConfidence);
+    run(&mut s, 120_000, 10, true, &confident);
     assert_eq!(s.frame(), Frame::Goal);
     let mut carried = object_seen_at(0.9);
     carried.grasped = Some(true);
-    s.step(200_000, &carried, &confident);
+    s.step(250_000, &carried, &confident);
     assert!(!s.arrested());
     // 0: no limit.
     let mut s = FrameSwitcher::new(Config {
         max_object_travel: 0.0,
         ..Config::default()
     });
-    let mut execute = object_seen_at(0.55);
-    execute.execute = true;
-    s.step(0, &execute, &NoConfidence);
+    s.step(0, &executing(0.55, true), &NoConfidence);
     s.step(10_000, &object_seen_at(0.95), &NoConfidence);
     assert!(!s.arrested());
 }

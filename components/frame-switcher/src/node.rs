@@ -125,6 +125,7 @@ impl FrameSwitcherNode {
             inputs.goal_pose = Some(pose_update(&p));
         }
         while let Some((_, s)) = self.status.try_recv() {
+            inputs.executing = Some(s.phase == MudsStatus::PHASE_EXECUTING);
             self.bus_confidence.observe(s, now_us);
         }
         while let Some((_, t)) = self.teleop.try_recv() {
@@ -136,7 +137,6 @@ impl FrameSwitcherNode {
                     t.command,
                     Teleop::CMD_RECORD_START | Teleop::CMD_GO_TO_START | Teleop::CMD_RESET
                 );
-                inputs.execute |= t.command == Teleop::CMD_EXECUTE;
             }
         }
         // Only a status received after the switch speaks for the new frame; a switch in this

@@ -210,7 +210,7 @@ fn a_status_from_before_the_switch_does_not_answer() {
 }
 
 #[test]
-fn a_tracked_object_pushed_far_after_execute_arrests_over_the_bus() {
+fn a_tracked_object_pushed_far_in_an_execution_arrests_over_the_bus() {
     let bus = Bus::new();
     let mut node = FrameSwitcherNode::new(Config::default(), &bus.lcm).unwrap();
     let seen = |x: f64| NamedPose {
@@ -220,19 +220,39 @@ fn a_tracked_object_pushed_far_after_execute_arrests_over_the_bus() {
         orientation: [1.0, 0.0, 0.0, 0.0],
         ..Default::default()
     };
+    // The attractor executes (MUDS_STATUS); the tracker sees the bottle where it stands.
+    run(&bus, &mut node, 0, 100_000, false, Some(("object", 0.1)));
     bus.lcm.publish("OBJECT_FRAME", &seen(0.55)).unwrap();
-    bus.lcm
-        .publish("TELEOP", &press(Teleop::CMD_EXECUTE, 3))
-        .unwrap();
-    run(&bus, &mut node, 0, 100_000, false, None);
+    run(
+        &bus,
+        &mut node,
+        100_000,
+        200_000,
+        false,
+        Some(("object", 0.1)),
+    );
     // Followed as it is pushed ...
     bus.lcm.publish("OBJECT_FRAME", &seen(0.65)).unwrap();
-    let msgs = run(&bus, &mut node, 100_000, 110_000, false, None);
+    let msgs = run(
+        &bus,
+        &mut node,
+        200_000,
+        210_000,
+        false,
+        Some(("object", 0.1)),
+    );
     assert_eq!(msgs.len(), 1, "a new pose goes out at once");
     assert_eq!((msgs[0].position[0], msgs[0].arrest), (0.65, false));
     // ... until it has gone 25 cm without being held.
     bus.lcm.publish("OBJECT_FRAME", &seen(0.80)).unwrap();
-    let msgs = run(&bus, &mut node, 110_000, 120_000, false, None);
+    let msgs = run(
+        &bus,
+        &mut node,
+        210_000,
+        220_000,
+        false,
+        Some(("object", 0.1)),
+    );
     assert!(
         msgs[0].arrest && msgs[0].reason.contains("pushed 0.25 m"),
         "{:?}",
@@ -253,8 +273,11 @@ fn fingers_closed_on_air_arrest_over_the_bus() {
         max_width: 0.08,
         ..Default::default()
     };
-    bus.lcm.publish("FRANKA_GRIPPER_STATE", &on_air).unwrap();
-    node.step(100_000).unwrap();
+    // Held for longer than the 50 ms grasp debounce: it would have switched, were it a grasp.
+    for t in (100_000..200_000).step_by(10_000) {
+        bus.lcm.publish("FRANKA_GRIPPER_STATE", &on_air).unwrap();
+        node.step(t).unwrap();
+    }
     let msgs = bus.drain();
     let m = msgs.last().expect("published at once");
     assert_eq!(m.frame, "object", "no switch to the goal frame");
