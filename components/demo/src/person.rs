@@ -58,6 +58,9 @@ pub struct Temperament {
     /// Slower than this (m/s) short of the object, the robot has come to rest on its way there:
     /// the person nudges it on with the stick.
     pub stuck_speed: f64,
+    /// γ shown below this on the status line is as low as it goes (the policy's floor is
+    /// 0.1): standing against the object then, the person presses γ+ once a round.
+    pub lowest_gamma: f64,
     /// The fastest the person lets the hand meet the object, m/s, until they see it knocked
     /// over at a lower speed ...
     pub contact_speed: f64,
@@ -111,6 +114,7 @@ impl Default for Temperament {
             push_strength: 0.35,
             push_speed: 0.05,
             stuck_speed: 0.02,
+            lowest_gamma: 0.12,
             contact_speed: 0.25,
             topple_margin: 0.8,
             min_contact_speed: 0.05,
@@ -274,6 +278,10 @@ pub struct Person {
     holding: bool,
     /// The object has been pushed from where it stood (and not yet held, fallen or put back).
     sliding: bool,
+    /// γ as the status line shows it.
+    gamma_shown: f64,
+    /// This round's one γ+ against standing at the object has been given.
+    unstuck_pressed: bool,
     toppled_seen: bool,
     release_seen_us: Option<i64>,
     open_pressed: bool,
@@ -340,6 +348,8 @@ impl Person {
             grasped_seen: false,
             holding: false,
             sliding: false,
+            gamma_shown: 1.0,
+            unstuck_pressed: false,
             toppled_seen: false,
             release_seen_us: None,
             open_pressed: false,
@@ -409,6 +419,9 @@ impl Person {
             .map(|p| DVec3::from_array(*p));
         self.holding = object_state == Some(SimWorld::STATE_GRASPED);
         self.sliding = object_state == Some(SimWorld::STATE_PUSHED);
+        if let Some(st) = sight.status {
+            self.gamma_shown = st.gamma;
+        }
         if self.holding {
             self.grasped_seen = true;
         }
@@ -577,6 +590,7 @@ impl Person {
                     self.fingers_seen_closing = false;
                     self.gripper_presses = 0;
                     self.open_presses = 0;
+                    self.unstuck_pressed = false;
                     self.grasped_seen = false;
                     self.toppled_seen = false;
                     self.stop_pressed = false;
@@ -719,8 +733,8 @@ impl Person {
             // Pushing it along (touching an object already pushed from its place) faster than
             // the fingers can follow: it goes off past its place.
             let pushing = touching && self.sliding && !self.grasped_seen;
-            // (Never γ+ while pushing: it spreads back along the approach, and the next
-            // hands-off approach knocks a light object over.)
+            // (No γ+ while pushing, but for the one below: it spreads back along the approach,
+            // and the next hands-off approach knocks a light object over.)
             let shoving = pushing && v.length() > self.temper.push_speed;
             // Creeping up to it wastes the time the fingers have to close on it.
             let creeping = near
@@ -734,6 +748,17 @@ impl Person {
             } else if creeping || (!near && self.plan.speed_up && v.length() > 0.02) {
                 teleop.gamma_step = 1;
                 self.last_gamma_press_us = now_us;
+            } else if pushing
+                && v.length() < self.temper.stuck_speed * 0.5
+                && !self.fingers_seen_closing
+                && !self.unstuck_pressed
+                && self.gamma_shown < self.temper.lowest_gamma
+            {
+                // Standing against the object with γ as low as it goes: the stick cannot push
+                // harder, so one γ+ a round (more would spread back along the approach).
+                teleop.gamma_step = 1;
+                self.last_gamma_press_us = now_us;
+                self.unstuck_pressed = true;
             }
         }
         // Keep moving through the object rather than stopping at it (the demonstration stopped),

@@ -495,3 +495,33 @@ fn a_robot_at_rest_short_of_the_object_is_nudged_on() {
     p.correct(2_000_000, short, DVec3::X * 0.1, None, &mut teleop);
     assert_eq!(teleop.attractor_correction, [0.0; 3]);
 }
+
+#[test]
+fn standing_against_the_object_with_gamma_at_its_floor_earns_one_gamma_press() {
+    let mut p = person();
+    p.sliding = true;
+    let object = scene().object;
+    let hand = DVec3::new(object.x - 0.043, object.y, 0.10);
+    let stand = |p: &mut Person, t_s: i64| {
+        let mut teleop = p.teleop(t_s * 1_000_000, true);
+        p.correct(
+            t_s * 1_000_000,
+            hand,
+            DVec3::X * 0.004,
+            Some(object),
+            &mut teleop,
+        );
+        teleop.gamma_step
+    };
+    // γ still has room: the stick push is the person's answer, not γ.
+    p.gamma_shown = 0.3;
+    assert_eq!(stand(&mut p, 1), 0);
+    // As low as it goes: one γ+, and only one this round.
+    p.gamma_shown = 0.1;
+    assert_eq!(stand(&mut p, 2), 1);
+    assert_eq!(stand(&mut p, 3), 0);
+    // Not once the fingers are closing: the pick is about to happen.
+    p.unstuck_pressed = false;
+    p.fingers_seen_closing = true;
+    assert_eq!(stand(&mut p, 4), 0);
+}
