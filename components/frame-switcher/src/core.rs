@@ -142,9 +142,10 @@ pub struct FrameSwitcher {
     grasped: bool,
     /// The fingers were last seen closed on nothing (a miss arrests on the change to it).
     closed_empty: bool,
+    /// The attractor is executing (the last MUDS_STATUS said so).
+    executing: bool,
     /// Within an execution, where the object stood when it was first seen in it (`None`
     /// until then): how far the hand may push a tracked object is measured from there.
-    executing: bool,
     travel_from: Option<DVec3>,
     arrest: bool,
     reason: String,
@@ -226,7 +227,7 @@ impl FrameSwitcher {
         inputs: &Inputs,
         confidence: &dyn Confidence,
     ) -> Option<ActiveFrame> {
-        self.take_poses(inputs);
+        let object_seen = self.take_poses(inputs);
         if let Some(p) = inputs.ee_position.filter(|p| p.is_finite()) {
             self.ee = Some(p);
         }
@@ -234,9 +235,7 @@ impl FrameSwitcher {
             // Fingers closed to (almost) nothing hold nothing, whatever the gripper says: the
             // Franka Hand reports a grasp that closed on air as successful within its 8 cm
             // tolerance.
-            let on_nothing = inputs
-                .fingers
-                .is_some_and(|f| f.width < self.cfg.missed_grasp_width);
+            let on_nothing = inputs.fingers.is_some_and(|f| self.closed_to_nothing(f));
             if let Some(g) = inputs.grasped.map(|g| g && !on_nothing) {
                 if g != self.raw_grasped {
                     self.raw_grasped = g;
@@ -252,11 +251,8 @@ impl FrameSwitcher {
                 self.executing = e;
                 self.travel_from = None;
             }
-            if self.executing && self.travel_from.is_none() {
-                self.travel_from = inputs
-                    .object_pose
-                    .filter(|u| u.valid && self.cfg.poses_from_bus)
-                    .map(|_| self.object.position);
+            if self.executing && self.travel_from.is_none() && object_seen {
+                self.travel_from = Some(self.object.position);
             }
             self.watch_the_object_travel();
             self.debounce(now_us);
@@ -268,15 +264,17 @@ impl FrameSwitcher {
         self.output(now_us)
     }
 
-    fn take_poses(&mut self, inputs: &Inputs) {
+    /// Takes the poses that arrived; returns whether a new object pose was taken.
+    fn take_poses(&mut self, inputs: &Inputs) -> bool {
         if !self.cfg.poses_from_bus {
-            return;
+            return false;
         }
         let ok = |u: &PoseUpdate| {
             u.valid && u.pose.position.is_finite() && u.pose.orientation.is_finite()
         };
         // The active frame's new pose goes out at once: the policy follows a tracked object.
-        if let Some(u) = inputs.object_pose.filter(ok) {
+        let object = inputs.object_pose.filter(ok);
+        if let Some(u) = object {
             self.changed |= self.frame == Frame::Object && u.pose != self.object;
             self.object = u.pose;
         }
@@ -284,13 +282,19 @@ impl FrameSwitcher {
             self.changed |= self.frame == Frame::Goal && u.pose != self.goal;
             self.goal = u.pose;
         }
+        object.is_some()
+    }
+
+    /// Fingers this narrow hold none of the objects: closed on nothing.
+    fn closed_to_nothing(&self, f: Fingers) -> bool {
+        f.width < self.cfg.missed_grasp_width
     }
 
     /// Fingers that close on nothing while the object frame leads: the pick missed. Only the
     /// change to closed-and-empty arrests, so fingers already closed at start-up or still
     /// closed after a reset do not.
     fn watch_for_a_miss(&mut self, f: Fingers) {
-        let empty = !f.busy && f.width < self.cfg.missed_grasp_width;
+        let empty = !f.busy && self.closed_to_nothing(f);
         if empty
             && !self.closed_empty
             && self.cfg.arrest_on_missed_grasp

@@ -236,8 +236,18 @@ impl ShimNode {
             };
             self.lcm.publish(&self.cfg.channels.gripper_state, &m)?;
         }
-        if self.world_schedule.due(now_us) {
-            if let Some(w) = self.backend.world() {
+        // One snapshot of the simulated world serves both of its outputs in this step.
+        let world_due = self.world_schedule.due(now_us);
+        let tracking_due = self
+            .object_frame_schedule
+            .as_mut()
+            .is_some_and(|s| s.due(now_us));
+        if let Some(w) = (world_due || tracking_due)
+            .then(|| self.backend.world())
+            .flatten()
+        {
+            let tracked = tracking_due.then(|| tracked_object(now_us, &w));
+            if world_due {
                 let m = msg::SimWorld {
                     utime: now_us,
                     num_objects: w.names.len() as i32,
@@ -251,14 +261,7 @@ impl ShimNode {
                 };
                 self.lcm.publish(&self.cfg.channels.sim_world, &m)?;
             }
-        }
-        if self
-            .object_frame_schedule
-            .as_mut()
-            .is_some_and(|s| s.due(now_us))
-        {
-            if let Some(w) = self.backend.world() {
-                let m = tracked_object(now_us, &w);
+            if let Some(m) = tracked {
                 self.lcm.publish(&self.cfg.channels.object_frame, &m)?;
             }
         }
