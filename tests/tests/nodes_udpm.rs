@@ -1,5 +1,5 @@
 //! Every teaching node alone on a real udpm bus, inside a private network namespace: the node
-//! runs in-process through its `run_live_until` on a thread whose sockets live in the namespace,
+//! runs in-process, wired and run live as `fluentpick run` does, on a thread whose sockets live in the namespace,
 //! and a probe on the same bus sees its periodic output, sends it an input, sees the reaction,
 //! then sets the stop flag and checks the node returns cleanly.
 //!
@@ -11,6 +11,7 @@ use fluentpick_msgs::fluentpick::{
     ActiveFrame, Episode, FrankaCommand, FrankaState, GripperCommand, GripperState, GripperTarget,
     MudsStatus, NamedPose, Teleop,
 };
+use fluentpick_system::{Configs, NodeKind, System, Timing};
 use fluentpick_tests::{NetNs, netns};
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -71,6 +72,14 @@ fn live<R: Send>(
     out
 }
 
+/// One node wired and run live as `fluentpick run` does, until `stop`.
+fn run_node(kind: NodeKind, configs: Configs, lcm: Lcm, stop: &AtomicBool) -> Result<(), String> {
+    let mut sys = System::wire(&[kind], &configs, &lcm, Timing::Live).map_err(|e| e.to_string())?;
+    fluentpick_node::run_live(&mut sys.nodes(), stop, None)
+        .map(|_| ())
+        .map_err(|e| e.to_string())
+}
+
 fn sub<M: Message>(lcm: &Lcm, channel: &str) -> TypedSubscription<M> {
     lcm.subscribe_typed(channel).expect("subscribe")
 }
@@ -117,7 +126,15 @@ fn attractor_alone_over_udpm_records_and_trains() {
     cfg.muds.restarts = 2;
     cfg.policy_dir = dir.path().to_path_buf();
     let node = move |lcm, stop: &AtomicBool| {
-        fluentpick_attractor::run_live_until(cfg, lcm, stop).map_err(|e| e.to_string())
+        run_node(
+            NodeKind::Attractor,
+            Configs {
+                attractor: cfg,
+                ..Configs::default()
+            },
+            lcm,
+            stop,
+        )
     };
     let episode = live(&ns, url, node, |lcm| {
         let status = sub::<MudsStatus>(lcm, "MUDS_STATUS");
@@ -244,7 +261,15 @@ fn frame_switcher_alone_over_udpm_follows_poses_and_the_grasp() {
     let cfg = fluentpick_frame_switcher::Config::default();
     let config_object = cfg.object.position;
     let node = move |lcm, stop: &AtomicBool| {
-        fluentpick_frame_switcher::run_live_until(cfg, lcm, stop).map_err(|e| e.to_string())
+        run_node(
+            NodeKind::FrameSwitcher,
+            Configs {
+                frame_switcher: cfg,
+                ..Configs::default()
+            },
+            lcm,
+            stop,
+        )
     };
     live(&ns, url, node, |lcm| {
         let frames = sub::<ActiveFrame>(lcm, "ACTIVE_FRAME");
@@ -303,7 +328,15 @@ fn gripper_scheduler_alone_over_udpm_commands_once_per_decision() {
     let url = "udpm://239.255.77.3:7703?ttl=0";
     let cfg = fluentpick_gripper_scheduler::Config::default();
     let node = move |lcm, stop: &AtomicBool| {
-        fluentpick_gripper_scheduler::run_live_until(cfg, lcm, stop).map_err(|e| e.to_string())
+        run_node(
+            NodeKind::GripperScheduler,
+            Configs {
+                gripper_scheduler: cfg,
+                ..Configs::default()
+            },
+            lcm,
+            stop,
+        )
     };
     let (close, open) = live(&ns, url, node, |lcm| {
         let commands = sub::<GripperCommand>(lcm, "FRANKA_GRIPPER_COMMAND");
@@ -355,7 +388,15 @@ fn joystick_teacher_without_a_pad_sends_a_released_deadman_at_100_hz() {
     let url = "udpm://239.255.77.4:7704?ttl=0";
     let cfg = teacher_config(fluentpick_teacher::SourceKind::None);
     let node = move |lcm, stop: &AtomicBool| {
-        fluentpick_teacher::run_live_until(cfg, lcm, stop).map_err(|e| e.to_string())
+        run_node(
+            NodeKind::JoystickTeacher,
+            Configs {
+                teacher: cfg,
+                ..Configs::default()
+            },
+            lcm,
+            stop,
+        )
     };
     let got = live(&ns, url, node, |lcm| {
         let teleop = sub::<Teleop>(lcm, "TELEOP");
@@ -390,10 +431,18 @@ fn joystick_teacher_plays_a_script_and_shows_the_bus_status() {
     let mut cfg = teacher_config(fluentpick_teacher::SourceKind::Script);
     cfg.script = script;
 
-    // The scripted pad, through run_live_until: dead-man, then "execute" once.
+    // The scripted pad, through the live runner: dead-man, then "execute" once.
     let node_cfg = cfg.clone();
     let node = move |lcm, stop: &AtomicBool| {
-        fluentpick_teacher::run_live_until(node_cfg, lcm, stop).map_err(|e| e.to_string())
+        run_node(
+            NodeKind::JoystickTeacher,
+            Configs {
+                teacher: node_cfg,
+                ..Configs::default()
+            },
+            lcm,
+            stop,
+        )
     };
     let got = live(&ns, url, node, |lcm| {
         let teleop = sub::<Teleop>(lcm, "TELEOP");

@@ -47,6 +47,36 @@ pub struct AttractorConfig {
     pub close_threshold: f64,
     /// Training and control of every frame's policy (the authors' figures by default).
     pub muds: MudsConfig,
+    pub channels: Channels,
+}
+
+/// The channels the generator reads and writes (defaults: the table of
+/// `fluentpick_msgs::channels`).
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Channels {
+    pub franka_state: String,
+    pub active_frame: String,
+    pub teleop: String,
+    pub franka_command: String,
+    pub gripper_target: String,
+    pub muds_status: String,
+    pub episode: String,
+}
+
+impl Default for Channels {
+    fn default() -> Self {
+        use fluentpick_msgs::channels as ch;
+        Self {
+            franka_state: ch::FRANKA_STATE.default_name(),
+            active_frame: ch::ACTIVE_FRAME.default_name(),
+            teleop: ch::TELEOP.default_name(),
+            franka_command: ch::FRANKA_COMMAND.default_name(),
+            gripper_target: ch::GRIPPER_TARGET.default_name(),
+            muds_status: ch::MUDS_STATUS.default_name(),
+            episode: ch::EPISODE.default_name(),
+        }
+    }
 }
 
 impl Default for AttractorConfig {
@@ -69,6 +99,7 @@ impl Default for AttractorConfig {
             closed_width: 0.0,
             close_threshold: 0.07,
             muds: MudsConfig::default(),
+            channels: Channels::default(),
         }
     }
 }

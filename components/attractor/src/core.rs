@@ -42,6 +42,18 @@ pub struct Inputs<'a> {
     pub state: Option<&'a FrankaState>,
     pub frame: Option<&'a ActiveFrame>,
     pub teleop: &'a [Teleop],
+    /// The result of the fit the core asked for in [`Outputs::training`], once it is done.
+    pub training: Option<TrainingOutcome>,
+}
+
+impl Inputs<'_> {
+    /// Only a finished fit.
+    pub fn training(outcome: TrainingOutcome) -> Self {
+        Self {
+            training: Some(outcome),
+            ..Self::default()
+        }
+    }
 }
 
 /// Something the node must do outside the pure core.
@@ -60,6 +72,10 @@ pub struct Outputs {
     pub status: Option<MudsStatus>,
     pub episodes: Vec<Episode>,
     pub requests: Vec<Request>,
+    /// A stopped recording's fit, to run outside the step (it takes up to seconds). The core
+    /// reports Training and holds the robot until its outcome comes back in
+    /// [`Inputs::training`]; who runs it, and where, is the node's choice.
+    pub training: Option<TrainingJob>,
 }
 
 /// Why an input was not used; each is counted in MUDS_STATUS.dropped_inputs and logged.
@@ -111,10 +127,8 @@ pub struct AttractorCore {
     status_schedule: Schedule,
     /// When the last command tick ran: the span a correction seen at a tick stood for.
     last_tick_us: Option<i64>,
-    pending_fit: Option<PendingFit>,
-    /// A fit taken out of the core that has not come back.
+    /// The fit asked for that has not come back.
     fit_in_flight: Option<PendingFit>,
-    fits_taken_out: bool,
     last_query: Option<Query>,
     /// Discrete steps received since the last tick: every TELEOP message with a step is one.
     pending_gamma_steps: i32,
@@ -174,9 +188,7 @@ impl AttractorCore {
             command_schedule,
             status_schedule,
             last_tick_us: None,
-            pending_fit: None,
             fit_in_flight: None,
-            fits_taken_out: false,
             last_query: None,
             pending_gamma_steps: 0,
             hold_pose: None,
@@ -242,24 +254,12 @@ impl AttractorCore {
         tracing::debug!(?why, total = self.dropped, "attractor: input dropped");
     }
 
-    /// Whether a stopped recording waits for its fit (phase Training).
-    pub fn training_pending(&self) -> bool {
-        self.pending_fit.is_some()
-    }
-
-    /// Runs the fit of a stopped recording, if one waits. The step that takes CMD_RECORD_STOP
-    /// only reports Training, so the node can publish that status before the fit blocks it;
-    /// the node then calls this at once (otherwise the next step does).
-    pub fn finish_training(&mut self, now_us: i64) -> Outputs {
-        let mut out = Outputs::default();
-        self.run_pending_fit(now_us, &mut out);
-        out
-    }
-
     /// One tick. Call at any rate ≥ the command rate; commands go out at `command_rate_hz`.
     pub fn step(&mut self, now_us: i64, inputs: Inputs<'_>) -> Outputs {
         let mut out = Outputs::default();
-        self.run_pending_fit(now_us, &mut out);
+        if let Some(outcome) = inputs.training {
+            self.apply_training(now_us, outcome, &mut out);
+        }
         if let Some(state) = inputs.state {
             let finite = state
                 .position
@@ -315,15 +315,9 @@ impl AttractorCore {
             return;
         }
         self.last_command_sequence = Some(t.command_sequence);
-        if t.command != Teleop::CMD_NONE {
-            // In the loop, a command in the same tick as the stop acts on the trained policy, as
-            // it would a tick later (the Training status still goes out with this tick's
-            // output). With fits taken out, it meets the Training phase, as it would later.
-            self.run_pending_fit(now_us, out);
-        }
         let recording = self.phase == Phase::Recording;
-        // While a fit runs off the loop, nothing may replace the recording or the policies it
-        // will install: those commands are dropped (counted) until it is back.
+        // While a fit runs, nothing may replace the recording or the policies it will install:
+        // those commands are dropped (counted) until it is back.
         let settled = !recording && !matches!(self.phase, Phase::Executing | Phase::Training);
         match t.command {
             Teleop::CMD_NONE => {}
@@ -362,11 +356,9 @@ impl AttractorCore {
                     self.phase = Phase::Idle;
                     tracing::info!("attractor: recording discarded");
                 }
-                // A fit away from the loop (or about to go) that the teacher gives up on: its
-                // answer, if it ever comes, is ignored, and the last policies stay.
-                Phase::Training
-                    if self.fit_in_flight.take().is_some() | self.pending_fit.take().is_some() =>
-                {
+                // A fit the teacher gives up on: its answer, if it ever comes, is ignored, and
+                // the last policies stay.
+                Phase::Training if self.fit_in_flight.take().is_some() => {
                     self.phase = Phase::Idle;
                     tracing::warn!("attractor: training abandoned by the teacher");
                 }
@@ -406,8 +398,7 @@ impl AttractorCore {
         }
     }
 
-    /// Stops the recording: reports Training with the points to fit, now; the fit runs in
-    /// `run_pending_fit`, after this output has been published.
+    /// Stops the recording: reports Training with the points to fit, and asks for the fit.
     fn finish_recording(&mut self, now_us: i64, out: &mut Outputs) {
         self.phase = Phase::Training;
         let points = self
@@ -416,32 +407,13 @@ impl AttractorCore {
             .iter()
             .map(|seg| i32::try_from(FramePolicy::training_points(seg)).unwrap_or(i32::MAX))
             .fold(0i32, i32::saturating_add);
-        self.pending_fit = Some(PendingFit {
+        self.fit_in_flight = Some(PendingFit {
             stop_utime: now_us,
             points,
         });
         tracing::info!(points, "attractor: training");
         out.status = Some(self.status(now_us));
-    }
-
-    /// Runs a waiting fit here and now (lockstep, tests, and any step while one waits), unless
-    /// fits are taken out of the core (see [`AttractorCore::take_fits_out`]).
-    fn run_pending_fit(&mut self, now_us: i64, out: &mut Outputs) {
-        if self.fits_taken_out {
-            return;
-        }
-        if let Some(job) = self.take_training_job() {
-            let outcome = job.run();
-            self.apply_training(now_us, outcome, out);
-        }
-    }
-
-    /// Takes the waiting fit out of the core to run elsewhere; the core stays in Training,
-    /// holding the robot and publishing, until [`AttractorCore::install_training`].
-    pub fn take_training_job(&mut self) -> Option<TrainingJob> {
-        let fit = self.pending_fit.take()?;
-        self.fit_in_flight = Some(fit);
-        Some(TrainingJob {
+        out.training = Some(TrainingJob {
             segments: self.recorder.segments(),
             start: self
                 .recorder
@@ -449,29 +421,12 @@ impl AttractorCore {
                 .unwrap_or((DVec3::ZERO, DQuat::IDENTITY)),
             cfg: self.cfg.clone(),
             style: self.style,
-        })
+        });
     }
 
-    /// From now on the core never fits in its step: a waiting fit stays in Training until
-    /// [`AttractorCore::take_training_job`] takes it (the node running fits on a thread).
-    pub fn take_fits_out(&mut self) {
-        self.fits_taken_out = true;
-    }
-
-    pub fn fits_taken_out(&self) -> bool {
-        self.fits_taken_out
-    }
-
-    /// Whether a fit taken by [`AttractorCore::take_training_job`] has not come back yet.
+    /// Whether a fit asked for has not come back yet.
     pub fn training_in_flight(&self) -> bool {
         self.fit_in_flight.is_some()
-    }
-
-    /// Installs the policies of a fit taken out of the core.
-    pub fn install_training(&mut self, now_us: i64, outcome: TrainingOutcome) -> Outputs {
-        let mut out = Outputs::default();
-        self.apply_training(now_us, outcome, &mut out);
-        out
     }
 
     fn apply_training(&mut self, now_us: i64, outcome: TrainingOutcome, out: &mut Outputs) {
@@ -819,7 +774,7 @@ impl AttractorCore {
             },
             round: self.round,
             frame: self.frame.frame.clone(),
-            points: match self.pending_fit.as_ref().or(self.fit_in_flight.as_ref()) {
+            points: match self.fit_in_flight.as_ref() {
                 Some(fit) => fit.points,
                 None => policy.map_or(0, |p| p.points() as i32),
             },

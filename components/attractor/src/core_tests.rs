@@ -66,8 +66,8 @@ const END: DVec3 = DVec3::new(0.6, 0.1, 0.3);
 
 /// Records a 4 s straight demonstration at 100 Hz and trains; returns the core and the time.
 fn trained() -> (AttractorCore, Teacher, i64) {
-    let (mut core, t, us, training) = recorded();
-    let out = core.finish_training(us);
+    let (mut core, t, us, training, job) = recorded();
+    let out = core.step(us, Inputs::training(job.run()));
     assert_eq!(core.phase(), Phase::Idle);
     let ep = &out.episodes[0];
     assert_eq!(
@@ -84,9 +84,9 @@ fn trained() -> (AttractorCore, Teacher, i64) {
     (core, t, us)
 }
 
-/// Records the demonstration of [`trained`] and stops: the fit waits. Returns the Training
-/// status too.
-fn recorded() -> (AttractorCore, Teacher, i64, MudsStatus) {
+/// Records the demonstration of [`trained`] and stops: the core asks for the fit. Returns the
+/// Training status and the fit too.
+fn recorded() -> (AttractorCore, Teacher, i64, MudsStatus, TrainingJob) {
     let mut core = AttractorCore::new(cfg());
     let mut t = Teacher { seq: 0 };
     let mut us = 0;
@@ -116,15 +116,14 @@ fn recorded() -> (AttractorCore, Teacher, i64, MudsStatus) {
     assert!(out.episodes.is_empty(), "no fit yet");
     let training = out.status.expect("a status as training starts");
     assert_eq!(training.phase, MudsStatus::PHASE_TRAINING);
-    (core, t, us, training)
+    let job = out.training.expect("the fit is asked for");
+    assert!(core.training_in_flight());
+    (core, t, us, training, job)
 }
 
 #[test]
-fn a_fit_taken_out_of_the_core_leaves_it_holding_until_it_comes_back() {
-    let (mut core, mut t, mut us, training) = recorded();
-    let job = core.take_training_job().expect("a fit waits");
-    assert!(!core.training_pending() && core.training_in_flight());
-    assert!(core.take_training_job().is_none(), "taken once");
+fn a_fit_asked_for_leaves_the_core_holding_until_it_comes_back() {
+    let (mut core, mut t, mut us, training, job) = recorded();
     // Half a second of the loop while the fit is away: the robot is held, Training is
     // reported, and commands that would replace the recording or the policies are refused.
     let dropped = core.dropped_inputs();
@@ -152,12 +151,13 @@ fn a_fit_taken_out_of_the_core_leaves_it_holding_until_it_comes_back() {
             statuses += 1;
         }
         assert!(out.episodes.is_empty() && out.requests.is_empty());
+        assert!(out.training.is_none(), "asked for once");
     }
     assert_eq!((holds, statuses), (50, 5));
     assert_eq!(core.dropped_inputs(), dropped + 5);
     assert_eq!(core.phase(), Phase::Training);
 
-    let out = core.install_training(us, job.run());
+    let out = core.step(us, Inputs::training(job.run()));
     assert_eq!(core.phase(), Phase::Idle);
     assert!(!core.training_in_flight());
     let ep = &out.episodes[0];
@@ -166,7 +166,7 @@ fn a_fit_taken_out_of_the_core_leaves_it_holding_until_it_comes_back() {
         (Episode::KIND_DEMONSTRATION, training.points)
     );
     // A second answer has nobody waiting for it.
-    let out = core.install_training(us, TrainingOutcome::lost("late"));
+    let out = core.step(us, Inputs::training(TrainingOutcome::lost("late")));
     assert!(out.episodes.is_empty());
     execute_from(&mut core, &mut t, &mut us, START);
     assert_eq!(core.phase(), Phase::Executing);
@@ -174,9 +174,11 @@ fn a_fit_taken_out_of_the_core_leaves_it_holding_until_it_comes_back() {
 
 #[test]
 fn a_fit_that_never_comes_back_ends_the_training_with_its_reason() {
-    let (mut core, _, us, _) = recorded();
-    core.take_training_job().unwrap();
-    let out = core.install_training(us, TrainingOutcome::lost("the fit thread ended"));
+    let (mut core, _, us, _, _job) = recorded();
+    let out = core.step(
+        us,
+        Inputs::training(TrainingOutcome::lost("the fit thread ended")),
+    );
     assert_eq!(core.phase(), Phase::Idle);
     assert_eq!(
         out.episodes[0].note,
@@ -354,6 +356,7 @@ fn a_frame_arrest_stops_the_execution() {
             state: Some(&state(us, START, DVec3::ZERO)),
             frame: Some(&arrest),
             teleop: &[t.hold(us)],
+            training: None,
         },
     );
     assert_eq!(out.episodes[0].outcome, Episode::OUTCOME_ARRESTED);
@@ -618,10 +621,10 @@ fn feedback_time_is_the_time_corrections_were_given() {
 }
 
 #[test]
-fn training_is_reported_before_the_fit_and_commands_wait_for_it() {
+fn training_is_reported_before_the_fit_and_a_command_with_the_stop_meets_training() {
     let (mut core, mut t, us) = trained();
-    // A second recording whose stop arrives in the same tick as "execute": the fit runs first,
-    // so the execute acts on the new policy instead of being dropped as out of phase.
+    // A second recording whose stop arrives in the same tick as "execute": the execute meets
+    // the Training phase (dropped, counted) and the fit comes back before anything moves.
     let mut us = us + 10_000;
     let rec = t.say(us, Teleop::CMD_RECORD_START);
     step_at_rest(&mut core, us, END, &[rec]);
@@ -635,11 +638,14 @@ fn training_is_reported_before_the_fit_and_commands_wait_for_it() {
     let go = t.say(us, Teleop::CMD_EXECUTE);
     // At END, where this demonstration began (its goal is START).
     let out = step_at_rest(&mut core, us, END, &[stop, go]);
-    assert_eq!(core.dropped_inputs(), 0);
-    assert_eq!(core.phase(), Phase::Executing);
+    assert_eq!(core.dropped_inputs(), 1);
+    assert_eq!(core.phase(), Phase::Training);
+    assert!(out.episodes.is_empty());
+    let out = core.step(us, Inputs::training(out.training.unwrap().run()));
+    assert_eq!(core.phase(), Phase::Idle);
     assert_eq!(out.episodes[0].kind, Episode::KIND_DEMONSTRATION);
     assert_eq!(out.episodes[0].end_utime, us);
-    // And a fit left pending runs at the next step even if nobody calls finish_training.
+    // The status of the stop's step announces the points the episode then reports.
     let (mut core, mut t, mut us) = (AttractorCore::new(cfg()), Teacher { seq: 0 }, 0);
     let rec = t.say(us, Teleop::CMD_RECORD_START);
     step_at_rest(&mut core, us, START, &[rec]);
@@ -665,8 +671,8 @@ fn training_is_reported_before_the_fit_and_commands_wait_for_it() {
     let status = out.status.expect("Training is reported at once");
     assert_eq!(status.phase, MudsStatus::PHASE_TRAINING);
     assert!(status.points >= 15, "{} points to fit", status.points);
-    assert!(core.training_pending());
-    let out = core.step(stop_at + 1000, Inputs::default());
+    let job = out.training.expect("the fit is asked for");
+    let out = core.step(stop_at + 1000, Inputs::training(job.run()));
     assert_eq!(core.phase(), Phase::Idle);
     let ep = &out.episodes[0];
     assert_eq!((ep.points, ep.end_utime), (status.points, stop_at));
@@ -692,33 +698,22 @@ fn the_configured_style_is_the_style_at_start() {
 }
 
 #[test]
-fn with_fits_taken_out_the_step_never_fits_and_stop_abandons_one_away() {
-    let (mut core, mut t, mut us, _) = recorded();
-    core.take_fits_out();
-    // A command right after the stop meets the Training phase instead of running the fit.
+fn a_command_while_the_fit_is_away_meets_training_and_stop_abandons_it() {
+    let (mut core, mut t, mut us, _, job) = recorded();
+    // A command right after the stop meets the Training phase.
     us += 10_000;
     let go = t.say(us, Teleop::CMD_EXECUTE);
     let out = step_at_rest(&mut core, us, END, &[go]);
-    assert!(out.episodes.is_empty() && core.training_pending());
+    assert!(out.episodes.is_empty() && core.training_in_flight());
     assert_eq!(core.phase(), Phase::Training);
-    let job = core.take_training_job().unwrap();
     // The teacher gives up on it: idle at once, and the late answer changes nothing.
     us += 10_000;
     let stop = t.say(us, Teleop::CMD_STOP);
     step_at_rest(&mut core, us, END, &[stop]);
     assert_eq!(core.phase(), Phase::Idle);
     assert!(!core.training_in_flight());
-    let out = core.install_training(us, job.run());
+    let out = core.step(us, Inputs::training(job.run()));
     assert!(out.episodes.is_empty() && core.policies().is_empty());
-
-    // A stop before the fit has even been taken out abandons it too.
-    let (mut core, mut t, mut us, _) = recorded();
-    core.take_fits_out();
-    us += 10_000;
-    let stop = t.say(us, Teleop::CMD_STOP);
-    step_at_rest(&mut core, us, END, &[stop]);
-    assert_eq!(core.phase(), Phase::Idle);
-    assert!(!core.training_pending() && core.take_training_job().is_none());
 }
 
 #[test]

@@ -10,7 +10,7 @@ pub mod recorder;
 pub mod store;
 pub mod training;
 
-pub use config::{AttractorConfig, ConfigError, CorrectionStyle, DEFAULT_CONFIG_TOML};
+pub use config::{AttractorConfig, Channels, ConfigError, CorrectionStyle, DEFAULT_CONFIG_TOML};
 pub use core::{AttractorCore, Inputs, Outputs, Phase, Request};
-pub use node::{AttractorNode, run_live_until};
+pub use node::{AttractorNode, FitRunner};
 pub use training::{TrainingJob, TrainingOutcome};

@@ -5,19 +5,19 @@ use crate::config::AttractorConfig;
 use crate::core::{AttractorCore, Inputs, Outputs, Request};
 use crate::store::{load_policies, save_policies};
 use crate::training::{TrainingJob, TrainingOutcome};
-use fluentpick_lcm::{Lcm, LcmError, TypedSubscription};
+use fluentpick_lcm::{Lcm, LcmError, Schedule, TypedSubscription, literal_channel};
 use fluentpick_msgs::fluentpick::{ActiveFrame, FrankaState, Teleop};
+use fluentpick_node::{Node, NodeError, Ports};
 use std::sync::mpsc;
 
-/// Channel names (the data flow of docs/ARCHITECTURE.md).
-pub mod channels {
-    pub const FRANKA_STATE: &str = "FRANKA_STATE";
-    pub const FRANKA_COMMAND: &str = "FRANKA_COMMAND";
-    pub const ACTIVE_FRAME: &str = "ACTIVE_FRAME";
-    pub const TELEOP: &str = "TELEOP";
-    pub const GRIPPER_TARGET: &str = "GRIPPER_TARGET";
-    pub const MUDS_STATUS: &str = "MUDS_STATUS";
-    pub const EPISODE: &str = "EPISODE";
+/// Where a stopped recording's fit runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FitRunner {
+    /// In the step that asked for it: the fit takes no time on the injected clock (lockstep,
+    /// replay), so a run depends only on its inputs.
+    Inline,
+    /// On a thread of its own, while the node keeps holding the robot and publishing (live).
+    Thread,
 }
 
 /// How long a stopping node waits for a fit still running (N = 2000 takes about 10 s).
@@ -29,6 +29,7 @@ const TELEOP_PER_TICK: usize = 64;
 pub struct AttractorNode {
     core: AttractorCore,
     lcm: Lcm,
+    fits: FitRunner,
     state: TypedSubscription<FrankaState>,
     frame: TypedSubscription<ActiveFrame>,
     teleop: TypedSubscription<Teleop>,
@@ -46,23 +47,18 @@ impl std::fmt::Debug for AttractorNode {
 }
 
 impl AttractorNode {
-    pub fn new(cfg: AttractorConfig, lcm: &Lcm) -> Result<Self, LcmError> {
+    pub fn new(cfg: AttractorConfig, lcm: &Lcm, fits: FitRunner) -> Result<Self, LcmError> {
+        let ch = &cfg.channels;
         Ok(Self {
+            state: lcm.subscribe_typed(&literal_channel(&ch.franka_state))?,
+            frame: lcm.subscribe_typed(&literal_channel(&ch.active_frame))?,
+            teleop: lcm.subscribe_typed(&literal_channel(&ch.teleop))?,
             core: AttractorCore::new(cfg),
             lcm: lcm.clone(),
-            state: lcm.subscribe_typed(channels::FRANKA_STATE)?,
-            frame: lcm.subscribe_typed(channels::ACTIVE_FRAME)?,
-            teleop: lcm.subscribe_typed(channels::TELEOP)?,
+            fits,
             teleop_buf: Vec::with_capacity(TELEOP_PER_TICK),
             running_fit: None,
         })
-    }
-
-    /// From now on, fits run on a thread of their own, so the loop keeps holding the robot and
-    /// publishing while one runs (live). Off by default: in lockstep the fit takes no
-    /// simulated time.
-    pub fn enable_background_fit(&mut self) {
-        self.core.take_fits_out();
     }
 
     /// Waits up to `timeout` for a fit running on its thread and installs it (saving it when
@@ -80,10 +76,9 @@ impl AttractorNode {
             tracing::error!(error = %e, "attractor: the fit did not come back; demonstration lost");
             TrainingOutcome::lost("the node stopped before the fit came back")
         });
-        let out = self
-            .core
-            .install_training(fluentpick_lcm::now_utime(), outcome);
-        self.publish(out)
+        let now = fluentpick_lcm::now_utime();
+        let out = self.core.step(now, Inputs::training(outcome));
+        self.publish(now, out)
     }
 
     pub fn core(&self) -> &AttractorCore {
@@ -105,32 +100,67 @@ impl AttractorNode {
                 None => break,
             }
         }
-        self.collect_fit(now_us)?;
+        let training = self.collect_fit();
         let out = self.core.step(
             now_us,
             Inputs {
                 state: state.as_ref(),
                 frame: frame.as_ref(),
                 teleop: &self.teleop_buf,
+                training,
             },
         );
-        self.publish(out)?;
-        // The fit starts once the Training status is out, so a monitor sees it.
-        if self.core.training_pending() {
-            if self.core.fits_taken_out() {
-                self.start_background_fit(now_us)?;
-            } else {
-                let out = self.core.finish_training(now_us);
-                self.publish(out)?;
-            }
-        }
-        Ok(())
+        self.publish(now_us, out)
     }
 
-    fn start_background_fit(&mut self, now_us: i64) -> Result<(), LcmError> {
-        let Some(job) = self.core.take_training_job() else {
+    /// A fit running on its thread that has finished (or whose thread died).
+    fn collect_fit(&mut self) -> Option<TrainingOutcome> {
+        let outcome = match self.running_fit.as_ref()?.try_recv() {
+            Ok(outcome) => outcome,
+            Err(mpsc::TryRecvError::Empty) => return None,
+            Err(mpsc::TryRecvError::Disconnected) => {
+                tracing::error!("attractor: the fit thread ended without an answer");
+                TrainingOutcome::lost("the fit thread ended without an answer")
+            }
+        };
+        self.running_fit = None;
+        Some(outcome)
+    }
+
+    /// Publishes the outputs, does the file I/O asked for, then starts the fit asked for: after
+    /// the Training status is out, so a monitor sees it before an inline fit blocks the loop.
+    fn publish(&mut self, now_us: i64, mut out: Outputs) -> Result<(), LcmError> {
+        let ch = &self.core.config().channels;
+        if let Some(cmd) = &out.command {
+            self.lcm.publish(&ch.franka_command, cmd)?;
+        }
+        if let Some(t) = &out.gripper_target {
+            self.lcm.publish(&ch.gripper_target, t)?;
+        }
+        if let Some(s) = &out.status {
+            self.lcm.publish(&ch.muds_status, s)?;
+        }
+        for e in &out.episodes {
+            self.lcm.publish(&ch.episode, e)?;
+        }
+        for req in std::mem::take(&mut out.requests) {
+            self.handle(req);
+        }
+        let Some(job) = out.training else {
             return Ok(());
         };
+        match self.fits {
+            FitRunner::Inline => self.fit_inline(now_us, job),
+            FitRunner::Thread => self.start_fit_thread(now_us, job),
+        }
+    }
+
+    fn fit_inline(&mut self, now_us: i64, job: TrainingJob) -> Result<(), LcmError> {
+        let out = self.core.step(now_us, Inputs::training(job.run()));
+        self.publish(now_us, out)
+    }
+
+    fn start_fit_thread(&mut self, now_us: i64, job: TrainingJob) -> Result<(), LcmError> {
         // The job goes to the thread once it exists, so a failed spawn still has it here.
         let (job_tx, job_rx) = mpsc::channel::<TrainingJob>();
         let (tx, rx) = mpsc::channel();
@@ -151,47 +181,9 @@ impl AttractorNode {
             Err(e) => {
                 // No thread to be had: fit in the loop rather than lose the demonstration.
                 tracing::warn!(error = %e, "attractor: no fit thread; fitting in the loop");
-                let out = self.core.install_training(now_us, job.run());
-                self.publish(out)
+                self.fit_inline(now_us, job)
             }
         }
-    }
-
-    /// Installs a background fit that has finished.
-    fn collect_fit(&mut self, now_us: i64) -> Result<(), LcmError> {
-        let Some(rx) = &self.running_fit else {
-            return Ok(());
-        };
-        let outcome = match rx.try_recv() {
-            Ok(outcome) => outcome,
-            Err(mpsc::TryRecvError::Empty) => return Ok(()),
-            Err(mpsc::TryRecvError::Disconnected) => {
-                tracing::error!("attractor: the fit thread ended without an answer");
-                TrainingOutcome::lost("the fit thread ended without an answer")
-            }
-        };
-        self.running_fit = None;
-        let out = self.core.install_training(now_us, outcome);
-        self.publish(out)
-    }
-
-    fn publish(&mut self, out: Outputs) -> Result<(), LcmError> {
-        if let Some(cmd) = &out.command {
-            self.lcm.publish(channels::FRANKA_COMMAND, cmd)?;
-        }
-        if let Some(t) = &out.gripper_target {
-            self.lcm.publish(channels::GRIPPER_TARGET, t)?;
-        }
-        if let Some(s) = &out.status {
-            self.lcm.publish(channels::MUDS_STATUS, s)?;
-        }
-        for e in &out.episodes {
-            self.lcm.publish(channels::EPISODE, e)?;
-        }
-        for req in out.requests {
-            self.handle(req);
-        }
-        Ok(())
     }
 
     /// Save and load never stop the node: a failure is logged and the policies in memory stay.
@@ -220,32 +212,38 @@ impl AttractorNode {
             },
         }
     }
-
-    /// Live: steps on wall time at the command rate until `stop` is set.
-    pub fn run_live(&mut self, stop: &std::sync::atomic::AtomicBool) -> Result<(), LcmError> {
-        let period = std::time::Duration::from_secs_f64(1.0 / self.core.config().command_rate_hz);
-        let mut next = std::time::Instant::now();
-        while !stop.load(std::sync::atomic::Ordering::Relaxed) {
-            self.step(fluentpick_lcm::now_utime())?;
-            next += period;
-            let now = std::time::Instant::now();
-            if next > now {
-                std::thread::sleep(next - now);
-            } else {
-                next = now;
-            }
-        }
-        self.finish_background_fit(FIT_GRACE)
-    }
 }
 
-/// Runs the generator on wall time until `stop` is set.
-pub fn run_live_until(
-    cfg: AttractorConfig,
-    lcm: Lcm,
-    stop: &std::sync::atomic::AtomicBool,
-) -> Result<(), LcmError> {
-    let mut node = AttractorNode::new(cfg, &lcm)?;
-    node.enable_background_fit();
-    node.run_live(stop)
+impl Node for AttractorNode {
+    fn name(&self) -> &str {
+        "attractor"
+    }
+
+    fn ports(&self) -> Ports {
+        let ch = &self.core.config().channels;
+        Ports::new(
+            [&ch.franka_state, &ch.active_frame, &ch.teleop],
+            [
+                &ch.franka_command,
+                &ch.gripper_target,
+                &ch.muds_status,
+                &ch.episode,
+            ],
+        )
+    }
+
+    /// At the command rate: the core acts on nothing finer.
+    fn period_us(&self) -> i64 {
+        Schedule::new(self.core.config().command_rate_hz).period_us()
+    }
+
+    fn step(&mut self, now_us: i64) -> Result<(), NodeError> {
+        Ok(AttractorNode::step(self, now_us)?)
+    }
+
+    /// A fit still running is waited for and installed, so stopping the node right after a
+    /// recording keeps it.
+    fn finish(&mut self, _now_us: i64) -> Result<(), NodeError> {
+        Ok(self.finish_background_fit(FIT_GRACE)?)
+    }
 }

@@ -7,7 +7,7 @@
 #[path = "../../../tests/tests/attractor_bus/world.rs"]
 mod world;
 
-use fluentpick_attractor::CorrectionStyle;
+use fluentpick_attractor::{CorrectionStyle, FitRunner};
 use fluentpick_msgs::fluentpick::{Episode, FrankaCommand, MudsStatus, Teleop};
 use world::*;
 
@@ -235,8 +235,7 @@ fn the_training_phase_is_on_the_bus_between_recording_and_idle() {
 
 #[test]
 fn a_fit_on_its_own_thread_leaves_the_loop_holding_and_reporting() {
-    let mut w = World::new(|_| {});
-    w.bus.node.enable_background_fit();
+    let mut w = World::with_fits(FitRunner::Thread, |_| {});
     let demo = w.record_demo(None);
     w.run_for(0.2);
     assert_eq!(
@@ -277,8 +276,7 @@ fn a_fit_on_its_own_thread_leaves_the_loop_holding_and_reporting() {
 
 #[test]
 fn a_node_stopped_while_a_fit_runs_waits_for_it_and_saves_the_policy() {
-    let mut w = World::new(|_| {});
-    w.bus.node.enable_background_fit();
+    let mut w = World::with_fits(FitRunner::Thread, |_| {});
     w.robot.hand_origin = Some(w.now);
     w.press(Teleop::CMD_RECORD_START);
     w.run_for(2.0 * STILL_S + MOVE_S);
@@ -287,7 +285,7 @@ fn a_node_stopped_while_a_fit_runs_waits_for_it_and_saves_the_policy() {
         w.bus.node.core().training_in_flight(),
         "the fit is on its thread"
     );
-    // What `run_live` does when told to stop.
+    // What a live runner does when told to stop.
     w.bus
         .node
         .finish_background_fit(std::time::Duration::from_secs(30))

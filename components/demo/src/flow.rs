@@ -2,24 +2,20 @@
 //! the frame switcher, the gripper scheduler and the scripted teacher, stepped in lockstep over
 //! one memq bus, with every message recorded to an LCM log in simulated time.
 
-use crate::lockstep::{Lockstep, Stepped};
 use crate::person::{Acts, Outcome, Person, RoundRecord, Scene, Sight, Temperament};
 use anyhow::Context;
 use fluentpick_lcm::log::LogWriter;
 use fluentpick_lcm::{Lcm, Subscription, TypedSubscription};
+use fluentpick_msgs::channels as ch;
 use fluentpick_msgs::fluentpick::{Episode, FrankaState, GripperState, MudsStatus, SimWorld};
+use fluentpick_node::{Lockstep, Node, NodeError, Ports};
+use fluentpick_system::{Configs, NodeKind, System, Timing};
 use glam::DVec3;
-use std::cell::RefCell;
 use std::path::{Path, PathBuf};
-use std::rc::Rc;
 
-/// Channels the scripted teacher uses besides the nodes' own.
-pub const SIM_HAND: &str = "SIM_HAND";
-pub const SIM_RESET: &str = "SIM_RESET";
-
-/// The teacher on the bus.
+/// The scripted teacher on the bus, as a node of the lockstep run.
 struct PersonNode {
-    person: Rc<RefCell<Person>>,
+    person: Person,
     lcm: Lcm,
     robot: TypedSubscription<FrankaState>,
     world: TypedSubscription<SimWorld>,
@@ -29,8 +25,8 @@ struct PersonNode {
     next_us: i64,
     last: Last,
     /// End-effector paths for the pictures: the demonstration, and the latest execution.
-    demo_path: Rc<RefCell<Vec<DVec3>>>,
-    exec_path: Rc<RefCell<Vec<DVec3>>>,
+    demo_path: Vec<DVec3>,
+    exec_path: Vec<DVec3>,
     was_executing: bool,
 }
 
@@ -48,12 +44,49 @@ fn latest<M: fluentpick_lcm::Message>(sub: &TypedSubscription<M>, slot: &mut Opt
     }
 }
 
-impl Stepped for PersonNode {
+impl PersonNode {
+    fn new(person: Person, lcm: &Lcm) -> anyhow::Result<Self> {
+        Ok(Self {
+            person,
+            lcm: lcm.clone(),
+            robot: lcm.subscribe_typed(ch::FRANKA_STATE.name)?,
+            world: lcm.subscribe_typed(ch::SIM_WORLD.name)?,
+            gripper: lcm.subscribe_typed(ch::FRANKA_GRIPPER_STATE.name)?,
+            status: lcm.subscribe_typed(ch::MUDS_STATUS.name)?,
+            episodes: lcm.subscribe_typed(ch::EPISODE.name)?,
+            next_us: 0,
+            last: Last::default(),
+            demo_path: Vec::new(),
+            exec_path: Vec::new(),
+            was_executing: false,
+        })
+    }
+}
+
+impl Node for PersonNode {
     fn name(&self) -> &str {
         "teacher"
     }
 
-    fn step(&mut self, now_us: i64) -> anyhow::Result<()> {
+    fn ports(&self) -> Ports {
+        Ports::new(
+            [
+                ch::FRANKA_STATE.name,
+                ch::SIM_WORLD.name,
+                ch::FRANKA_GRIPPER_STATE.name,
+                ch::MUDS_STATUS.name,
+                ch::EPISODE.name,
+            ],
+            [ch::SIM_RESET.name, ch::SIM_HAND.name, ch::TELEOP.name],
+        )
+    }
+
+    /// A person acts at about 100 Hz.
+    fn period_us(&self) -> i64 {
+        10_000
+    }
+
+    fn step(&mut self, now_us: i64) -> Result<(), NodeError> {
         latest(&self.robot, &mut self.last.robot);
         latest(&self.world, &mut self.last.world);
         latest(&self.gripper, &mut self.last.gripper);
@@ -62,22 +95,22 @@ impl Stepped for PersonNode {
         while let Some((_, e)) = self.episodes.try_recv() {
             episodes.push(e);
         }
-        // A person acts at about 100 Hz; an episode is never missed because they queue.
+        // An episode is never missed because they queue.
         if now_us < self.next_us && episodes.is_empty() {
             return Ok(());
         }
-        self.next_us = now_us + 10_000;
+        self.next_us = now_us + self.period_us();
         if let (Some(r), Some(s)) = (&self.last.robot, &self.last.status) {
             let p = DVec3::from_array(r.position);
             let executing = s.phase == MudsStatus::PHASE_EXECUTING;
             if s.phase == MudsStatus::PHASE_RECORDING {
-                self.demo_path.borrow_mut().push(p);
+                self.demo_path.push(p);
             }
             if executing && !self.was_executing {
-                self.exec_path.borrow_mut().clear();
+                self.exec_path.clear();
             }
             if executing {
-                self.exec_path.borrow_mut().push(p);
+                self.exec_path.push(p);
             }
             self.was_executing = executing;
         }
@@ -92,15 +125,15 @@ impl Stepped for PersonNode {
             teleop,
             hand,
             reset,
-        } = self.person.borrow_mut().step(now_us, &sight);
+        } = self.person.step(now_us, &sight);
         if let Some(r) = reset {
-            self.lcm.publish(SIM_RESET, &r)?;
+            self.lcm.publish(ch::SIM_RESET.name, &r)?;
         }
         if let Some(h) = hand {
-            self.lcm.publish(SIM_HAND, &h)?;
+            self.lcm.publish(ch::SIM_HAND.name, &h)?;
         }
         if let Some(t) = teleop {
-            self.lcm.publish("TELEOP", &t)?;
+            self.lcm.publish(ch::TELEOP.name, &t)?;
         }
         Ok(())
     }
@@ -115,12 +148,21 @@ struct Recorder {
     events: u64,
 }
 
-impl Stepped for Recorder {
+impl Node for Recorder {
     fn name(&self) -> &str {
         "recorder"
     }
 
-    fn step(&mut self, now_us: i64) -> anyhow::Result<()> {
+    /// Every channel: it taps the whole bus.
+    fn ports(&self) -> Ports {
+        Ports::new([".*"], std::iter::empty::<&str>())
+    }
+
+    fn period_us(&self) -> i64 {
+        1000
+    }
+
+    fn step(&mut self, now_us: i64) -> Result<(), NodeError> {
         while let Some(m) = self.sub.try_recv() {
             self.writer.write(now_us, &m.channel, &m.data)?;
             if let Some(mirror) = &self.mirror {
@@ -240,26 +282,31 @@ pub fn scene_of(s: &fluentpick_sim::Scenario) -> anyhow::Result<Scene> {
     })
 }
 
-struct Shared<T>(Rc<RefCell<T>>, &'static str);
+/// The nodes the demo runs besides its scripted teacher, in lockstep order.
+pub const DEMO_NODES: [NodeKind; 4] = [
+    NodeKind::FrankaShim,
+    NodeKind::FrameSwitcher,
+    NodeKind::Attractor,
+    NodeKind::GripperScheduler,
+];
 
-impl Stepped for Shared<fluentpick_attractor::AttractorNode> {
-    fn name(&self) -> &str {
-        self.1
+/// The configuration of every node of a demo run: the shipped ones, on the scenario (with the
+/// seed of `opts`), with the object and goal frames where the scenario puts them. Replay builds
+/// a demo log's nodes from the same.
+pub fn demo_configs(opts: &DemoOptions) -> anyhow::Result<Configs> {
+    let mut scenario = opts.scenario.clone();
+    if let Some(seed) = opts.seed {
+        scenario.seed = seed;
     }
-    fn step(&mut self, now_us: i64) -> anyhow::Result<()> {
-        Ok(self.0.borrow_mut().step(now_us)?)
-    }
-}
-
-struct Boxed<F: FnMut(i64) -> anyhow::Result<()>>(F, &'static str);
-
-impl<F: FnMut(i64) -> anyhow::Result<()>> Stepped for Boxed<F> {
-    fn name(&self) -> &str {
-        self.1
-    }
-    fn step(&mut self, now_us: i64) -> anyhow::Result<()> {
-        (self.0)(now_us)
-    }
+    let scene = scene_of(&scenario)?;
+    let mut c = Configs::default();
+    c.attractor.policy_dir = opts.out_dir.join("policies");
+    c.attractor.seed = scenario.seed;
+    c.frame_switcher.object.position = scene.object.to_array();
+    c.frame_switcher.goal.position = scene.goal.to_array();
+    c.gripper_scheduler.anticipation.enabled = opts.anticipation;
+    c.scenario = Some(scenario);
+    Ok(c)
 }
 
 /// Runs the whole flow; `progress` is told about every judged round.
@@ -269,99 +316,56 @@ pub fn run_demo(
 ) -> anyhow::Result<DemoReport> {
     std::fs::create_dir_all(&opts.out_dir)
         .with_context(|| format!("creating {}", opts.out_dir.display()))?;
-    let mut scenario = opts.scenario.clone();
-    if let Some(seed) = opts.seed {
-        scenario.seed = seed;
-    }
+    let configs = demo_configs(opts)?;
+    let scenario = configs
+        .scenario
+        .clone()
+        .context("the demo runs on its scenario")?;
     let scene = scene_of(&scenario)?;
     let lcm = Lcm::new("memq://")?;
     let log_path = opts.out_dir.join("demo.lcmlog");
-    let policy_dir = opts.out_dir.join("policies");
+    let policy_dir = configs.attractor.policy_dir.clone();
     // Subscribe the recorder first so it sees every message, in publish order.
-    let recorder = Recorder {
+    let mut recorder = Recorder {
         sub: lcm.subscribe_with_capacity(".*", 1 << 20)?,
         mirror: opts.mirror_url.as_deref().map(Lcm::new).transpose()?,
         writer: LogWriter::create(&log_path)
             .with_context(|| format!("creating {}", log_path.display()))?,
         events: 0,
     };
-
-    let shim_cfg = fluentpick_shim::ShimConfig::default();
-    let mut shim = fluentpick_shim::node::ShimNode::new_sim(&shim_cfg, &scenario, &lcm)?;
-
-    let attractor_cfg = fluentpick_attractor::AttractorConfig {
-        policy_dir: policy_dir.clone(),
-        seed: scenario.seed,
-        ..Default::default()
-    };
-    let attractor = Rc::new(RefCell::new(fluentpick_attractor::AttractorNode::new(
-        attractor_cfg,
-        &lcm,
-    )?));
-
-    let mut switcher_cfg = fluentpick_frame_switcher::Config::default();
-    switcher_cfg.object.position = scene.object.to_array();
-    switcher_cfg.goal.position = scene.goal.to_array();
-    let mut switcher = fluentpick_frame_switcher::FrameSwitcherNode::new(switcher_cfg, &lcm)?;
-
-    let mut scheduler_cfg = fluentpick_gripper_scheduler::Config::default();
-    scheduler_cfg.anticipation.enabled = opts.anticipation;
-    let mut scheduler =
-        fluentpick_gripper_scheduler::GripperSchedulerNode::new(scheduler_cfg, &lcm)?;
-
-    let person = Rc::new(RefCell::new(Person::new(
+    let mut sys = System::wire(&DEMO_NODES, &configs, &lcm, Timing::Stepped)?;
+    let person = Person::new(
         scene,
         opts.temperament.clone(),
         opts.max_rounds,
         opts.autonomous_runs,
-    )));
-    let person_node = PersonNode {
-        person: person.clone(),
-        lcm: lcm.clone(),
-        robot: lcm.subscribe_typed("FRANKA_STATE")?,
-        world: lcm.subscribe_typed("SIM_WORLD")?,
-        gripper: lcm.subscribe_typed("FRANKA_GRIPPER_STATE")?,
-        status: lcm.subscribe_typed("MUDS_STATUS")?,
-        episodes: lcm.subscribe_typed("EPISODE")?,
-        next_us: 0,
-        last: Last::default(),
-        demo_path: Rc::new(RefCell::new(Vec::new())),
-        exec_path: Rc::new(RefCell::new(Vec::new())),
-        was_executing: false,
+    );
+    let mut person = PersonNode::new(person, &lcm)?;
+
+    let attractor = |sys: &System| {
+        sys.attractor
+            .as_ref()
+            .expect("the demo wires the attractor")
+            .core()
+            .policies()
+            .clone()
     };
-    let (demo_path, exec_path) = (person_node.demo_path.clone(), person_node.exec_path.clone());
-
     let mut ls = Lockstep::new(0, 1000);
-    ls.add(Box::new(Boxed(
-        move |now| Ok(shim.step(now)?),
-        "franka-shim",
-    )));
-    ls.add(Box::new(Boxed(
-        move |now| Ok(switcher.step(now).map(|_| ())?),
-        "frame-switcher",
-    )));
-    ls.add(Box::new(Shared(attractor.clone(), "attractor")));
-    ls.add(Box::new(Boxed(
-        move |now| Ok(scheduler.step(now).map(|_| ())?),
-        "gripper-scheduler",
-    )));
-    ls.add(Box::new(person_node));
-    let recorder = Rc::new(RefCell::new(recorder));
-    let rec = recorder.clone();
-    ls.add(Box::new(Boxed(
-        move |now| rec.borrow_mut().step(now),
-        "recorder",
-    )));
-
     let limit_us = (opts.time_limit_s * 1e6) as i64;
     let mut reported = 0;
     let mut teaching_end_us = None;
     let mut before = None;
+    let mut done = false;
     let loop_started = std::time::Instant::now();
-    let done = ls.run_until(limit_us, |now| {
-        let p = person.borrow();
+    while ls.now_us() < limit_us && !done {
+        let mut nodes = sys.nodes();
+        nodes.push(&mut person);
+        nodes.push(&mut recorder);
+        ls.tick(&mut nodes)?;
+        let now = ls.now_us();
+        let p = &person.person;
         if before.is_none() && p.demo_time_s() > 0.0 {
-            before = Some(attractor.borrow().core().policies().clone());
+            before = Some(attractor(&sys));
         }
         for r in &p.records()[reported..] {
             progress(r);
@@ -370,31 +374,31 @@ pub fn run_demo(
             }
         }
         reported = p.records().len();
-        p.finished()
-    })?;
+        done = p.finished();
+    }
     let loop_wall_s = loop_started.elapsed().as_secs_f64();
-    let mut rec = recorder.borrow_mut();
-    rec.step(ls.now_us())?;
+    let rec = &mut recorder;
+    rec.step(ls.now_us()).map_err(anyhow::Error::from_boxed)?;
     rec.writer.flush()?;
     anyhow::ensure!(
         done,
         "the teaching flow did not finish within {} s of simulated time",
         opts.time_limit_s
     );
-    let p = person.borrow();
+    let p = &person.person;
     // The paper's "total time": from the start of the demonstration to the end of teaching.
     let teaching_end_s = teaching_end_us.unwrap_or(ls.now_us()) as f64 * 1e-6;
     let summary = Summary::from_records(p.demo_time_s(), teaching_end_s, p.records());
-    let after = attractor.borrow().core().policies().clone();
+    let after = attractor(&sys);
     let markers = [(scene.object, "object"), (scene.goal, "goal")];
     let pictures = crate::figures::render_fields(
         &opts.out_dir,
         &before.unwrap_or_default(),
         &after,
-        &demo_path.borrow(),
-        &exec_path.borrow(),
+        &person.demo_path,
+        &person.exec_path,
         &markers,
-        attractor.borrow().core().style(),
+        sys.attractor.as_ref().expect("wired").core().style(),
     )?;
     // Read back from the log, as from a lab's: was each pick made on the move?
     let (picks, undecodable) = crate::picks::picks_in_log(&log_path, Default::default())?;

@@ -1,8 +1,8 @@
-//! The end-to-end teaching demo in lockstep simulation.
+//! The end-to-end teaching demo in lockstep simulation: every node of `fluentpick-system`
+//! and the scripted teacher (`person`), stepped by `fluentpick_node::Lockstep` over one memq bus.
 
 pub mod figures;
 pub mod flow;
-pub mod lockstep;
 pub mod person;
 pub mod picks;
 pub mod plot;

@@ -27,6 +27,9 @@ pub struct DemoArgs {
     /// Teaching rounds before giving up on the targets.
     #[arg(long, default_value_t = 25)]
     pub max_rounds: usize,
+    /// Autonomous executions after the teaching.
+    #[arg(long, default_value_t = 10)]
+    pub executions: usize,
     /// Send the close command early by the measured gripper delay (fluentpick's addition;
     /// off by default to reproduce the paper).
     #[arg(long)]
@@ -41,6 +44,7 @@ pub fn run(args: DemoArgs) -> Result<()> {
     let mut opts = DemoOptions::new(scenario, &args.out);
     opts.seed = args.seed;
     opts.max_rounds = args.max_rounds;
+    opts.autonomous_runs = args.executions;
     opts.anticipation = args.anticipate;
     opts.mirror_url = args.lcm_url.clone();
     let wall = std::time::Instant::now();

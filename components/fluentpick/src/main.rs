@@ -8,6 +8,7 @@ mod bench_policy;
 mod demo_cmd;
 mod gp_cmd;
 mod log_cmd;
+mod replay_cmd;
 mod run_cmd;
 
 #[derive(Debug, Parser)]
@@ -32,6 +33,8 @@ enum Command {
     /// Read, record and replay LCM log files.
     #[command(subcommand)]
     Log(log_cmd::LogCommand),
+    /// Replay nodes against an LCM log and compare what they publish with what it recorded.
+    Replay(replay_cmd::ReplayArgs),
     /// Gaussian-process tools (for inspecting data and checking against other GP libraries).
     #[command(subcommand)]
     Gp(gp_cmd::GpCommand),
@@ -50,16 +53,19 @@ enum BenchCommand {
 
 fn main() -> std::process::ExitCode {
     let cli = Cli::parse();
-    init_tracing(if matches!(cli.command, Command::Demo(_)) {
-        "warn"
-    } else {
-        "info"
-    });
+    init_tracing(
+        if matches!(cli.command, Command::Demo(_) | Command::Replay(_)) {
+            "warn"
+        } else {
+            "info"
+        },
+    );
     let result = match cli.command {
         Command::Demo(args) => demo_cmd::run(args),
         Command::Run(args) => run_cmd::run(args),
         Command::Up(args) => run_cmd::up(args),
         Command::Log(cmd) => log_cmd::run(cmd),
+        Command::Replay(args) => replay_cmd::run(args),
         Command::Gp(cmd) => gp_cmd::run(cmd),
         Command::Bench(BenchCommand::Bus(args)) => bench_bus::run(args),
         Command::Bench(BenchCommand::Policy(args)) => bench_policy::run(args),

@@ -124,14 +124,15 @@ impl Default for PoseConfig {
 
 impl Default for Channels {
     fn default() -> Self {
+        use fluentpick_msgs::channels as ch;
         Self {
-            gripper_state: "FRANKA_GRIPPER_STATE".into(),
-            franka_state: "FRANKA_STATE".into(),
-            object_frame: "OBJECT_FRAME".into(),
-            goal_frame: "GOAL_FRAME".into(),
-            muds_status: "MUDS_STATUS".into(),
-            teleop: "TELEOP".into(),
-            active_frame: "ACTIVE_FRAME".into(),
+            gripper_state: ch::FRANKA_GRIPPER_STATE.default_name(),
+            franka_state: ch::FRANKA_STATE.default_name(),
+            object_frame: ch::OBJECT_FRAME.default_name(),
+            goal_frame: ch::GOAL_FRAME.default_name(),
+            muds_status: ch::MUDS_STATUS.default_name(),
+            teleop: ch::TELEOP.default_name(),
+            active_frame: ch::ACTIVE_FRAME.default_name(),
         }
     }
 }

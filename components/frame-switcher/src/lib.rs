@@ -13,4 +13,4 @@ pub use config::{Config, ConfigError, DEFAULT_CONFIG_TOML, Mode};
 pub use core::{
     ActiveFrame, Confidence, Fingers, Frame, FrameSwitcher, Inputs, NoConfidence, Pose, PoseUpdate,
 };
-pub use node::{FrameSwitcherNode, StatusConfidence, run_live, run_live_until};
+pub use node::{FrameSwitcherNode, StatusConfidence};

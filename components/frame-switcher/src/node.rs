@@ -7,9 +7,12 @@ use fluentpick_lcm::{Lcm, LcmError, Message, TypedSubscription, literal_channel}
 use fluentpick_msgs::fluentpick::{
     ActiveFrame as ActiveFrameMsg, FrankaState, GripperState, MudsStatus, NamedPose, Teleop,
 };
+use fluentpick_node::{Node, NodeError, Ports};
 use glam::DVec3;
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::time::Duration;
+
+/// Live, the switcher looks at its inputs every 2 ms: a grasp or a new object pose is passed on
+/// within that.
+const LIVE_PERIOD_US: i64 = 2000;
 
 /// Confidence over the bus: the normalised variance of the first MUDS_STATUS that reports the
 /// asked frame while executing and arrived after the switch.
@@ -45,6 +48,7 @@ pub struct FrameSwitcherNode {
     core: FrameSwitcher,
     lcm: Lcm,
     channel_out: String,
+    ports: Ports,
     gripper: TypedSubscription<GripperState>,
     state: TypedSubscription<FrankaState>,
     object: TypedSubscription<NamedPose>,
@@ -74,7 +78,19 @@ impl FrameSwitcherNode {
     /// Confidence from MUDS_STATUS after the switch.
     pub fn new(cfg: Config, lcm: &Lcm) -> Result<Self, LcmError> {
         let ch = cfg.channels.clone();
+        let ports = Ports::new(
+            [
+                &ch.gripper_state,
+                &ch.franka_state,
+                &ch.object_frame,
+                &ch.goal_frame,
+                &ch.muds_status,
+                &ch.teleop,
+            ],
+            [&ch.active_frame],
+        );
         Ok(Self {
+            ports,
             gripper: sub(lcm, &ch.gripper_state)?,
             state: sub(lcm, &ch.franka_state)?,
             object: sub(lcm, &ch.object_frame)?,
@@ -182,18 +198,21 @@ pub fn to_msg(f: &ActiveFrame) -> ActiveFrameMsg {
     }
 }
 
-/// Runs the node on wall time until the process ends.
-pub fn run_live(cfg: Config, lcm: Lcm) -> Result<(), LcmError> {
-    run_live_until(cfg, lcm, &AtomicBool::new(false))
-}
-
-/// Runs the node on wall time (2 ms steps) until `stop` is set.
-pub fn run_live_until(cfg: Config, lcm: Lcm, stop: &AtomicBool) -> Result<(), LcmError> {
-    let mut node = FrameSwitcherNode::new(cfg, &lcm)?;
-    tracing::info!(url = lcm.url(), "frame switcher running");
-    while !stop.load(Ordering::Relaxed) {
-        node.step(fluentpick_lcm::now_utime())?;
-        std::thread::sleep(Duration::from_millis(2));
+impl Node for FrameSwitcherNode {
+    fn name(&self) -> &str {
+        "frame-switcher"
     }
-    Ok(())
+
+    fn ports(&self) -> Ports {
+        self.ports.clone()
+    }
+
+    fn period_us(&self) -> i64 {
+        LIVE_PERIOD_US
+    }
+
+    fn step(&mut self, now_us: i64) -> Result<(), NodeError> {
+        FrameSwitcherNode::step(self, now_us)?;
+        Ok(())
+    }
 }

@@ -10,10 +10,14 @@ use std::time::{Duration, Instant};
 
 use fluentpick_lcm::Lcm;
 use fluentpick_msgs::fluentpick as msg;
-use fluentpick_shim::node::{ShimNode, run_node};
-use fluentpick_shim::{RobotBackend, ShimConfig, ShimCore, SimBackend};
-use fluentpick_sim::{Actuation, Scenario, World};
+#[path = "../tests/support/mod.rs"]
+mod support;
+
+use fluentpick_node::run_live;
+use fluentpick_shim::{Inputs, RobotBackend, ShimConfig, ShimCore};
+use fluentpick_sim::{Actuation, Scenario, SimBackend, World};
 use glam::DVec3;
+use support::sim_node;
 
 const SIM_S: f64 = 20.0;
 
@@ -76,27 +80,29 @@ fn main() {
     // (2) ShimCore (Ruckig + envelope) + world
     let cfg = ShimConfig::default();
     let mut b = SimBackend::new(&scenario);
-    let mut core = ShimCore::new(&cfg, &b.read_state().unwrap());
+    let mut core = ShimCore::new(&cfg, &b.read_state(0).unwrap());
     let t0 = Instant::now();
     for i in 0..n {
         let now = i as i64 * 1000;
-        let m = b.read_state().unwrap();
-        if i % 10 == 0 {
-            core.on_command(
-                now,
-                &fluentpick_shim::Command::from(&command(i as f64 * 1e-3)),
-            );
-        }
-        let a = core.tick(now, &m);
-        b.apply(&a).unwrap();
-        b.advance(1e-3).unwrap();
+        let m = b.read_state(0).unwrap();
+        let c = (i % 10 == 0).then(|| command(i as f64 * 1e-3));
+        let out = core.step(
+            now,
+            Inputs {
+                measured: &m,
+                commands: c.as_slice(),
+                gripper_commands: &[],
+            },
+        );
+        b.apply(&out.setpoint).unwrap();
+        b.advance(0, 1e-3).unwrap();
     }
     report("shim core + world", t0.elapsed(), n);
 
     // (3) the node over memq, as lockstep steps it
     let lcm = Lcm::new("memq://").unwrap();
     let all = lcm.subscribe_with_capacity(".*", 1 << 16).unwrap();
-    let mut node = ShimNode::new_sim(&cfg, &scenario, &lcm).unwrap();
+    let mut node = sim_node(&cfg, &scenario, &lcm);
     let t0 = Instant::now();
     let mut delivered = 0u64;
     for i in 0..n {
@@ -115,11 +121,17 @@ fn main() {
 
     // (4) live: 1 kHz on wall time
     let lcm = Lcm::new("memq://").unwrap();
-    let mut node = ShimNode::new_sim(&cfg, &scenario, &lcm).unwrap();
+    let mut node = sim_node(&cfg, &scenario, &lcm);
     let stop = AtomicBool::new(false);
-    let s = run_node(&mut node, &stop, Some(Duration::from_secs_f64(live_s))).unwrap();
+    let s = run_live(
+        &mut [&mut node],
+        &stop,
+        Some(Duration::from_secs_f64(live_s)),
+    )
+    .unwrap()
+    .remove(0);
     println!(
-        "live 1 kHz for {live_s} s: {} cycles, lateness p50 {:.1} us, p99 {:.1} us, max {:.1} us, {} overruns, {} ms skipped",
-        s.cycles, s.lateness_p50_us, s.lateness_p99_us, s.lateness_max_us, s.overruns, s.skipped_ms
+        "live 1 kHz for {live_s} s: {} cycles, lateness p50 {:.1} us, p99 {:.1} us, max {:.1} us, {} overruns",
+        s.steps, s.lateness_p50_us, s.lateness_p99_us, s.lateness_max_us, s.overruns
     );
 }

@@ -144,15 +144,16 @@ impl Default for FrankaConfig {
 
 impl Default for Channels {
     fn default() -> Self {
+        use fluentpick_msgs::channels as ch;
         Channels {
-            state: "FRANKA_STATE".into(),
-            command: "FRANKA_COMMAND".into(),
-            gripper_command: "FRANKA_GRIPPER_COMMAND".into(),
-            gripper_state: "FRANKA_GRIPPER_STATE".into(),
-            sim_world: "SIM_WORLD".into(),
-            sim_hand: "SIM_HAND".into(),
-            sim_reset: "SIM_RESET".into(),
-            object_frame: "OBJECT_FRAME".into(),
+            state: ch::FRANKA_STATE.default_name(),
+            command: ch::FRANKA_COMMAND.default_name(),
+            gripper_command: ch::FRANKA_GRIPPER_COMMAND.default_name(),
+            gripper_state: ch::FRANKA_GRIPPER_STATE.default_name(),
+            sim_world: ch::SIM_WORLD.default_name(),
+            sim_hand: ch::SIM_HAND.default_name(),
+            sim_reset: ch::SIM_RESET.default_name(),
+            object_frame: ch::OBJECT_FRAME.default_name(),
         }
     }
 }

@@ -3,7 +3,8 @@
 //!
 //! Order of authority: dead-man released > invalid (rejected) > stale (hold) > envelope clamps.
 
-use fluentpick_sim::{Actuation, EeState, GripperAction, GripperCommand};
+use fluentpick_msgs::fluentpick as msg;
+use fluentpick_robot::{Actuation, EeState, GripperAction, GripperCommand};
 use glam::{DQuat, DVec3};
 
 use crate::config::{Envelope, Limits, ShimConfig};
@@ -16,17 +17,29 @@ pub const KIND_COMPLIANT: i8 = 2;
 pub const KIND_HOLD: i8 = 3;
 
 /// An impedance command as it arrives (the fields of `franka_command_t`).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Command {
-    pub utime: i64,
-    pub state_utime: i64,
-    pub kind: i8,
-    pub deadman: bool,
-    pub attractor_position: [f64; 3],
-    /// (w, x, y, z)
-    pub attractor_orientation: [f64; 4],
-    pub stiffness_translational: [f64; 3],
-    pub stiffness_rotational: [f64; 3],
+/// An impedance command as it arrives (FRANKA_COMMAND).
+pub type Command = msg::FrankaCommand;
+
+/// What arrived for one 1 kHz cycle.
+#[derive(Debug, Clone, Copy)]
+pub struct Inputs<'a> {
+    /// The robot's measured state at the start of the cycle.
+    pub measured: &'a EeState,
+    /// FRANKA_COMMAND messages since the last cycle, in order.
+    pub commands: &'a [Command],
+    /// FRANKA_GRIPPER_COMMAND messages since the last cycle, in order.
+    pub gripper_commands: &'a [msg::GripperCommand],
+}
+
+/// What one cycle decided.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Outputs {
+    /// The impedance setpoint to apply, inside the safety envelope.
+    pub setpoint: Actuation,
+    /// One per command of the inputs, in order.
+    pub verdicts: Vec<Verdict>,
+    /// Gripper commands to send to the hand, made safe, with their sequence numbers.
+    pub gripper: Vec<(i32, GripperCommand)>,
 }
 
 /// `franka_state_t.mode` values.
@@ -189,7 +202,7 @@ impl ShimCore {
     }
 
     /// One FRANKA_COMMAND, received at `now_us`.
-    pub fn on_command(&mut self, now_us: i64, c: &Command) -> Verdict {
+    fn on_command(&mut self, now_us: i64, c: &Command) -> Verdict {
         // The dead-man first: whatever else the message says, released means halt, now.
         if !c.deadman {
             if self.mode == Mode::Idle {
@@ -334,9 +347,61 @@ impl ShimCore {
         }
     }
 
+    /// One 1 kHz cycle at `now_us`: takes the commands that arrived, then computes the setpoint
+    /// for the measured state.
+    pub fn step(&mut self, now_us: i64, inputs: Inputs<'_>) -> Outputs {
+        let verdicts = inputs
+            .commands
+            .iter()
+            .map(|c| self.on_command(now_us, c))
+            .collect();
+        let gripper = inputs
+            .gripper_commands
+            .iter()
+            .filter_map(|g| {
+                let c = self.decode_gripper(now_us, g)?;
+                Some((g.sequence, self.check_gripper(now_us, &c)?))
+            })
+            .collect();
+        let setpoint = self.tick(now_us, inputs.measured);
+        Outputs {
+            setpoint,
+            verdicts,
+            gripper,
+        }
+    }
+
+    /// The hand's action from its LCM code; an unknown one is dropped and logged.
+    fn decode_gripper(&mut self, now_us: i64, g: &msg::GripperCommand) -> Option<GripperCommand> {
+        let action = match g.action {
+            msg::GripperCommand::ACTION_MOVE => GripperAction::Move,
+            msg::GripperCommand::ACTION_GRASP => GripperAction::Grasp,
+            msg::GripperCommand::ACTION_STOP => GripperAction::Stop,
+            msg::GripperCommand::ACTION_HOMING => GripperAction::Homing,
+            _ => {
+                self.counters.gripper_rejected += 1;
+                self.log(
+                    now_us,
+                    Why::Gripper,
+                    &format!(
+                        "gripper command with an unknown action {} dropped",
+                        g.action
+                    ),
+                );
+                return None;
+            }
+        };
+        Some(GripperCommand {
+            action,
+            width: g.width,
+            speed: g.speed,
+            force: g.force,
+        })
+    }
+
     /// A gripper command made safe: finite, width within [0, 0.08] m, speed within (0, 0.1] m/s,
     /// force within [0, 70] N (the Franka Hand's continuous force).
-    pub fn check_gripper(&mut self, now_us: i64, c: &GripperCommand) -> Option<GripperCommand> {
+    fn check_gripper(&mut self, now_us: i64, c: &GripperCommand) -> Option<GripperCommand> {
         if !(c.width.is_finite() && c.speed.is_finite() && c.force.is_finite()) {
             self.counters.gripper_rejected += 1;
             self.log(
@@ -360,7 +425,7 @@ impl ShimCore {
     }
 
     /// One 1 kHz cycle at `now_us` with the robot's measured state: the setpoint to apply.
-    pub fn tick(&mut self, now_us: i64, measured: &EeState) -> Actuation {
+    fn tick(&mut self, now_us: i64, measured: &EeState) -> Actuation {
         let ok = measured.position.is_finite() && measured.orientation.is_finite();
         if ok {
             self.measured = *measured;

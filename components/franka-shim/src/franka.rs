@@ -6,10 +6,10 @@
 //! This backend has NOT been run on a robot: it compiles against franka-rs 0.4 and passes the
 //! backend contract tests through a test double only.
 
-use fluentpick_sim::{Actuation, EeState, GripperCommand, GripperStatus};
+use fluentpick_robot::{
+    Actuation, BackendError, EeState, GripperCommand, GripperStatus, RobotBackend,
+};
 use glam::{DMat3, DQuat, DVec3};
-
-use crate::backend::{BackendError, RobotBackend};
 
 /// A robot state as franka-rs reports it.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -109,7 +109,7 @@ pub fn compose(p: DVec3, q: DQuat) -> [f64; 16] {
 }
 
 impl<Io: FrankaIo> RobotBackend for FrankaBackend<Io> {
-    fn read_state(&mut self) -> Result<EeState, BackendError> {
+    fn read_state(&mut self, _now_us: i64) -> Result<EeState, BackendError> {
         let raw = self.io.state().map_err(BackendError::Robot)?;
         if !raw
             .o_t_ee
@@ -159,7 +159,7 @@ impl<Io: FrankaIo> RobotBackend for FrankaBackend<Io> {
         Ok(())
     }
 
-    fn advance(&mut self, dt_s: f64) -> Result<(), BackendError> {
+    fn advance(&mut self, _now_us: i64, dt_s: f64) -> Result<(), BackendError> {
         // The robot runs on its own clock; only the velocity estimate needs the period.
         if dt_s.is_finite() && dt_s > 0.0 {
             self.dt = dt_s;
@@ -214,7 +214,7 @@ mod real {
     use franka::{CartesianTargetControl, Gripper, RealtimeConfig, Robot, TargetControlOptions};
 
     use super::{FrankaIo, RawGripper, RawState};
-    use fluentpick_sim::{GripperAction, GripperCommand};
+    use fluentpick_robot::{GripperAction, GripperCommand};
 
     /// The lowest Cartesian stiffness franka-rs's live tuning accepts; "compliant" maps to it.
     const MIN_STIFFNESS: f64 = 50.0;
@@ -331,93 +331,5 @@ mod real {
         fn gripper_state(&mut self) -> Result<RawGripper, String> {
             self.gripper.lock().map(|g| *g).map_err(|e| e.to_string())
         }
-    }
-}
-
-/// A Franka double at the [`FrankaIo`] boundary: a simulated world behind franka-rs's
-/// conventions, so the contract tests exercise every conversion of [`FrankaBackend`].
-#[derive(Debug)]
-pub struct FakeFrankaIo {
-    pub world: fluentpick_sim::World,
-    target: ([f64; 3], [f64; 4]),
-    stiffness: ([f64; 3], [f64; 3]),
-    /// Calls of `set_stiffness`, to check retunes happen only on change.
-    pub stiffness_calls: usize,
-}
-
-impl FakeFrankaIo {
-    pub fn new(scenario: &fluentpick_sim::Scenario) -> Self {
-        let world = fluentpick_sim::World::new(scenario);
-        let e = *world.ee();
-        FakeFrankaIo {
-            target: (
-                e.position.to_array(),
-                [
-                    e.orientation.x,
-                    e.orientation.y,
-                    e.orientation.z,
-                    e.orientation.w,
-                ],
-            ),
-            stiffness: ([0.0; 3], [0.0; 3]),
-            world,
-            stiffness_calls: 0,
-        }
-    }
-    /// The robot side of one millisecond (on a real Franka, the arm's own controller).
-    pub fn run_robot(&mut self, dt_s: f64) {
-        let (p, q) = self.target;
-        let a = Actuation {
-            attractor_position: DVec3::from_array(p),
-            attractor_orientation: DQuat::from_xyzw(q[0], q[1], q[2], q[3]),
-            stiffness_translational: DVec3::from_array(self.stiffness.0),
-            stiffness_rotational: DVec3::from_array(self.stiffness.1),
-        };
-        self.world.step(dt_s, &a);
-    }
-}
-
-impl FrankaIo for FakeFrankaIo {
-    fn state(&mut self) -> Result<RawState, String> {
-        let e = self.world.ee();
-        let (f, t) = (e.external_force, e.external_torque);
-        Ok(RawState {
-            o_t_ee: compose(e.position, e.orientation),
-            o_f_ext_hat_k: [f.x, f.y, f.z, t.x, t.y, t.z],
-        })
-    }
-    fn set_target(&mut self, position: [f64; 3], orientation_xyzw: [f64; 4]) -> Result<(), String> {
-        if !position
-            .iter()
-            .chain(orientation_xyzw.iter())
-            .all(|x| x.is_finite())
-        {
-            return Err("target is not finite".into());
-        }
-        self.target = (position, orientation_xyzw);
-        Ok(())
-    }
-    fn set_stiffness(
-        &mut self,
-        translational: [f64; 3],
-        rotational: [f64; 3],
-    ) -> Result<(), String> {
-        self.stiffness = (translational, rotational);
-        self.stiffness_calls += 1;
-        Ok(())
-    }
-    fn gripper(&mut self, cmd: &GripperCommand) -> Result<(), String> {
-        let seq = self.world.gripper().last_sequence + 1;
-        self.world.gripper_command(seq, *cmd);
-        Ok(())
-    }
-    fn gripper_state(&mut self) -> Result<RawGripper, String> {
-        let g = self.world.gripper();
-        Ok(RawGripper {
-            width: g.width,
-            max_width: g.max_width,
-            is_grasped: g.is_grasped,
-            busy: g.busy,
-        })
     }
 }

@@ -1,9 +1,13 @@
 //! One contract, two backends: the simulator and the Franka backend through a double at its
 //! franka-rs boundary.
-use fluentpick_shim::franka::{FakeFrankaIo, FrankaBackend, compose, decompose};
-use fluentpick_shim::{RobotBackend, SimBackend};
+mod support;
+
+use fluentpick_shim::RobotBackend;
+use fluentpick_shim::franka::{FrankaBackend, compose, decompose};
+use fluentpick_sim::SimBackend;
 use fluentpick_sim::{Actuation, GripperCommand, Scenario};
 use glam::{DQuat, DVec3};
+use support::fake_franka::FakeFrankaIo;
 
 fn scenario() -> Scenario {
     let mut s = Scenario::grocery();
@@ -15,7 +19,7 @@ fn scenario() -> Scenario {
 
 /// `tick` lets one millisecond pass on the robot side.
 fn contract<B: RobotBackend>(mut b: B, mut tick: impl FnMut(&mut B)) {
-    let s0 = b.read_state().unwrap();
+    let s0 = b.read_state(0).unwrap();
     assert!(
         (s0.position - DVec3::new(0.5, 0.0, 0.3)).length() < 1e-9,
         "{:?}",
@@ -38,7 +42,7 @@ fn contract<B: RobotBackend>(mut b: B, mut tick: impl FnMut(&mut B)) {
         b.apply(&hold).unwrap();
         tick(&mut b);
     }
-    assert!((b.read_state().unwrap().position - s0.position).length() < 1e-9);
+    assert!((b.read_state(0).unwrap().position - s0.position).length() < 1e-9);
 
     // Tracking: a setpoint 3 cm away is reached, with the velocity reported on the way.
     let goal = s0.position + DVec3::new(0.03, -0.02, 0.01);
@@ -50,9 +54,9 @@ fn contract<B: RobotBackend>(mut b: B, mut tick: impl FnMut(&mut B)) {
         })
         .unwrap();
         tick(&mut b);
-        max_speed = max_speed.max(b.read_state().unwrap().linear_velocity.length());
+        max_speed = max_speed.max(b.read_state(0).unwrap().linear_velocity.length());
     }
-    let s = b.read_state().unwrap();
+    let s = b.read_state(0).unwrap();
     assert!((s.position - goal).length() < 1e-3, "{:?}", s.position);
     assert!(max_speed > 0.05 && s.linear_velocity.length() < 0.01);
 
@@ -67,7 +71,7 @@ fn contract<B: RobotBackend>(mut b: B, mut tick: impl FnMut(&mut B)) {
         .unwrap();
         tick(&mut b);
     }
-    assert!(b.read_state().unwrap().orientation.angle_between(turned) < 5e-3);
+    assert!(b.read_state(0).unwrap().orientation.angle_between(turned) < 5e-3);
 
     // Gripper: busy during its delay, then the fingers close.
     let g0 = b.gripper_state().unwrap();
@@ -108,14 +112,16 @@ fn contract<B: RobotBackend>(mut b: B, mut tick: impl FnMut(&mut B)) {
 
 #[test]
 fn sim_backend_satisfies_the_contract() {
-    contract(SimBackend::new(&scenario()), |b| b.advance(0.001).unwrap());
+    contract(SimBackend::new(&scenario()), |b| {
+        b.advance(0, 0.001).unwrap()
+    });
 }
 
 #[test]
 fn franka_backend_satisfies_the_contract_through_its_boundary() {
     let b = FrankaBackend::new(FakeFrankaIo::new(&scenario()));
     contract(b, |b| {
-        b.advance(0.001).unwrap();
+        b.advance(0, 0.001).unwrap();
         b.io_mut().run_robot(0.001);
     });
 }
@@ -123,7 +129,7 @@ fn franka_backend_satisfies_the_contract_through_its_boundary() {
 #[test]
 fn franka_backend_retunes_only_on_change_and_converts_wrenches() {
     let mut b = FrankaBackend::new(FakeFrankaIo::new(&scenario()));
-    let s = b.read_state().unwrap();
+    let s = b.read_state(0).unwrap();
     let a = Actuation {
         attractor_position: s.position,
         attractor_orientation: s.orientation,
@@ -132,14 +138,14 @@ fn franka_backend_retunes_only_on_change_and_converts_wrenches() {
     };
     for _ in 0..50 {
         b.apply(&a).unwrap();
-        b.advance(0.001).unwrap();
+        b.advance(0, 0.001).unwrap();
         b.io_mut().run_robot(0.001);
     }
     assert_eq!(b.io().stiffness_calls, 1);
     b.io_mut().world.set_hand_force(DVec3::new(1.0, -2.0, 3.0));
     b.io_mut().run_robot(0.001);
     assert_eq!(
-        b.read_state().unwrap().external_force,
+        b.read_state(0).unwrap().external_force,
         DVec3::new(1.0, -2.0, 3.0)
     );
 }

@@ -1,9 +1,8 @@
 //! The shim core: Ruckig limits, the safety envelope under hostile input, stale hold, halt.
 use fluentpick_shim::core::{KIND_COMPLIANT, KIND_GO_TO, KIND_HOLD, KIND_IMPEDANCE};
 use fluentpick_shim::motion::{DT, Motion};
-use fluentpick_shim::{
-    Command, Limits, Mode, RobotBackend, ShimConfig, ShimCore, SimBackend, Verdict,
-};
+use fluentpick_shim::{Command, Inputs, Limits, Mode, RobotBackend, ShimConfig, ShimCore, Verdict};
+use fluentpick_sim::SimBackend;
 use fluentpick_sim::{Actuation, Scenario};
 use glam::{DQuat, DVec3};
 use proptest::prelude::*;
@@ -40,21 +39,28 @@ impl Rig {
         s.objects.clear();
         s.robot.start_position = [0.5, 0.0, 0.3];
         let mut sim = SimBackend::new(&s);
-        let core = ShimCore::new(cfg, &sim.read_state().unwrap());
+        let core = ShimCore::new(cfg, &sim.read_state(0).unwrap());
         Rig { core, sim, now: 0 }
     }
     /// One cycle: read, (command), tick, apply, advance.
     fn cycle(&mut self, c: Option<&Command>) -> (Actuation, Option<Verdict>) {
-        let m = self.sim.read_state().unwrap();
-        let v = c.map(|c| self.core.on_command(self.now, c));
-        let a = self.core.tick(self.now, &m);
+        let m = self.sim.read_state(0).unwrap();
+        let out = self.core.step(
+            self.now,
+            Inputs {
+                measured: &m,
+                commands: c.map(std::slice::from_ref).unwrap_or_default(),
+                gripper_commands: &[],
+            },
+        );
+        let (a, v) = (out.setpoint, out.verdicts.into_iter().next());
         self.sim.apply(&a).unwrap();
-        self.sim.advance(DT).unwrap();
+        self.sim.advance(0, DT).unwrap();
         self.now += 1000;
         (a, v)
     }
     fn ee(&mut self) -> DVec3 {
-        self.sim.read_state().unwrap().position
+        self.sim.read_state(0).unwrap().position
     }
 }
 
@@ -173,7 +179,7 @@ fn releasing_the_deadman_halts_within_one_cycle() {
         r.cycle(c.as_ref());
     }
     assert!(
-        r.sim.read_state().unwrap().linear_velocity.length() > 0.1,
+        r.sim.read_state(0).unwrap().linear_velocity.length() > 0.1,
         "moving fast"
     );
     let mut halt = cmd(KIND_IMPEDANCE, far, 3000.0);
@@ -196,7 +202,7 @@ fn releasing_the_deadman_halts_within_one_cycle() {
         let (a, _) = r.cycle(c.as_ref());
         assert!((a.attractor_position - before).length() < 1e-12);
     }
-    assert!(r.sim.read_state().unwrap().linear_velocity.length() < 1e-3);
+    assert!(r.sim.read_state(0).unwrap().linear_velocity.length() < 1e-3);
     assert!((r.ee() - before).length() < 0.02);
 }
 
@@ -325,7 +331,7 @@ proptest! {
         let mut prev = r.core.output().attractor_position;
         for (c, gap) in &stream {
             for i in 0..=*gap as usize {
-                let m = r.sim.read_state().unwrap();
+                let m = r.sim.read_state(0).unwrap();
                 let (a, _) = r.cycle((i == 0).then_some(c));
                 let (p, q) = (a.attractor_position, a.attractor_orientation);
                 let (kt, kr) = (a.stiffness_translational, a.stiffness_rotational);
@@ -343,7 +349,7 @@ proptest! {
                     prop_assert!(step <= cfg.limits.max_velocity + 1e-6, "equilibrium at {step} m/s");
                 }
                 prev = p;
-                let s = r.sim.read_state().unwrap();
+                let s = r.sim.read_state(0).unwrap();
                 prop_assert!(s.position.is_finite() && s.linear_velocity.is_finite());
             }
         }
@@ -501,7 +507,7 @@ fn a_jittered_stream_is_followed_without_force_jumps() {
             c.utime = i * 1000;
             c
         });
-        let m = r.sim.read_state().unwrap();
+        let m = r.sim.read_state(0).unwrap();
         let (a, _) = r.cycle(c.as_ref());
         eq.push(a.attractor_position.y);
         let f = a.stiffness_translational.y * (a.attractor_position.y - m.position.y);

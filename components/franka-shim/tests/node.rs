@@ -5,9 +5,12 @@ use std::time::Duration;
 
 use fluentpick_lcm::{Lcm, Message};
 use fluentpick_msgs::fluentpick as msg;
-use fluentpick_shim::node::{ShimNode, run_node};
+mod support;
+
+use fluentpick_node::run_live;
 use fluentpick_shim::{Mode, ShimConfig};
 use fluentpick_sim::{DelayDistribution, ObjectState, Scenario};
+use support::sim_node;
 
 fn command(utime: i64, p: [f64; 3], kind: i8) -> msg::FrankaCommand {
     msg::FrankaCommand {
@@ -31,7 +34,7 @@ fn scripted_run(scenario: &Scenario, ms: i64) -> Vec<(String, Vec<u8>)> {
 fn scripted_run_with(cfg: &ShimConfig, scenario: &Scenario, ms: i64) -> Vec<(String, Vec<u8>)> {
     let lcm = Lcm::new("memq://").unwrap();
     let all = lcm.subscribe_with_capacity(".*", 1 << 20).unwrap();
-    let mut node = ShimNode::new_sim(cfg, scenario, &lcm).unwrap();
+    let mut node = sim_node(cfg, scenario, &lcm);
     let mut out = Vec::new();
     for t in 0..ms {
         let now = t * 1000;
@@ -167,7 +170,8 @@ fn sim_hand_guides_and_sim_reset_restores() {
     let lcm = Lcm::new("memq://").unwrap();
     let mut s = Scenario::grocery();
     s.robot.start_position = [0.40, -0.30, 0.10];
-    let mut node = ShimNode::new_sim(&ShimConfig::default(), &s, &lcm).unwrap();
+    let world = lcm.subscribe_typed::<msg::SimWorld>("SIM_WORLD").unwrap();
+    let mut node = sim_node(&ShimConfig::default(), &s, &lcm);
     let hand = msg::SimHand {
         utime: 0,
         active: true,
@@ -184,10 +188,10 @@ fn sim_hand_guides_and_sim_reset_restores() {
         node.step(t * 1000).unwrap();
     }
     assert_eq!(node.core().mode(), Mode::Compliant);
-    let w = node.backend().world().unwrap();
+    let w = world.latest().unwrap().1;
     assert_eq!(
         w.states[0],
-        ObjectState::Pushed,
+        ObjectState::Pushed.code(),
         "the guided hand pushed the bottle"
     );
     let moved = w.positions[0];
@@ -218,8 +222,12 @@ fn sim_hand_guides_and_sim_reset_restores() {
         .unwrap();
         node.step(3_000_000 + i as i64 * 1000).unwrap();
     }
-    let w = node.backend().world().unwrap();
-    assert_eq!(w.states[0], ObjectState::Upright);
+    // SIM_WORLD goes out at 100 Hz: the next one shows the reset.
+    for t in 0..10 {
+        node.step(3_002_000 + t * 1000).unwrap();
+    }
+    let w = world.latest().unwrap().1;
+    assert_eq!(w.states[0], ObjectState::Upright.code());
     assert_ne!(w.positions[0], moved);
 }
 
@@ -229,17 +237,18 @@ fn live_mode_over_memq_paces_to_wall_time() {
     let states = lcm
         .subscribe_typed::<msg::FrankaState>("FRANKA_STATE")
         .unwrap();
-    let mut node = ShimNode::from_config(&ShimConfig::default(), &lcm).unwrap();
+    let mut node = sim_node(&ShimConfig::default(), &Scenario::grocery(), &lcm);
     let stop = AtomicBool::new(false);
-    let stats = run_node(&mut node, &stop, Some(Duration::from_millis(300))).unwrap();
-    // Paced: never more cycles than wall milliseconds, and on a loaded machine the loop catches
-    // up rather than dropping cycles.
-    assert!((150..=301).contains(&stats.cycles), "{stats:?}");
+    let stats = run_live(&mut [&mut node], &stop, Some(Duration::from_millis(300)))
+        .unwrap()
+        .remove(0);
+    // Paced: never more cycles than wall milliseconds (a loaded machine loses some).
+    assert!((150..=301).contains(&stats.steps), "{stats:?}");
     let mut n = 0;
     while states.try_recv().is_some() {
         n += 1;
     }
-    assert_eq!(n as u64, stats.cycles);
+    assert_eq!(n as u64, stats.steps);
     assert!(stats.lateness_max_us >= stats.lateness_p99_us);
 }
 
@@ -262,13 +271,15 @@ fn live_mode_over_udpm_in_a_private_namespace() {
             let states = peer
                 .subscribe_typed::<msg::FrankaState>("FRANKA_STATE")
                 .unwrap();
-            let mut node = ShimNode::from_config(&ShimConfig::default(), &lcm).unwrap();
+            let mut node = sim_node(&ShimConfig::default(), &Scenario::grocery(), &lcm);
             // A command from the peer, then 200 ms of live cycles.
             peer.publish("FRANKA_COMMAND", &command(0, [0.35, -0.30, 0.25], 0))
                 .unwrap();
             std::thread::sleep(Duration::from_millis(20));
             let stop = AtomicBool::new(false);
-            let stats = run_node(&mut node, &stop, Some(Duration::from_millis(200))).unwrap();
+            let stats = run_live(&mut [&mut node], &stop, Some(Duration::from_millis(200)))
+                .unwrap()
+                .remove(0);
             std::thread::sleep(Duration::from_millis(50));
             let mut n = 0;
             let mut accepted = 0;
@@ -276,7 +287,7 @@ fn live_mode_over_udpm_in_a_private_namespace() {
                 n += 1;
                 accepted = s.commands_accepted;
             }
-            (stats.cycles, n, accepted)
+            (stats.steps, n, accepted)
         })
         .unwrap();
     assert!(got.0 > 150, "{got:?}");

@@ -127,11 +127,12 @@ impl Default for AnticipationConfig {
 
 impl Default for Channels {
     fn default() -> Self {
+        use fluentpick_msgs::channels as ch;
         Self {
-            target: "GRIPPER_TARGET".into(),
-            gripper_state: "FRANKA_GRIPPER_STATE".into(),
-            franka_state: "FRANKA_STATE".into(),
-            command: "FRANKA_GRIPPER_COMMAND".into(),
+            target: ch::GRIPPER_TARGET.default_name(),
+            gripper_state: ch::FRANKA_GRIPPER_STATE.default_name(),
+            franka_state: ch::FRANKA_STATE.default_name(),
+            command: ch::FRANKA_GRIPPER_COMMAND.default_name(),
         }
     }
 }

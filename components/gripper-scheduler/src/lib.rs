@@ -19,5 +19,5 @@ pub use config::{Config, ConfigError, DEFAULT_CONFIG_TOML};
 pub use core::{
     Action, Command, DelayEstimate, GripperScheduler, HandState, Inputs, Reason, Target,
 };
-pub use node::{GripperSchedulerNode, run_live, run_live_until};
+pub use node::GripperSchedulerNode;
 pub use stats::RunningStats;

@@ -5,8 +5,7 @@ use crate::config::Config;
 use crate::core::{Action, Command, DelayEstimate, GripperScheduler, HandState, Inputs, Target};
 use fluentpick_lcm::{Lcm, LcmError, TypedSubscription, literal_channel};
 use fluentpick_msgs::fluentpick::{FrankaState, GripperCommand, GripperState, GripperTarget};
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::time::Duration;
+use fluentpick_node::{Node, NodeError, Ports};
 
 /// The gripper scheduler on the bus.
 #[derive(Debug)]
@@ -111,18 +110,26 @@ fn latest<M: fluentpick_lcm::Message>(sub: &TypedSubscription<M>) -> Option<M> {
     sub.latest().map(|(_, m)| m)
 }
 
-/// Runs the node on wall time until the process ends.
-pub fn run_live(cfg: Config, lcm: Lcm) -> Result<(), LcmError> {
-    run_live_until(cfg, lcm, &AtomicBool::new(false))
-}
-
-/// Runs the node on wall time (1 ms steps) until `stop` is set.
-pub fn run_live_until(cfg: Config, lcm: Lcm, stop: &AtomicBool) -> Result<(), LcmError> {
-    let mut node = GripperSchedulerNode::new(cfg, &lcm)?;
-    tracing::info!(url = lcm.url(), "gripper scheduler running");
-    while !stop.load(Ordering::Relaxed) {
-        node.step(fluentpick_lcm::now_utime())?;
-        std::thread::sleep(Duration::from_millis(1));
+impl Node for GripperSchedulerNode {
+    fn name(&self) -> &str {
+        "gripper-scheduler"
     }
-    Ok(())
+
+    fn ports(&self) -> Ports {
+        let ch = &self.core.config().channels;
+        Ports::new(
+            [&ch.target, &ch.gripper_state, &ch.franka_state],
+            [&ch.command],
+        )
+    }
+
+    /// Every millisecond, so a close is sent within 1 ms of its moment.
+    fn period_us(&self) -> i64 {
+        1000
+    }
+
+    fn step(&mut self, now_us: i64) -> Result<(), NodeError> {
+        GripperSchedulerNode::step(self, now_us)?;
+        Ok(())
+    }
 }

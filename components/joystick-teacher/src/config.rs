@@ -66,10 +66,11 @@ impl Default for Config {
 
 impl Default for Channels {
     fn default() -> Self {
+        use fluentpick_msgs::channels as ch;
         Self {
-            teleop: "TELEOP".into(),
-            muds_status: "MUDS_STATUS".into(),
-            episode: "EPISODE".into(),
+            teleop: ch::TELEOP.default_name(),
+            muds_status: ch::MUDS_STATUS.default_name(),
+            episode: ch::EPISODE.default_name(),
         }
     }
 }

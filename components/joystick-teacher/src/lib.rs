@@ -24,7 +24,7 @@ pub use events::{Axis, Button, PadEvent};
 #[cfg(feature = "gamepad")]
 pub use gilrs_source::GilrsSource;
 pub use mapping::{F710_MAPPING_TOML, Mapping, MappingError};
-pub use node::{NodeError, TeacherNode, make_source, run_live, run_live_until};
+pub use node::{NodeError, TeacherNode, make_source};
 pub use script::{ScriptError, ScriptSource, TimedEvent, load_script, parse_script};
 pub use source::{GamepadSource, MemoryHandle, MemorySource, NoSource};
 pub use status::{EpisodeView, StatusView, status_line, tty_frame};

@@ -1,5 +1,5 @@
 //! The bus node: a gamepad source in, TELEOP out at 100 Hz; MUDS_STATUS and EPISODE in for the
-//! status line. Single-threaded: a lockstep runner calls `step(now_us)`.
+//! status line, shown on the terminal when configured.
 
 use crate::config::{Config, ConfigError, SourceKind};
 use crate::core::{TeacherCore, Teleop};
@@ -9,9 +9,8 @@ use crate::source::{GamepadSource, NoSource};
 use crate::status::{EpisodeView, StatusView, status_line, tty_frame};
 use fluentpick_lcm::{Lcm, LcmError, TypedSubscription, literal_channel};
 use fluentpick_msgs::fluentpick::{Episode, MudsStatus, Teleop as TeleopMsg};
+use fluentpick_node::{Node, Ports};
 use std::io::{IsTerminal, Write};
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::time::Duration;
 
 #[derive(Debug, thiserror::Error)]
 pub enum NodeError {
@@ -56,6 +55,9 @@ pub struct TeacherNode {
     last_episode: Option<EpisodeView>,
     events: Vec<PadEvent>,
     published: u64,
+    ports: Ports,
+    /// When the status line is shown on the terminal (stdout), its pace.
+    terminal_status: Option<fluentpick_lcm::Schedule>,
 }
 
 impl std::fmt::Debug for TeacherNode {
@@ -86,7 +88,12 @@ impl TeacherNode {
             mapping = mapping.name,
             "joystick teacher"
         );
+        let ch = &cfg.channels;
+        let ports = Ports::new([&ch.muds_status, &ch.episode], [&ch.teleop]);
+        let show = cfg.status_line && std::io::stdout().is_terminal();
         Ok(Self {
+            ports,
+            terminal_status: show.then(|| fluentpick_lcm::Schedule::new(cfg.status_rate_hz)),
             core: TeacherCore::new(mapping, cfg.timing()),
             source,
             lcm: lcm.clone(),
@@ -163,29 +170,36 @@ pub fn to_msg(t: &Teleop) -> TeleopMsg {
     }
 }
 
-/// Runs the node on wall time until the process ends.
-pub fn run_live(cfg: Config, lcm: Lcm) -> Result<(), NodeError> {
-    run_live_until(cfg, lcm, &AtomicBool::new(false))
-}
+impl Node for TeacherNode {
+    fn name(&self) -> &str {
+        "joystick-teacher"
+    }
 
-/// Runs the node on wall time (1 ms steps) until `stop` is set; shows the status line on a
-/// terminal (stdout) when configured.
-pub fn run_live_until(cfg: Config, lcm: Lcm, stop: &AtomicBool) -> Result<(), NodeError> {
-    let show = cfg.status_line && std::io::stdout().is_terminal();
-    let mut status_schedule = fluentpick_lcm::Schedule::new(cfg.status_rate_hz);
-    let mut node = TeacherNode::new(cfg, &lcm)?;
-    while !stop.load(Ordering::Relaxed) {
-        let now = fluentpick_lcm::now_utime();
-        node.step(now)?;
-        if show && status_schedule.due(now) {
-            let mut out = std::io::stdout().lock();
-            let _ = write!(out, "{}", tty_frame(&node.status_line()));
-            let _ = out.flush();
+    fn ports(&self) -> Ports {
+        self.ports.clone()
+    }
+
+    /// The pad is polled every millisecond; TELEOP goes out at its own rate.
+    fn period_us(&self) -> i64 {
+        1000
+    }
+
+    fn step(&mut self, now_us: i64) -> Result<(), fluentpick_node::NodeError> {
+        TeacherNode::step(self, now_us)?;
+        if let Some(schedule) = self.terminal_status.as_mut() {
+            if schedule.due(now_us) {
+                let mut out = std::io::stdout().lock();
+                let _ = write!(out, "{}", tty_frame(&self.status_line()));
+                let _ = out.flush();
+            }
         }
-        std::thread::sleep(Duration::from_millis(1));
+        Ok(())
     }
-    if show {
-        println!();
+
+    fn finish(&mut self, _now_us: i64) -> Result<(), fluentpick_node::NodeError> {
+        if self.terminal_status.is_some() {
+            println!();
+        }
+        Ok(())
     }
-    Ok(())
 }

@@ -34,8 +34,21 @@ impl Schedule {
         }
     }
 
+    /// Deadlines `period_us` apart (kept in [1 µs, 1 h]).
+    pub fn every_us(period_us: i64) -> Self {
+        Self {
+            period_us: period_us.clamp(1, MAX_PERIOD_US),
+            next_us: None,
+        }
+    }
+
     pub fn period_us(&self) -> i64 {
         self.period_us
+    }
+
+    /// The next deadline (`None` before the first tick, which always fires).
+    pub fn next_us(&self) -> Option<i64> {
+        self.next_us
     }
 
     /// Whether the output is due at `now_us`; if so, the next deadline is set. The first call fires.

@@ -9,47 +9,7 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 
 use crate::scenario::{DelayDistribution, HandSpec};
-
-/// What a gripper command asks for (the Franka Hand's four actions).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum GripperAction {
-    /// Move to `width` at `speed`; stops (without holding) on an obstacle.
-    Move,
-    /// Close to `width` and hold with `force`.
-    Grasp,
-    /// Stop wherever the fingers are.
-    Stop,
-    /// Open fully.
-    Homing,
-}
-
-/// A gripper command as the hand receives it.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct GripperCommand {
-    pub action: GripperAction,
-    pub width: f64,
-    pub speed: f64,
-    pub force: f64,
-}
-
-impl GripperCommand {
-    pub fn grasp(width: f64, speed: f64, force: f64) -> Self {
-        GripperCommand {
-            action: GripperAction::Grasp,
-            width,
-            speed,
-            force,
-        }
-    }
-    pub fn move_to(width: f64, speed: f64) -> Self {
-        GripperCommand {
-            action: GripperAction::Move,
-            width,
-            speed,
-            force: 0.0,
-        }
-    }
-}
+pub use fluentpick_robot::{GripperAction, GripperCommand, GripperStatus};
 
 /// Draws one delay, in seconds.
 pub fn sample_delay(d: &DelayDistribution, rng: &mut ChaCha8Rng) -> f64 {
@@ -81,23 +41,6 @@ pub fn sample_delay(d: &DelayDistribution, rng: &mut ChaCha8Rng) -> f64 {
             mean_s.clamp(min_s, max_s)
         }
     }
-}
-
-/// The hand's observable state.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct GripperStatus {
-    pub width: f64,
-    pub max_width: f64,
-    /// An object is held between the fingers.
-    pub is_grasped: bool,
-    /// A command is pending (in its start-up delay) or executing.
-    pub busy: bool,
-    pub moving: bool,
-    /// -1: none received.
-    pub last_sequence: i32,
-    pub last_command_utime: i64,
-    /// When the fingers started moving for the last started command (0: not yet).
-    pub motion_start_utime: i64,
 }
 
 #[derive(Debug, Clone)]

@@ -7,46 +7,13 @@ use rand_chacha::ChaCha8Rng;
 use crate::gripper::{GripperAction, GripperCommand, GripperStatus, Hand, sample_delay};
 use crate::object::{HandFrame, Object, ObjectState, circle_rect, hand_parts, overlaps};
 use crate::scenario::Scenario;
+pub use fluentpick_robot::{Actuation, EeState};
 
 /// Standard gravity, m/s².
 pub const GRAVITY: f64 = 9.81;
 /// How far below a surface's top an object's base may be and still be on it, m: a base set
 /// down on the shelf board sits there only up to rounding.
 const SURFACE_TOLERANCE: f64 = 1e-6;
-
-/// What the controller asks of the arm for one step: the equilibrium pose and the stiffness
-/// per base-frame axis. Damping follows from the stiffness (D = 2ζ√(K·m)).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Actuation {
-    pub attractor_position: DVec3,
-    pub attractor_orientation: DQuat,
-    pub stiffness_translational: DVec3,
-    pub stiffness_rotational: DVec3,
-}
-
-impl Actuation {
-    /// Zero stiffness: the arm only damps nothing and follows external forces (kinesthetic teaching).
-    pub fn compliant(position: DVec3, orientation: DQuat) -> Self {
-        Actuation {
-            attractor_position: position,
-            attractor_orientation: orientation,
-            stiffness_translational: DVec3::ZERO,
-            stiffness_rotational: DVec3::ZERO,
-        }
-    }
-}
-
-/// The end effector's measured state.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct EeState {
-    pub position: DVec3,
-    pub orientation: DQuat,
-    pub linear_velocity: DVec3,
-    pub angular_velocity: DVec3,
-    /// Force acting on the end effector from outside the controller (hand, contacts, payload).
-    pub external_force: DVec3,
-    pub external_torque: DVec3,
-}
 
 /// A person's hand on the end effector, as a spring toward where they want it.
 #[derive(Debug, Clone, Copy, PartialEq)]

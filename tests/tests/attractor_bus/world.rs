@@ -7,9 +7,9 @@
 //! D fixed), still in HOLD or when halted, and in COMPLIANT mode it goes where the scripted hand
 //! takes it.
 
-use fluentpick_attractor::node::channels;
-use fluentpick_attractor::{AttractorConfig, AttractorNode};
+use fluentpick_attractor::{AttractorConfig, AttractorNode, FitRunner};
 use fluentpick_lcm::{Lcm, Message, Subscription, TypedSubscription};
+use fluentpick_msgs::channels;
 use fluentpick_msgs::fluentpick::{
     ActiveFrame, Episode, FrankaCommand, FrankaState, GripperTarget, MudsStatus, Teleop,
 };
@@ -115,7 +115,7 @@ impl Robot {
             attractor_orientation: DOWN,
             ..Default::default()
         };
-        lcm.publish(channels::FRANKA_STATE, &s).unwrap();
+        lcm.publish(channels::FRANKA_STATE.name, &s).unwrap();
     }
 }
 
@@ -195,26 +195,31 @@ pub struct World {
 }
 
 impl World {
+    /// Fits run inline, in the step that asks for them (as in lockstep).
     pub fn new(tweak: impl FnOnce(&mut AttractorConfig)) -> World {
+        World::with_fits(FitRunner::Inline, tweak)
+    }
+
+    pub fn with_fits(fits: FitRunner, tweak: impl FnOnce(&mut AttractorConfig)) -> World {
         let dir = tempfile::tempdir().unwrap();
         let mut cfg = test_config(&dir.path().join("policies"));
         tweak(&mut cfg);
         let lcm = Lcm::new("memq://").unwrap();
-        let node = AttractorNode::new(cfg, &lcm).unwrap();
+        let node = AttractorNode::new(cfg, &lcm, fits).unwrap();
         let robot = Robot {
             p: START,
             v: DVec3::ZERO,
             hand_origin: None,
             mode: FrankaState::MODE_IDLE,
-            sub: lcm.subscribe_typed(channels::FRANKA_COMMAND).unwrap(),
+            sub: lcm.subscribe_typed(channels::FRANKA_COMMAND.name).unwrap(),
             last: None,
         };
         robot.publish(&lcm, T0);
         let subs = (
-            lcm.subscribe_typed(channels::FRANKA_COMMAND).unwrap(),
-            lcm.subscribe_typed(channels::GRIPPER_TARGET).unwrap(),
-            lcm.subscribe_typed(channels::MUDS_STATUS).unwrap(),
-            lcm.subscribe_typed(channels::EPISODE).unwrap(),
+            lcm.subscribe_typed(channels::FRANKA_COMMAND.name).unwrap(),
+            lcm.subscribe_typed(channels::GRIPPER_TARGET.name).unwrap(),
+            lcm.subscribe_typed(channels::MUDS_STATUS.name).unwrap(),
+            lcm.subscribe_typed(channels::EPISODE.name).unwrap(),
         );
         World {
             bus: NodeOnBus { lcm, node },
@@ -246,7 +251,7 @@ impl World {
         let lcm = &self.bus.lcm;
         if (self.now - T0) % 10_000 == 0 {
             if let Some(t) = self.teacher.message(self.now) {
-                lcm.publish(channels::TELEOP, &t).unwrap();
+                lcm.publish(channels::TELEOP.name, &t).unwrap();
             }
         }
         self.bus.node.step(self.now).unwrap();
@@ -300,7 +305,10 @@ impl World {
             utime: self.now,
             ..f.clone()
         };
-        self.bus.lcm.publish(channels::ACTIVE_FRAME, &msg).unwrap();
+        self.bus
+            .lcm
+            .publish(channels::ACTIVE_FRAME.name, &msg)
+            .unwrap();
     }
 
     /// Records the scripted demonstration (with the gripper closed at 80 % of the motion); with
@@ -490,7 +498,7 @@ impl Replay {
     /// A node that has never seen a demonstration, reading `dir`.
     pub fn fresh_node(dir: &Path) -> NodeOnBus {
         let lcm = Lcm::new("memq://").unwrap();
-        let node = AttractorNode::new(test_config(dir), &lcm).unwrap();
+        let node = AttractorNode::new(test_config(dir), &lcm, FitRunner::Inline).unwrap();
         NodeOnBus { lcm, node }
     }
 
@@ -512,7 +520,7 @@ impl Replay {
         if load {
             let t = t0 - 20_000;
             n.lcm
-                .publish(channels::TELEOP, &teleop(t, Teleop::CMD_LOAD, 90_000))
+                .publish(channels::TELEOP.name, &teleop(t, Teleop::CMD_LOAD, 90_000))
                 .unwrap();
             n.node.step(t).unwrap();
         }
@@ -526,7 +534,7 @@ impl Replay {
                 orientation: DOWN,
                 ..Default::default()
             };
-            n.lcm.publish(channels::FRANKA_STATE, &state).unwrap();
+            n.lcm.publish(channels::FRANKA_STATE.name, &state).unwrap();
             if i % 10 == 0 {
                 let (cmd, seq) = if i == 0 {
                     (Teleop::CMD_EXECUTE, 90_001)
@@ -534,7 +542,7 @@ impl Replay {
                     (Teleop::CMD_NONE, 90_001)
                 };
                 n.lcm
-                    .publish(channels::TELEOP, &teleop(now, cmd, seq))
+                    .publish(channels::TELEOP.name, &teleop(now, cmd, seq))
                     .unwrap();
             }
             n.node.step(now).unwrap();
