@@ -26,7 +26,7 @@ pub const TICK_US: i64 = 1000;
 
 #[derive(Debug, Error)]
 pub enum ReplayError {
-    #[error("{path}: {source}")]
+    #[error("reading {path}")]
     Read {
         path: String,
         source: std::io::Error,

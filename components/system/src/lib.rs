@@ -155,7 +155,7 @@ pub enum WireError {
     Config(#[from] ConfigError),
     #[error(transparent)]
     TeacherConfig(#[from] fluentpick_teacher::ConfigError),
-    #[error("reading {path}: {source}")]
+    #[error("reading {path}")]
     ConfigFile {
         path: String,
         source: std::io::Error,
