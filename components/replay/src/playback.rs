@@ -31,8 +31,6 @@ pub enum ReplayError {
         path: String,
         source: std::io::Error,
     },
-    #[error("{path}: the log holds no event{window}")]
-    Empty { path: String, window: String },
     #[error(transparent)]
     Wire(#[from] WireError),
     #[error(transparent)]
