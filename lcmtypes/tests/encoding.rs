@@ -228,3 +228,15 @@ fn json_form() {
         serde_json::json!([0.0, 0.0, 0.0, 0.0])
     );
 }
+
+#[test]
+fn min_encoded_size_is_the_fixed_part() {
+    use fluentpick_msgs::fluentpick::{FrankaState, SimWorld};
+    // FrankaState: everything fixed but one string, whose empty form is its length and a NUL.
+    let state = FrankaState::default().encode().unwrap();
+    assert_eq!(state.len(), 8 + FrankaState::MIN_ENCODED_SIZE + 1);
+    // Variable-length parts count as empty, so an encoding is never shorter.
+    let world = SimWorld::default().encode().unwrap();
+    assert!(world.len() >= 8 + SimWorld::MIN_ENCODED_SIZE);
+    const { assert!(FrankaState::MIN_ENCODED_SIZE > 250) };
+}

@@ -2,9 +2,51 @@
 //! private namespace, udpm self-delivery and hostile datagrams.
 
 use fluentpick_lcm::log::{LogReader, LogWriter};
-use fluentpick_lcm::{DecodeError, EncodeError, Lcm, Message, Reader};
+use fluentpick_lcm::{DecodeError, EncodeError, Lcm, Message, Payload, Reader};
 use fluentpick_tests::netns;
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Duration;
+
+/// How many times a `Counted` was decoded (only one test uses the type).
+static COUNTED_DECODES: AtomicUsize = AtomicUsize::new(0);
+
+/// `int32 value;`, counting its decodings.
+#[derive(Debug, Clone, PartialEq, Default)]
+struct Counted(i32);
+
+impl Message for Counted {
+    const FINGERPRINT: u64 = 0x1111_2222_3333_4444;
+    const TYPE_NAME: &'static str = "test.counted_t";
+    fn encode_body(&self, buf: &mut Vec<u8>) -> Result<(), EncodeError> {
+        buf.extend_from_slice(&self.0.to_be_bytes());
+        Ok(())
+    }
+    fn decode_body(r: &mut Reader<'_>) -> Result<Self, DecodeError> {
+        COUNTED_DECODES.fetch_add(1, Ordering::SeqCst);
+        Ok(Counted(r.i32()?))
+    }
+    fn to_json(&self) -> serde_json::Value {
+        serde_json::json!({"value": self.0})
+    }
+}
+
+/// Another type, for a subscription of the wrong type.
+#[derive(Debug, Clone, PartialEq, Default)]
+struct Other;
+
+impl Message for Other {
+    const FINGERPRINT: u64 = 0x0fed_cba9_8765_4321;
+    const TYPE_NAME: &'static str = "test.other_t";
+    fn encode_body(&self, _buf: &mut Vec<u8>) -> Result<(), EncodeError> {
+        Ok(())
+    }
+    fn decode_body(_r: &mut Reader<'_>) -> Result<Self, DecodeError> {
+        Ok(Other)
+    }
+    fn to_json(&self) -> serde_json::Value {
+        serde_json::json!({})
+    }
+}
 
 /// A tiny hand-written message: `int64 utime; int32 value;`.
 #[derive(Debug, Clone, PartialEq, Default)]
@@ -65,8 +107,49 @@ fn subscribers_of_one_message_share_its_payload() {
     let (ma, mb) = (a.try_recv().unwrap(), b.try_recv().unwrap());
     assert_eq!(ma, mb);
     // One buffer and one channel name for both, not a copy each.
-    assert!(std::sync::Arc::ptr_eq(&ma.data, &mb.data));
+    assert!(Payload::ptr_eq(&ma.data, &mb.data));
     assert!(std::sync::Arc::ptr_eq(&ma.channel, &mb.channel));
+    // The name is shared across messages too: the route remembers it.
+    lcm.publish_raw("POSE", b"x").unwrap();
+    assert!(std::sync::Arc::ptr_eq(
+        &ma.channel,
+        &a.try_recv().unwrap().channel
+    ));
+}
+
+#[test]
+fn typed_subscribers_of_one_message_decode_it_once() {
+    let lcm = Lcm::new("memq://").unwrap();
+    let subs: Vec<_> = (0..4)
+        .map(|_| lcm.subscribe_typed::<Counted>("S").unwrap())
+        .collect();
+    let lone = lcm.subscribe_typed::<Counted>("LONE").unwrap();
+    let before = COUNTED_DECODES.load(Ordering::SeqCst);
+    let sent = Counted(-3);
+    lcm.publish("S", &sent).unwrap();
+    for s in &subs {
+        assert_eq!(s.latest().unwrap().1, sent);
+    }
+    assert_eq!(COUNTED_DECODES.load(Ordering::SeqCst) - before, 1);
+    // A message only one subscription gets is decoded by it, and the bytes stay as they were.
+    lcm.publish("LONE", &sent).unwrap();
+    assert_eq!(lone.try_recv().unwrap().1, sent);
+    assert_eq!(COUNTED_DECODES.load(Ordering::SeqCst) - before, 2);
+}
+
+#[test]
+fn subscribers_of_different_types_each_get_their_own_decoding() {
+    let lcm = Lcm::new("memq://").unwrap();
+    let right = lcm.subscribe_typed::<Sample>("S").unwrap();
+    let wrong = lcm.subscribe_typed::<Other>("S").unwrap();
+    let raw = lcm.subscribe("S").unwrap();
+    let sent = Sample { utime: 1, value: 2 };
+    lcm.publish("S", &sent).unwrap();
+    // The wrong type is decoded first, fails on the fingerprint and caches nothing.
+    assert!(wrong.try_recv().is_none());
+    assert_eq!(wrong.decode_errors(), 1);
+    assert_eq!(right.try_recv().unwrap().1, sent);
+    assert_eq!(&*raw.try_recv().unwrap().data, &sent.encode().unwrap()[..]);
 }
 
 #[test]

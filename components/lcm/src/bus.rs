@@ -6,6 +6,7 @@ use crate::udpm::wire::MAX_CHANNEL_LEN;
 use crate::url::{FileMode, Url};
 use crate::{LcmError, Message, file, udpm};
 use regex_lite::Regex;
+use std::borrow::Cow;
 use std::marker::PhantomData;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -118,23 +119,30 @@ impl Lcm {
 
     /// Encodes and publishes `msg` on `channel`.
     pub fn publish<M: Message>(&self, channel: &str, msg: &M) -> Result<(), LcmError> {
-        let data = msg.encode()?;
-        self.publish_raw(channel, &data)
+        self.send(channel, Cow::Owned(msg.encode()?))
     }
 
     /// Publishes already encoded bytes.
     pub fn publish_raw(&self, channel: &str, data: &[u8]) -> Result<(), LcmError> {
+        self.send(channel, Cow::Borrowed(data))
+    }
+
+    /// memq keeps the buffer (an encoded message is queued without a copy); the others send it.
+    fn send(&self, channel: &str, data: Cow<'_, [u8]>) -> Result<(), LcmError> {
         check_channel(channel)?;
         match &self.inner.provider {
             Provider::Memq => {
                 // Synchronous: the message is in every matching queue when publish returns.
-                self.inner
-                    .dispatcher
-                    .dispatch(channel, data.to_vec(), now_utime(), WhenFull::Drop);
+                self.inner.dispatcher.dispatch(
+                    channel,
+                    data.into_owned(),
+                    now_utime(),
+                    WhenFull::Drop,
+                );
                 Ok(())
             }
-            Provider::Udpm(u) => u.publish(channel, data),
-            Provider::FileWrite(r) => r.write(channel, data),
+            Provider::Udpm(u) => u.publish(channel, &data),
+            Provider::FileWrite(r) => r.write(channel, &data),
             Provider::FileRead(_) => Err(LcmError::Unsupported(
                 "cannot publish to a file bus opened with mode=r".into(),
             )),
@@ -231,6 +239,11 @@ impl Subscription {
         self.queue.dropped()
     }
 
+    /// Messages waiting, read without the queue's lock (may be stale by the time it is used).
+    fn queued_hint(&self) -> usize {
+        self.queue.queued()
+    }
+
     /// Messages waiting in the queue.
     pub fn len(&self) -> usize {
         self.dispatcher.queued(&self.queue)
@@ -267,7 +280,7 @@ impl<M: Message> TypedSubscription<M> {
     }
 
     fn decode(&self, m: ReceivedMessage) -> Option<(Arc<str>, M)> {
-        match M::decode(&m.data) {
+        match m.data.decode::<M>() {
             Ok(v) => Some((m.channel, v)),
             Err(e) => {
                 let n = self.decode_errors.fetch_add(1, Ordering::Relaxed) + 1;
@@ -300,7 +313,12 @@ impl<M: Message> TypedSubscription<M> {
     /// undecodable): for state streams where only the latest value matters, so superseded
     /// messages cost no decoding.
     pub fn latest(&self) -> Option<(Arc<str>, M)> {
-        let mut queued = Vec::new();
+        let first = self.sub.try_recv()?;
+        if self.sub.queued_hint() == 0 {
+            // The usual case at a node's own rate: one message, no list to build.
+            return self.decode(first);
+        }
+        let mut queued = vec![first];
         while let Some(m) = self.sub.try_recv() {
             queued.push(m);
         }

@@ -39,11 +39,15 @@ pub enum EncodeError {
 }
 
 /// A type with an LCM encoding: generated from a `.lcm` file.
-pub trait Message: Sized {
+/// Values are plain data: cloned out of a payload several subscribers share, sent across threads.
+pub trait Message: Sized + Clone + Send + Sync + 'static {
     /// The fingerprint written at the start of every encoded message (lcm-gen's hash).
     const FINGERPRINT: u64;
     /// Fully qualified LCM name, e.g. `fluentpick.franka_state_t`.
     const TYPE_NAME: &'static str;
+    /// The fewest bytes the members can encode to (variable-length parts empty): `encode`
+    /// reserves it, so a message without long arrays or strings is written in one allocation.
+    const MIN_ENCODED_SIZE: usize = 0;
 
     /// Appends the members (no fingerprint) to `buf`.
     fn encode_body(&self, buf: &mut Vec<u8>) -> Result<(), EncodeError>;
@@ -54,7 +58,8 @@ pub trait Message: Sized {
 
     /// Fingerprint followed by the members.
     fn encode(&self) -> Result<Vec<u8>, EncodeError> {
-        let mut buf = Vec::with_capacity(64);
+        // Room for short strings and arrays too before the buffer has to grow.
+        let mut buf = Vec::with_capacity(8 + Self::MIN_ENCODED_SIZE.min(1 << 16) + 64);
         buf.extend_from_slice(&Self::FINGERPRINT.to_be_bytes());
         self.encode_body(&mut buf)?;
         Ok(buf)

@@ -3,18 +3,102 @@
 //! name and payload are shared between those queues, not copied per subscriber.
 
 use crate::ratelimit::RateLimit;
+use crate::{DecodeError, Message};
 use regex_lite::Regex;
+use std::any::Any;
 use std::collections::{HashMap, VecDeque};
 use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
-use std::sync::{Arc, Condvar, Mutex, RwLock};
+use std::sync::{Arc, Condvar, Mutex, OnceLock, RwLock};
 use std::time::{Duration, Instant};
+
+/// The bytes of one message, shared by every subscription it went to (a clone is one
+/// reference-count increment). When several subscriptions got it, the first typed one to decode
+/// it leaves the value here for the others: a 1 kHz state stream read by four nodes is decoded
+/// once, not four times.
+#[derive(Clone)]
+pub struct Payload(Arc<PayloadInner>);
+
+struct PayloadInner {
+    bytes: Vec<u8>,
+    /// How many queues the message went to: with one, keeping the decoded value only costs.
+    shared_by: usize,
+    decoded: OnceLock<Box<dyn Any + Send + Sync>>,
+}
+
+impl Payload {
+    fn new(bytes: Vec<u8>, shared_by: usize) -> Self {
+        Payload(Arc::new(PayloadInner {
+            bytes,
+            shared_by,
+            decoded: OnceLock::new(),
+        }))
+    }
+
+    /// Whether two payloads are one buffer (not merely equal bytes).
+    pub fn ptr_eq(a: &Payload, b: &Payload) -> bool {
+        Arc::ptr_eq(&a.0, &b.0)
+    }
+
+    /// Decodes the bytes as `M`, or clones what another subscription decoded them into.
+    pub fn decode<M: Message>(&self) -> Result<M, DecodeError> {
+        let inner = &*self.0;
+        if let Some(v) = inner.decoded.get().and_then(|b| b.downcast_ref::<M>()) {
+            return Ok(v.clone());
+        }
+        let v = M::decode(&inner.bytes)?;
+        if inner.shared_by > 1 {
+            // A subscriber of another type may have been first: then this one decodes each time.
+            let _ = inner.decoded.set(Box::new(v.clone()));
+        }
+        Ok(v)
+    }
+}
+
+impl std::ops::Deref for Payload {
+    type Target = [u8];
+    fn deref(&self) -> &[u8] {
+        &self.0.bytes
+    }
+}
+
+impl AsRef<[u8]> for Payload {
+    fn as_ref(&self) -> &[u8] {
+        &self.0.bytes
+    }
+}
+
+impl From<Vec<u8>> for Payload {
+    fn from(bytes: Vec<u8>) -> Self {
+        Payload::new(bytes, 1)
+    }
+}
+
+impl From<&[u8]> for Payload {
+    fn from(bytes: &[u8]) -> Self {
+        Payload::new(bytes.to_vec(), 1)
+    }
+}
+
+impl PartialEq for Payload {
+    fn eq(&self, other: &Self) -> bool {
+        self.0.bytes == other.0.bytes
+    }
+}
+
+impl Eq for Payload {}
+
+impl std::fmt::Debug for Payload {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_tuple("Payload").field(&self.0.bytes).finish()
+    }
+}
 
 /// One message as a subscriber receives it. Every subscriber of a message shares its channel
 /// name and payload (a clone is two reference-count increments).
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct ReceivedMessage {
     pub channel: Arc<str>,
-    pub data: Arc<[u8]>,
+    pub data: Payload,
     /// Wall-clock receive time, microseconds since the Unix epoch (file playback: the event's
     /// timestamp), as LCM's `recv_utime`.
     pub recv_utime: i64,
@@ -111,6 +195,11 @@ impl SubQueue {
     pub fn dropped(&self) -> u64 {
         self.dropped.load(Ordering::Relaxed)
     }
+
+    /// Messages queued, without taking the lock.
+    pub fn queued(&self) -> usize {
+        self.queued.load(Ordering::Acquire)
+    }
 }
 
 #[derive(Debug)]
@@ -127,11 +216,18 @@ type StartHook = Box<dyn FnOnce() + Send>;
 /// cannot grow it without bound).
 const MATCH_CACHE_MAX: usize = 1024;
 
+/// Where messages on one channel name go, with the name shared by all of them.
+#[derive(Clone)]
+struct Route {
+    channel: Arc<str>,
+    queues: Arc<[Arc<SubQueue>]>,
+}
+
 pub(crate) struct Dispatcher {
     entries: RwLock<Vec<Entry>>,
     /// Which queues each channel name goes to: regex matching once per channel, not per message.
     /// Cleared whenever a subscription comes or goes (and when it grows past `MATCH_CACHE_MAX`).
-    matches: Mutex<HashMap<String, Arc<[Arc<SubQueue>]>>>,
+    matches: Mutex<HashMap<String, Route>>,
     next_id: AtomicU64,
     pub stats: StatsCounters,
     /// The provider has stopped (bus dropped, or file playback finished).
@@ -255,7 +351,7 @@ impl Dispatcher {
 
     /// Delivers one complete message to every matching subscription.
     /// The queues `channel` goes to, from the cache or by matching every subscription.
-    fn matching(&self, channel: &str) -> Arc<[Arc<SubQueue>]> {
+    fn matching(&self, channel: &str) -> Route {
         // The registry's read lock is taken first, as `add` and `remove` take it before the
         // cache: the cache never outlives a change of the registry.
         let entries = self.entries.read().unwrap_or_else(|e| e.into_inner());
@@ -263,11 +359,14 @@ impl Dispatcher {
         if let Some(m) = cache.get(channel) {
             return m.clone();
         }
-        let m: Arc<[Arc<SubQueue>]> = entries
-            .iter()
-            .filter(|e| e.regex.is_match(channel))
-            .map(|e| e.queue.clone())
-            .collect();
+        let m = Route {
+            channel: channel.into(),
+            queues: entries
+                .iter()
+                .filter(|e| e.regex.is_match(channel))
+                .map(|e| e.queue.clone())
+                .collect(),
+        };
         if cache.len() >= MATCH_CACHE_MAX {
             cache.clear();
         }
@@ -279,16 +378,16 @@ impl Dispatcher {
         bump(&self.stats.received, 1);
         // Collect the queues and release the registry before pushing: a blocked (file playback)
         // push must not hold the lock that unsubscribing needs.
-        let matching = self.matching(channel);
-        if matching.is_empty() {
+        let route = self.matching(channel);
+        if route.queues.is_empty() {
             return;
         }
         let msg = ReceivedMessage {
-            channel: channel.into(),
-            data: data.into(),
+            channel: route.channel,
+            data: Payload::new(data, route.queues.len()),
             recv_utime,
         };
-        for q in matching.iter() {
+        for q in route.queues.iter() {
             self.push(q, msg.clone(), when_full);
         }
     }

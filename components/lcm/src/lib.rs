@@ -28,7 +28,7 @@ pub use bus::{
     now_utime,
 };
 pub use codec::{DecodeError, EncodeError, Message, Reader};
-pub use dispatch::{BusStats, ReceivedMessage};
+pub use dispatch::{BusStats, Payload, ReceivedMessage};
 pub use error::LcmError;
 pub use ratelimit::RateLimit;
 pub use schedule::{MAX_SLACK_US, Schedule};

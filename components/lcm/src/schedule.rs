@@ -42,6 +42,22 @@ impl Schedule {
         }
     }
 
+    /// The first deadline at `first_us` instead of the first tick: to put a schedule on a phase
+    /// (a live runner's nodes step at multiples of their periods, as lockstep steps them).
+    pub fn first_at(mut self, first_us: i64) -> Self {
+        self.next_us = Some(first_us);
+        self
+    }
+
+    /// The first multiple of the period at or after `now_us`.
+    pub fn next_multiple(&self, now_us: i64) -> i64 {
+        let p = self.period_us;
+        now_us
+            .div_euclid(p)
+            .saturating_add((now_us.rem_euclid(p) != 0) as i64)
+            .saturating_mul(p)
+    }
+
     pub fn period_us(&self) -> i64 {
         self.period_us
     }
@@ -105,6 +121,18 @@ mod tests {
             let want: Vec<i64> = (0..=300_000 / period).map(|k| k * period).collect();
             assert_eq!(got, want, "{rate} Hz");
         }
+    }
+
+    #[test]
+    fn a_schedule_put_on_the_multiples_of_its_period_keeps_them() {
+        let s = Schedule::every_us(10_000);
+        assert_eq!(s.next_multiple(1_234_567), 1_240_000);
+        assert_eq!(s.next_multiple(1_240_000), 1_240_000);
+        assert_eq!(s.next_multiple(-5), 0);
+        let mut s = s.first_at(1_240_000);
+        assert!(!s.due(1_234_567), "before the first deadline");
+        let got = fired(&mut s, (1_235..1_275).map(|ms| ms * 1000 + 37));
+        assert_eq!(got, [1_240_037, 1_250_037, 1_260_037, 1_270_037]);
     }
 
     #[test]

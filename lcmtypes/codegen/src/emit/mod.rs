@@ -283,7 +283,12 @@ fn emit_struct(
     }
     let _ = writeln!(out, "{i0}impl {rt}::Message for {id} {{");
     let _ = writeln!(out, "{i1}const FINGERPRINT: u64 = {fp:#018x};");
-    let _ = writeln!(out, "{i1}const TYPE_NAME: &'static str = \"{full}\";\n");
+    let _ = writeln!(out, "{i1}const TYPE_NAME: &'static str = \"{full}\";");
+    let _ = writeln!(
+        out,
+        "{i1}const MIN_ENCODED_SIZE: usize = {};\n",
+        ctx.schema.min_size(s)
+    );
 
     let _ = writeln!(
         out,
