@@ -47,8 +47,9 @@ pub struct ReplayArgs {
     /// Compare what the nodes publish with what the log recorded; exit non-zero on a difference.
     #[arg(long)]
     pub compare: bool,
-    /// Compare within tolerances (a live or lab log), e.g. `window=20ms,abs=1e-3,pass=0.95,
-    /// FRANKA_STATE.position=1e-2,*.last_rejection=ignore`; without it the comparison is exact.
+    /// Compare within tolerances (a live or lab log), e.g. `window=20ms,abs=1e-3,rel=1e-5,
+    /// pass=0.95,FRANKA_STATE.position=1e-2,*.last_rejection=ignore` (`rel`: a fraction of the
+    /// larger magnitude); without it the comparison is exact.
     #[arg(long, requires = "compare")]
     pub tolerance: Option<String>,
     /// One JSON object per replayed node instead of the text report.

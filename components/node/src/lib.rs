@@ -47,8 +47,8 @@ pub trait Node {
     /// The channels it reads and writes.
     fn ports(&self) -> Ports;
 
-    /// How often a live runner steps it, µs. Cores pace their outputs themselves, so stepping
-    /// more often (lockstep steps every node every millisecond) changes nothing but cost.
+    /// How often a runner steps it, µs: live on the wall clock, in lockstep and replay on the
+    /// simulated one ([`lockstep::due`]).
     fn period_us(&self) -> i64;
 
     /// Whether a live runner must wake it on time to the microsecond (a 1 kHz control loop)

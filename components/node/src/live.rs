@@ -43,10 +43,17 @@ pub fn run_live(
     max: Option<Duration>,
 ) -> Result<Vec<LiveStats>, StepFailure> {
     let begin = Instant::now();
+    let start_us = now_utime();
     let mut paced: Vec<Paced> = nodes
         .iter_mut()
         .map(|n| Paced {
-            schedule: Schedule::every_us(n.period_us()),
+            // On the multiples of the period, as lockstep and replay step it
+            // (`lockstep::due`): a live log replays with the node stepped when it was.
+            schedule: {
+                let s = Schedule::every_us(n.period_us());
+                let first = s.next_multiple(start_us);
+                s.first_at(first)
+            },
             stats: LiveStats {
                 node: n.name().to_string(),
                 ..LiveStats::default()
@@ -204,6 +211,14 @@ mod tests {
         );
         let gaps: Vec<i64> = slow.steps.windows(2).map(|w| w[1] - w[0]).collect();
         assert!(gaps.iter().all(|&g| g >= 20_000 - 1000), "{gaps:?}");
+        // On the multiples of the period (as lockstep and replay step it), give or take the
+        // wake-up lateness: most steps within 3 ms of one.
+        let on_phase = slow
+            .steps
+            .iter()
+            .filter(|t| t.rem_euclid(20_000) < 3000)
+            .count();
+        assert!(on_phase * 2 > slow.steps.len(), "{:?}", slow.steps);
         assert_eq!(stats[0].node, "fast");
         assert_eq!(stats[0].steps, fast.steps.len() as u64);
         assert!(stats[0].lateness_p50_us <= stats[0].lateness_max_us);

@@ -45,6 +45,9 @@ pub struct Tolerance {
     pub window_us: i64,
     /// Default absolute tolerance for numbers (ints and floats).
     pub abs: f64,
+    /// Relative tolerance for every number, on top of the absolute one: two numbers also match
+    /// when they differ by at most this fraction of the larger magnitude (0: off).
+    pub rel: f64,
     /// Per-field overrides, first match wins: pattern -> FieldRule. Patterns are
     /// `CHANNEL.path` where either part may be `*` or end in `*` (prefix), e.g.
     /// `FRANKA_STATE.position` (matches position and position[0..]), `*.utime`, `MUDS_STATUS.*`.
@@ -81,7 +84,9 @@ pub const UTIME_PATTERN: &str = "*.utime";
 pub enum SpecError {
     #[error("tolerance item `{item}`: expected KEY=VALUE")]
     Malformed { item: String },
-    #[error("tolerance item `{item}`: unknown key (expected window, abs, pass or CHANNEL.path)")]
+    #[error(
+        "tolerance item `{item}`: unknown key (expected window, abs, rel, pass or CHANNEL.path)"
+    )]
     UnknownKey { item: String },
     #[error("tolerance item `{item}`: key given twice")]
     Duplicate { item: String },
@@ -125,6 +130,7 @@ impl Default for Tolerance {
         Tolerance {
             window_us: DEFAULT_WINDOW_US,
             abs: DEFAULT_ABS,
+            rel: 0.0,
             fields: vec![(UTIME_PATTERN.to_string(), FieldRule::Ignore)],
             pass_rate: DEFAULT_PASS_RATE,
         }
@@ -143,6 +149,7 @@ impl Tolerance {
     pub fn parse(spec: &str) -> Result<Tolerance, SpecError> {
         let mut window_us = None;
         let mut abs = None;
+        let mut rel = None;
         let mut pass_rate = None;
         let mut fields = Vec::new();
         for item in spec.split(',').map(str::trim).filter(|s| !s.is_empty()) {
@@ -173,6 +180,12 @@ impl Tolerance {
                     let a = parse_non_negative(value)
                         .ok_or_else(|| SpecError::BadNumber { item: err_item() })?;
                     abs = Some(a);
+                }
+                "rel" => {
+                    once(rel.is_some())?;
+                    let r = parse_non_negative(value)
+                        .ok_or_else(|| SpecError::BadNumber { item: err_item() })?;
+                    rel = Some(r);
                 }
                 "pass" => {
                     once(pass_rate.is_some())?;
@@ -206,6 +219,7 @@ impl Tolerance {
         Ok(Tolerance {
             window_us: window_us.unwrap_or(DEFAULT_WINDOW_US),
             abs: abs.unwrap_or(DEFAULT_ABS),
+            rel: rel.unwrap_or(0.0),
             fields,
             pass_rate: pass_rate.unwrap_or(DEFAULT_PASS_RATE),
         })
@@ -220,6 +234,9 @@ impl fmt::Display for Tolerance {
             "window={}us,abs={:?},pass={:?}",
             self.window_us, self.abs, self.pass_rate
         )?;
+        if self.rel > 0.0 {
+            write!(f, ",rel={:?}", self.rel)?;
+        }
         for (pattern, rule) in &self.fields {
             match rule {
                 FieldRule::Abs(a) => write!(f, ",{pattern}={a:?}")?,
@@ -308,6 +325,7 @@ impl Part {
 struct FieldCtx {
     rules: Vec<(Part, FieldRule)>,
     abs: f64,
+    rel: f64,
 }
 
 impl FieldCtx {
@@ -316,6 +334,7 @@ impl FieldCtx {
         FieldCtx {
             rules: Vec::new(),
             abs: 0.0,
+            rel: 0.0,
         }
     }
 
@@ -334,6 +353,7 @@ impl FieldCtx {
         FieldCtx {
             rules,
             abs: tol.abs.max(0.0),
+            rel: tol.rel.max(0.0),
         }
     }
 
@@ -439,7 +459,7 @@ fn walk(a: &Value, b: &Value, ctx: &FieldCtx, path: &mut String) -> Option<Field
         }
         _ => {
             let same = match (number(a), number(b)) {
-                (Some(x), Some(y)) => numbers_close(x, y, abs),
+                (Some(x), Some(y)) => numbers_close(x, y, abs, ctx.rel),
                 _ => a == b,
             };
             (!same).then(|| FieldDiff::at(path, json_text(a), json_text(b)))
@@ -471,14 +491,17 @@ fn number(v: &Value) -> Option<Num> {
     }
 }
 
-/// |a − b| ≤ abs; NaN equals NaN, an infinity equals only itself.
-fn numbers_close(a: Num, b: Num, abs: f64) -> bool {
+/// |a − b| ≤ abs or ≤ rel·max(|a|, |b|); NaN equals NaN, an infinity equals only itself.
+fn numbers_close(a: Num, b: Num, abs: f64, rel: f64) -> bool {
     let float = |n: Num| match n {
         Num::Int(i) => i as f64,
         Num::Float(f) => f,
     };
     match (a, b) {
-        (Num::Int(x), Num::Int(y)) => (x - y).unsigned_abs() as f64 <= abs,
+        (Num::Int(x), Num::Int(y)) => {
+            let d = (x - y).unsigned_abs() as f64;
+            d <= abs || d <= rel * (x.unsigned_abs().max(y.unsigned_abs()) as f64)
+        }
         _ => {
             let (x, y) = (float(a), float(b));
             if x.is_nan() || y.is_nan() {
@@ -486,7 +509,8 @@ fn numbers_close(a: Num, b: Num, abs: f64) -> bool {
             } else if x.is_infinite() || y.is_infinite() {
                 x == y
             } else {
-                (x - y).abs() <= abs
+                let d = (x - y).abs();
+                d <= abs || d <= rel * x.abs().max(y.abs())
             }
         }
     }
@@ -1465,7 +1489,7 @@ mod tests {
     #[test]
     fn parse_every_key_and_round_trip() {
         let t = Tolerance::parse(
-            " window=5ms, abs=1e-3,pass=0.9,FRANKA_STATE.position=1e-2,MUDS_STATUS.*=ignore,",
+            " window=5ms, abs=1e-3,rel=1e-4,pass=0.9,FRANKA_STATE.position=1e-2,MUDS_STATUS.*=ignore,",
         )
         .unwrap();
         assert_eq!(
@@ -1473,6 +1497,7 @@ mod tests {
             Tolerance {
                 window_us: 5000,
                 abs: 1e-3,
+                rel: 1e-4,
                 fields: vec![
                     ("FRANKA_STATE.position".into(), FieldRule::Abs(1e-2)),
                     ("MUDS_STATUS.*".into(), FieldRule::Ignore),
@@ -1483,7 +1508,7 @@ mod tests {
         );
         assert_eq!(
             t.to_string(),
-            "window=5000us,abs=0.001,pass=0.9,FRANKA_STATE.position=0.01,\
+            "window=5000us,abs=0.001,pass=0.9,rel=0.0001,FRANKA_STATE.position=0.01,\
              MUDS_STATUS.*=ignore,*.utime=ignore"
         );
         assert_eq!(Tolerance::parse(&t.to_string()).unwrap(), t);
@@ -1500,6 +1525,34 @@ mod tests {
         // an explicit utime rule replaces the default one
         let t = Tolerance::parse("*.utime=5").unwrap();
         assert_eq!(t.fields, vec![("*.utime".into(), FieldRule::Abs(5.0))]);
+    }
+
+    #[test]
+    fn a_relative_tolerance_scales_with_the_magnitude() {
+        let (big, near, far) = (6943.14, 6943.13, 6942.0);
+        assert!(!numbers_close(Num::Float(big), Num::Float(near), 1e-6, 0.0));
+        assert!(numbers_close(Num::Float(big), Num::Float(near), 1e-6, 1e-5));
+        assert!(!numbers_close(Num::Float(big), Num::Float(far), 1e-6, 1e-5));
+        // Near zero the absolute tolerance decides.
+        assert!(!numbers_close(
+            Num::Float(1e-9),
+            Num::Float(-1e-9),
+            0.0,
+            0.5
+        ));
+        assert!(numbers_close(
+            Num::Float(1e-9),
+            Num::Float(-1e-9),
+            1e-8,
+            0.5
+        ));
+        assert!(numbers_close(
+            Num::Int(1_000_000),
+            Num::Int(1_000_050),
+            0.0,
+            1e-4
+        ));
+        assert!(!numbers_close(Num::Int(1_000), Num::Int(1_050), 0.0, 1e-4));
     }
 
     #[test]

@@ -5,8 +5,9 @@
 //! Open loop: a replayed node sees what the *recorded* run published, not what the replayed
 //! nodes publish, so a change in one node shows in its own outputs, not in the others'.
 //!
-//! A lockstep run (the demo) steps every node once per millisecond in [`NodeKind`] order and
-//! stamps each message with the tick it was published in. To give a node exactly what it had,
+//! A lockstep run (the demo) ticks every millisecond, steps each node in [`NodeKind`] order in
+//! the ticks it is due at its own period ([`fluentpick_node::lockstep::due`]), and stamps each
+//! message with the tick it was published in. Replay steps a node in the same ticks. To give a node exactly what it had,
 //! a message of tick `t` reaches it in tick `t` when its publisher steps before it, and in tick
 //! `t + 1 ms` otherwise (channels no wired node publishes, such as the scripted teacher's, come
 //! from after every node). Replay of such a log reproduces it bit for bit.
@@ -194,13 +195,12 @@ fn replay_one(
         let end = opts.to_us.unwrap_or(last.time_us);
         // A message of tick t is seen in t if its publisher stepped before this node, else in
         // the next tick.
+        // A live log's times are receive times, a little after the step that published: the
+        // tick is the millisecond they fall in.
         let seen_at = |e: &Event| {
             let before = publishers.get(&e.channel).is_some_and(|&r| r < rank);
-            if before {
-                e.time_us
-            } else {
-                e.time_us + TICK_US
-            }
+            let tick = e.time_us.div_euclid(TICK_US) * TICK_US;
+            if before { tick } else { tick + TICK_US }
         };
         let mut pending: Vec<(i64, &Event)> = inputs.iter().map(|e| (seen_at(e), *e)).collect();
         // Stable: messages seen in the same tick keep their log order.
@@ -212,6 +212,10 @@ fn replay_one(
                 let e = pending[next].1;
                 lcm.publish_raw(&e.channel, &e.data)?;
                 next += 1;
+            }
+            if !fluentpick_node::lockstep::due(now, TICK_US, node.period_us()) {
+                now += TICK_US;
+                continue;
             }
             node.step(now)
                 .map_err(|error| fluentpick_node::StepFailure {

@@ -155,7 +155,8 @@ fn tracked_object(now_us: i64, w: &WorldSnapshot) -> msg::NamedPose {
 }
 
 impl RobotBackend for SimBackend {
-    fn read_state(&mut self, _now_us: i64) -> Result<EeState, BackendError> {
+    fn read_state(&mut self, now_us: i64) -> Result<EeState, BackendError> {
+        self.world.follow_clock(now_us);
         self.take_inputs();
         Ok(*self.world.ee())
     }

@@ -175,6 +175,13 @@ impl World {
         self.hand.status(held)
     }
 
+    /// Sets the simulated clock to the clock that steps the world, so that what the world
+    /// reports (the gripper's command and motion times, events) is on the bus's time base: live,
+    /// epoch µs; in lockstep, the simulated time, which the world's own clock already keeps.
+    pub fn follow_clock(&mut self, now_us: i64) {
+        self.time_us = now_us;
+    }
+
     /// Advances by `dt_s` (normally 0.001) under `act`.
     pub fn step(&mut self, dt_s: f64, act: &Actuation) {
         let dt = if dt_s.is_finite() && dt_s > 0.0 {
