@@ -3,7 +3,7 @@
 //! within velocity, acceleration and jerk limits.
 
 use glam::{DQuat, DVec3};
-use ruckig::{InputParameter, Ruckig, Trajectory};
+use ruckig::{ControlInterface, InputParameter, Ruckig, Trajectory};
 
 use crate::config::Limits;
 
@@ -42,6 +42,37 @@ pub struct Motion {
     pub failed: bool,
     pub finished: bool,
     replan: bool,
+    /// Limits asked for while moving faster than they allow: the equilibrium first brakes to
+    /// rest under the limits it was moving with, then these apply.
+    pending: Option<AxisLimits>,
+}
+
+/// Ruckig's per-axis limits: velocity, acceleration, jerk for x, y, z and the rotation vector.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct AxisLimits {
+    velocity: [f64; 6],
+    acceleration: [f64; 6],
+    jerk: [f64; 6],
+}
+
+impl AxisLimits {
+    fn of(l: &Limits) -> Self {
+        let (v, a, j) = (
+            l.max_velocity * PER_AXIS,
+            l.max_acceleration * PER_AXIS,
+            l.max_jerk * PER_AXIS,
+        );
+        let (w, b, k) = (
+            l.max_rotational_velocity * PER_AXIS,
+            l.max_rotational_acceleration * PER_AXIS,
+            l.max_rotational_jerk * PER_AXIS,
+        );
+        AxisLimits {
+            velocity: [v, v, v, w, w, w],
+            acceleration: [a, a, a, b, b, b],
+            jerk: [j, j, j, k, k, k],
+        }
+    }
 }
 
 impl std::fmt::Debug for Motion {
@@ -76,29 +107,48 @@ impl Motion {
             failed: false,
             finished: true,
             replan: false,
+            pending: None,
         };
         m.set_limits(&Limits::FRANKA);
         m.reset(position, orientation);
         m
     }
 
+    /// New limits (a change of mode). If the equilibrium moves faster or accelerates harder
+    /// than they allow, it first brakes to rest under the limits it was moving with: slowed at
+    /// the new ones, a go-to asked for during fast tracking would run on for tens of centimetres
+    /// before turning back.
     pub fn set_limits(&mut self, l: &Limits) {
-        let (v, a, j) = (
-            l.max_velocity * PER_AXIS,
-            l.max_acceleration * PER_AXIS,
-            l.max_jerk * PER_AXIS,
-        );
-        let (w, b, k) = (
-            l.max_rotational_velocity * PER_AXIS,
-            l.max_rotational_acceleration * PER_AXIS,
-            l.max_rotational_jerk * PER_AXIS,
-        );
-        self.input.max_velocity = vec![v, v, v, w, w, w];
-        self.input.max_acceleration = vec![a, a, a, b, b, b];
-        self.input.max_jerk = vec![j, j, j, k, k, k];
+        let new = AxisLimits::of(l);
+        if !self.finished && self.beyond(&new) {
+            self.pending = Some(new);
+        } else {
+            self.pending = None;
+            self.apply_limits(&new);
+        }
         if !self.finished {
             self.replan = true;
         }
+    }
+
+    fn apply_limits(&mut self, l: &AxisLimits) {
+        self.input.max_velocity = l.velocity.to_vec();
+        self.input.max_acceleration = l.acceleration.to_vec();
+        self.input.max_jerk = l.jerk.to_vec();
+    }
+
+    /// Whether the current motion exceeds `l` on any axis.
+    fn beyond(&self, l: &AxisLimits) -> bool {
+        let (v, w) = (self.eq.velocity, self.eq.angular_velocity);
+        let velocity = [v.x, v.y, v.z, w.x, w.y, w.z];
+        (0..6).any(|i| {
+            velocity[i].abs() > l.velocity[i] || self.acceleration[i].abs() > l.acceleration[i]
+        })
+    }
+
+    /// Braking to rest before limits that the motion exceeds apply.
+    pub fn braking(&self) -> bool {
+        self.pending.is_some()
     }
 
     /// Puts the equilibrium at a pose, at rest (hold, halt, compliance).
@@ -113,6 +163,10 @@ impl Motion {
         self.acceleration = [0.0; 6];
         self.finished = true;
         self.replan = false;
+        // At rest: nothing to brake from.
+        if let Some(l) = self.pending.take() {
+            self.apply_limits(&l);
+        }
     }
 
     /// A new target pose (reached at rest). The current equilibrium orientation becomes the
@@ -161,6 +215,13 @@ impl Motion {
         self.input.target_position = self.target.to_vec();
         self.input.target_velocity = self.target_velocity.to_vec();
         self.input.target_acceleration = vec![0.0; 6];
+        // Braking: to rest wherever that is, as fast as the current limits allow.
+        self.input.control_interface = if self.braking() {
+            self.input.target_velocity = vec![0.0; 6];
+            ControlInterface::Velocity
+        } else {
+            ControlInterface::Position
+        };
         let mut res = self.ruckig.calculate(&mut self.input, &mut self.trajectory);
         if res == ruckig::Result::ErrorSynchronizationCalculation {
             // Seen when a target is re-sent within a fraction of a millimetre of the moving
@@ -199,7 +260,15 @@ impl Motion {
         }
         self.time += DT;
         let moving_end = self.target_velocity.iter().any(|v| *v != 0.0);
-        let (p, v, a) = if self.time >= self.duration && moving_end {
+        let (p, v, a) = if self.time >= self.duration && self.braking() {
+            // At rest: the new limits apply, and the next cycle plans to the target under them.
+            let end = self.trajectory.at_time(self.duration);
+            if let Some(l) = self.pending.take() {
+                self.apply_limits(&l);
+            }
+            self.replan = true;
+            (end.0, vec![0.0; 6], vec![0.0; 6])
+        } else if self.time >= self.duration && moving_end {
             // The stream stopped at a moving target: brake to rest from where the trajectory
             // ends, within the same limits (never a velocity step).
             let end = self.trajectory.at_time(self.duration);

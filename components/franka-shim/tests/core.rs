@@ -521,3 +521,57 @@ fn a_jittered_stream_is_followed_without_force_jumps() {
     let worst = force_rate[500..].iter().fold(0.0f64, |a, &b| a.max(b));
     assert!(worst < 1000.0, "force rate {worst} N/s");
 }
+
+/// A go-to sent while the equilibrium tracks a fast stream: it brakes under the tracking limits
+/// it was moving with (a few millimetres), then keeps to the go-to limits all the way, instead
+/// of running on towards the workspace wall while slowing at the go-to acceleration.
+#[test]
+fn a_go_to_during_fast_tracking_brakes_then_keeps_to_the_go_to_limits() {
+    let cfg = ShimConfig::default();
+    let mut r = Rig::with_config(&cfg);
+    let far = DVec3::new(0.85, -0.30, 0.25);
+    let mut eq = Vec::new();
+    for i in 0..300 {
+        let c = (i % 10 == 0).then(|| {
+            let mut c = cmd(KIND_IMPEDANCE, far, 2000.0);
+            c.utime = i * 1000;
+            c
+        });
+        eq.push(r.cycle(c.as_ref()).0.attractor_position);
+    }
+    let at_switch = *eq.last().unwrap();
+    let v_switch = (eq[299] - eq[298]) / DT;
+    assert!(
+        v_switch.x > 0.5,
+        "tracking fast before the go-to: {v_switch}"
+    );
+    let home = DVec3::new(0.35, -0.30, 0.25);
+    let mut after = Vec::new();
+    for i in 300..4300 {
+        let c = (i % 10 == 0).then(|| {
+            let mut c = cmd(KIND_GO_TO, home, 1000.0);
+            c.utime = i * 1000;
+            c
+        });
+        after.push(r.cycle(c.as_ref()).0.attractor_position);
+    }
+    let max_x = after.iter().map(|p| p.x).fold(f64::MIN, f64::max);
+    assert!(
+        max_x - at_switch.x < 0.02,
+        "ran on {} mm past the switch",
+        (max_x - at_switch.x) * 1e3
+    );
+    let speeds: Vec<f64> = after
+        .windows(2)
+        .map(|w| (w[1] - w[0]).length() / DT)
+        .collect();
+    // The brake takes v/a of the tracking limits (about 15 ms); from 50 ms on, go-to limits.
+    let go_to_max = cfg.go_to_limits.max_velocity * 1.01;
+    let worst = speeds[50..].iter().copied().fold(0.0, f64::max);
+    assert!(
+        worst <= go_to_max,
+        "{worst} m/s after the brake, go-to limit {go_to_max}"
+    );
+    let end = *after.last().unwrap();
+    assert!(end.distance(home) < 1e-3, "reached {end}, sent {home}");
+}
