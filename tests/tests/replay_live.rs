@@ -10,6 +10,7 @@
 //! Needs root, `ip` and the reference tools (skipped otherwise, unless
 //! FLUENTPICK_REQUIRE_REFERENCE=1).
 
+use fluentpick_gripper_scheduler::DelayEstimate;
 use fluentpick_lcm::{Lcm, TypedSubscription};
 use fluentpick_msgs::channels;
 use fluentpick_msgs::fluentpick::{FrankaState, MudsStatus, SimHand, Teleop};
@@ -143,14 +144,16 @@ fn a_live_session_recorded_by_the_reference_logger_replays_within_tolerance() {
     let stop = AtomicBool::new(false);
     let (nodes, person) = std::thread::scope(|s| {
         let (ns, stop, configs) = (&ns, &stop, &configs);
-        let nodes = s.spawn(move || -> Result<(), String> {
+        let nodes = s.spawn(move || -> Result<DelayEstimate, String> {
             ns.enter_current_thread().map_err(|e| e.to_string())?;
             let lcm = Lcm::new(URL).map_err(|e| e.to_string())?;
             let mut sys = System::wire(&REPLAYABLE, configs, &lcm, Timing::Live)
                 .map_err(|e| e.to_string())?;
             fluentpick_node::run_live(&mut sys.nodes(), stop, Some(Duration::from_secs(60)))
-                .map(|_| ())
-                .map_err(|e| e.to_string())
+                .map_err(|e| e.to_string())?;
+            sys.gripper_scheduler
+                .map(|g| g.delay_estimate())
+                .ok_or_else(|| "no gripper scheduler".to_string())
         });
         let person = s.spawn(move || -> Result<(), String> {
             ns.enter_current_thread().map_err(|e| e.to_string())?;
@@ -163,8 +166,16 @@ fn a_live_session_recorded_by_the_reference_logger_replays_within_tolerance() {
     });
     std::thread::sleep(Duration::from_millis(200));
     logger.interrupt_and_wait();
-    nodes.expect("the nodes ran until stopped");
+    let delay = nodes.expect("the nodes ran until stopped");
     person.expect("the session went as scripted");
+    // One time base on the bus: live, the scheduler measured the hand's delay (the shim reports
+    // the command and motion times in epoch µs, as every utime), and dropped none of it.
+    assert!(
+        delay.close.count() >= 1 && delay.rejected == 0,
+        "live delay measurements: {delay:?}"
+    );
+    let measured = delay.close.mean().unwrap_or(f64::NAN);
+    assert!((0.0..=2.0).contains(&measured), "{measured} s");
 
     let (events, damage) = read_log(&log).unwrap();
     assert_eq!(damage, 0, "the reference log reads whole");

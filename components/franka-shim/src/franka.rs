@@ -109,7 +109,9 @@ pub fn compose(p: DVec3, q: DQuat) -> [f64; 16] {
 }
 
 impl<Io: FrankaIo> RobotBackend for FrankaBackend<Io> {
-    fn read_state(&mut self, _now_us: i64) -> Result<EeState, BackendError> {
+    fn read_state(&mut self, now_us: i64) -> Result<EeState, BackendError> {
+        // The gripper's times are reported on the clock the shim steps on (the bus's).
+        self.now_us = now_us;
         let raw = self.io.state().map_err(BackendError::Robot)?;
         if !raw
             .o_t_ee
@@ -163,7 +165,6 @@ impl<Io: FrankaIo> RobotBackend for FrankaBackend<Io> {
         // The robot runs on its own clock; only the velocity estimate needs the period.
         if dt_s.is_finite() && dt_s > 0.0 {
             self.dt = dt_s;
-            self.now_us += (dt_s * 1e6).round() as i64;
         }
         Ok(())
     }

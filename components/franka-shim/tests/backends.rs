@@ -17,9 +17,14 @@ fn scenario() -> Scenario {
     s
 }
 
-/// `tick` lets one millisecond pass on the robot side.
-fn contract<B: RobotBackend>(mut b: B, mut tick: impl FnMut(&mut B)) {
-    let s0 = b.read_state(0).unwrap();
+/// The clock the shim steps a backend on: epoch µs, as live.
+const EPOCH_US: i64 = 1_797_482_255_420_000;
+
+/// `tick` lets one millisecond pass on the robot side, the shim's cycle at `now` µs: reading the
+/// state, then advancing.
+fn contract<B: RobotBackend>(mut b: B, mut tick: impl FnMut(&mut B, i64)) {
+    let mut now = EPOCH_US;
+    let s0 = b.read_state(now).unwrap();
     assert!(
         (s0.position - DVec3::new(0.5, 0.0, 0.3)).length() < 1e-9,
         "{:?}",
@@ -40,9 +45,10 @@ fn contract<B: RobotBackend>(mut b: B, mut tick: impl FnMut(&mut B)) {
     };
     for _ in 0..200 {
         b.apply(&hold).unwrap();
-        tick(&mut b);
+        now += 1000;
+        tick(&mut b, now);
     }
-    assert!((b.read_state(0).unwrap().position - s0.position).length() < 1e-9);
+    assert!((b.read_state(now).unwrap().position - s0.position).length() < 1e-9);
 
     // Tracking: a setpoint 3 cm away is reached, with the velocity reported on the way.
     let goal = s0.position + DVec3::new(0.03, -0.02, 0.01);
@@ -53,10 +59,11 @@ fn contract<B: RobotBackend>(mut b: B, mut tick: impl FnMut(&mut B)) {
             ..hold
         })
         .unwrap();
-        tick(&mut b);
-        max_speed = max_speed.max(b.read_state(0).unwrap().linear_velocity.length());
+        now += 1000;
+        tick(&mut b, now);
+        max_speed = max_speed.max(b.read_state(now).unwrap().linear_velocity.length());
     }
-    let s = b.read_state(0).unwrap();
+    let s = b.read_state(now).unwrap();
     assert!((s.position - goal).length() < 1e-3, "{:?}", s.position);
     assert!(max_speed > 0.05 && s.linear_velocity.length() < 0.01);
 
@@ -69,18 +76,23 @@ fn contract<B: RobotBackend>(mut b: B, mut tick: impl FnMut(&mut B)) {
             ..hold
         })
         .unwrap();
-        tick(&mut b);
+        now += 1000;
+        tick(&mut b, now);
     }
-    assert!(b.read_state(0).unwrap().orientation.angle_between(turned) < 5e-3);
+    assert!(b.read_state(now).unwrap().orientation.angle_between(turned) < 5e-3);
 
     // Gripper: busy during its delay, then the fingers close.
     let g0 = b.gripper_state().unwrap();
     assert!((g0.width - 0.08).abs() < 1e-9 && !g0.busy);
+    let sent_at = now;
     b.gripper_command(0, &GripperCommand::move_to(0.02, 0.1))
         .unwrap();
-    tick(&mut b);
+    now += 1000;
+    tick(&mut b, now);
     let g = b.gripper_state().unwrap();
     assert!(g.busy && g.last_sequence == 0);
+    // On the clock the backend is stepped on (the bus's), not the robot's own.
+    assert_eq!(g.last_command_utime, sent_at);
     assert_eq!(
         g.motion_start_utime, 0,
         "the fingers are still in their delay"
@@ -93,7 +105,8 @@ fn contract<B: RobotBackend>(mut b: B, mut tick: impl FnMut(&mut B)) {
             ..hold
         })
         .unwrap();
-        tick(&mut b);
+        now += 1000;
+        tick(&mut b, now);
         // The start is reported exactly (sim) or seen in the width within 5 ms (franka).
         let g = b.gripper_state().unwrap();
         if started == 0 && g.motion_start_utime > 0 {
@@ -112,16 +125,18 @@ fn contract<B: RobotBackend>(mut b: B, mut tick: impl FnMut(&mut B)) {
 
 #[test]
 fn sim_backend_satisfies_the_contract() {
-    contract(SimBackend::new(&scenario()), |b| {
-        b.advance(0, 0.001).unwrap()
+    contract(SimBackend::new(&scenario()), |b, now| {
+        b.read_state(now).unwrap();
+        b.advance(now, 0.001).unwrap()
     });
 }
 
 #[test]
 fn franka_backend_satisfies_the_contract_through_its_boundary() {
     let b = FrankaBackend::new(FakeFrankaIo::new(&scenario()));
-    contract(b, |b| {
-        b.advance(0, 0.001).unwrap();
+    contract(b, |b, now| {
+        b.read_state(now).unwrap();
+        b.advance(now, 0.001).unwrap();
         b.io_mut().run_robot(0.001);
     });
 }
