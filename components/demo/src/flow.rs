@@ -401,10 +401,11 @@ pub fn run_demo(
         sys.attractor.as_ref().expect("wired").core().style(),
     )?;
     // Read back from the log, as from a lab's: was each pick made on the move?
-    let (picks, undecodable) = crate::picks::picks_in_log(&log_path, Default::default())?;
-    if undecodable > 0 {
-        tracing::warn!(undecodable, "messages of the run's own log did not decode");
+    let read = crate::picks::picks_in_log(&log_path, Default::default())?;
+    if let Some(loss) = read.loss_text() {
+        tracing::warn!("the run's own log: {loss}");
     }
+    let picks = read.analysis;
     let autonomous = |e: &crate::picks::EpisodePick| {
         e.kind == fluentpick_msgs::fluentpick::Episode::KIND_EXECUTION
             && p.records()

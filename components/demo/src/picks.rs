@@ -244,12 +244,38 @@ impl Default for PickChannels<'_> {
     }
 }
 
-/// Runs the analysis over a log file. Damaged stretches are skipped by the reader; a message
-/// that does not decode is logged, skipped and counted in the second value.
-pub fn picks_in_log(
-    path: &Path,
-    channels: PickChannels<'_>,
-) -> anyhow::Result<(PickAnalyzer, u64)> {
+/// The analysis of a log and what it could not read.
+#[derive(Debug)]
+pub struct LogPicks {
+    pub analysis: PickAnalyzer,
+    /// Messages on the analysed channels that did not decode (logged and skipped).
+    pub undecodable: u64,
+    /// Damaged stretches the reader skipped, and their bytes: episodes in them are missing.
+    pub damaged_stretches: usize,
+    pub damaged_bytes: u64,
+}
+
+impl LogPicks {
+    /// Whether every byte of the log was read and every message decoded.
+    pub fn whole(&self) -> bool {
+        self.undecodable == 0 && self.damaged_stretches == 0
+    }
+
+    /// What was lost, for a warning: `None` when the log was whole.
+    pub fn loss_text(&self) -> Option<String> {
+        (!self.whole()).then(|| {
+            format!(
+                "the log is damaged ({} stretches, {} bytes skipped; {} messages did not \
+                 decode): episodes in those parts are missing from the analysis",
+                self.damaged_stretches, self.damaged_bytes, self.undecodable
+            )
+        })
+    }
+}
+
+/// Runs the analysis over a log file. Damaged stretches are skipped by the reader and counted;
+/// a message that does not decode is logged, skipped and counted.
+pub fn picks_in_log(path: &Path, channels: PickChannels<'_>) -> anyhow::Result<LogPicks> {
     let mut reader =
         LogReader::open(path).with_context(|| format!("opening {}", path.display()))?;
     let mut analyzer = PickAnalyzer::new();
@@ -273,7 +299,12 @@ pub fn picks_in_log(
             tracing::warn!(log = %path.display(), event = e.event_number, channel = %e.channel, "skipping a message that does not decode: {err}");
         }
     }
-    Ok((analyzer, undecodable))
+    Ok(LogPicks {
+        analysis: analyzer,
+        undecodable,
+        damaged_stretches: reader.damage().len(),
+        damaged_bytes: reader.damage().iter().map(|d| d.skipped).sum(),
+    })
 }
 
 #[cfg(test)]
@@ -536,12 +567,44 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("picks.lcmlog");
         write_sample_log(&path);
-        let (a, undecodable) = picks_in_log(&path, PickChannels::default()).unwrap();
-        assert_eq!(undecodable, 1);
+        let picks = picks_in_log(&path, PickChannels::default()).unwrap();
+        let a = &picks.analysis;
+        assert_eq!(picks.undecodable, 1);
+        assert_eq!(picks.damaged_stretches, 0);
+        assert!(
+            picks
+                .loss_text()
+                .unwrap()
+                .contains("1 messages did not decode")
+        );
         assert_eq!(a.episodes()[0].round, 3);
-        let g = grasp(&a, 0);
+        let g = grasp(a, 0);
         assert!((g.closing_start_s - 0.1).abs() < 1e-9 && (g.grasp_s - 0.2).abs() < 1e-9);
         assert!(g.on_the_move());
         assert!(picks_in_log(&dir.path().join("missing"), PickChannels::default()).is_err());
+    }
+
+    #[test]
+    fn a_damaged_log_says_what_it_lost() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("picks.lcmlog");
+        write_sample_log(&path);
+        // An event header in the middle broken (its sync word): the reader resynchronises at
+        // the next event and reports the stretch it skipped.
+        let mut bytes = std::fs::read(&path).unwrap();
+        let sync = 0xEDA1_DA01u32.to_be_bytes();
+        let headers: Vec<usize> = (0..bytes.len() - 4)
+            .filter(|&i| bytes[i..i + 4] == sync)
+            .collect();
+        let mid = headers[headers.len() / 2];
+        bytes[mid] ^= 0xFF;
+        std::fs::write(&path, &bytes).unwrap();
+        let picks = picks_in_log(&path, PickChannels::default()).unwrap();
+        assert!(
+            picks.damaged_stretches >= 1 && picks.damaged_bytes > 0,
+            "{picks:?}"
+        );
+        assert!(!picks.whole());
+        assert!(picks.loss_text().unwrap().contains("damaged"));
     }
 }

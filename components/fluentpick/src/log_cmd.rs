@@ -9,6 +9,12 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
+/// `log play --speed` bounds: slower than a thousandth, a log's minutes become months.
+const MIN_SPEED: f64 = 1e-3;
+const MAX_SPEED: f64 = 1e3;
+/// `log play --max-gap` bound, s (a day).
+const MAX_GAP_S: f64 = 86_400.0;
+
 /// Queue between the receive thread and the file writer of `log record`: deep enough that a
 /// slow disk moment loses nothing.
 const RECORD_QUEUE: usize = 100_000;
@@ -40,15 +46,22 @@ pub enum LogCommand {
         /// Channels to record (a regex matching whole channel names).
         #[arg(long, default_value = ".*")]
         channel: String,
+        /// Add to FILE if it exists (numbering continues) instead of refusing to overwrite it.
+        #[arg(long)]
+        append: bool,
         file: PathBuf,
     },
     /// Replay a log onto the bus with its original timing (scaled by --speed).
     Play {
         #[arg(long, default_value = "")]
         lcm_url: String,
-        /// Playback speed factor; 0 plays as fast as possible.
+        /// Playback speed factor, from 0.001 to 1000; 0 plays as fast as possible.
         #[arg(long, default_value_t = 1.0)]
         speed: f64,
+        /// The longest pause played, in log seconds: a longer gap (an idle stretch, or a
+        /// damaged timestamp) is cut to it, with a warning.
+        #[arg(long, default_value_t = 10.0)]
+        max_gap: f64,
         /// Channels to replay (a regex matching whole channel names).
         #[arg(long, default_value = ".*")]
         channel: String,
@@ -81,13 +94,13 @@ pub fn run(cmd: LogCommand) -> anyhow::Result<()> {
         LogCommand::Record {
             lcm_url,
             channel,
+            append,
             file,
         } => {
             let stop = stop_on_signals()?;
             let lcm = Lcm::new(&lcm_url).with_context(|| format!("opening bus `{lcm_url}`"))?;
             let sub = lcm.subscribe_with_capacity(&channel, RECORD_QUEUE)?;
-            let mut w =
-                LogWriter::create(&file).with_context(|| format!("creating {}", file.display()))?;
+            let mut w = open_record_file(&file, append)?;
             eprintln!(
                 "recording channels `{channel}` from {} to {} (receive buffer {} bytes); \
                  SIGINT or SIGTERM stops",
@@ -120,15 +133,26 @@ pub fn run(cmd: LogCommand) -> anyhow::Result<()> {
         LogCommand::Play {
             lcm_url,
             speed,
+            max_gap,
             channel,
             file,
         } => {
-            if !(speed >= 0.0 && speed.is_finite()) {
-                bail!("--speed must be a finite number >= 0, got {speed}");
+            if !(speed == 0.0 || (MIN_SPEED..=MAX_SPEED).contains(&speed)) {
+                bail!(
+                    "--speed must be 0 (as fast as possible) or from {MIN_SPEED} to {MAX_SPEED}, got {speed}"
+                );
             }
+            if !(max_gap.is_finite() && (0.0..=MAX_GAP_S).contains(&max_gap)) {
+                bail!("--max-gap must be from 0 to {MAX_GAP_S} s, got {max_gap}");
+            }
+            refuse_writing_over(&lcm_url, &file)?;
             let stop = stop_on_signals()?;
             let lcm = Lcm::new(&lcm_url).with_context(|| format!("opening bus `{lcm_url}`"))?;
-            let n = play(&lcm, &file, speed, &channel, &stop)?;
+            let pace = Pace {
+                speed,
+                max_gap_us: (max_gap * 1e6) as i64,
+            };
+            let n = play(&lcm, &file, pace, &channel, &stop)?;
             eprintln!("played {n} events from {}", file.display());
             Ok(())
         }
@@ -190,7 +214,8 @@ pub fn dump(file: &Path, json: bool, out: &mut impl Write) -> anyhow::Result<Str
 pub fn picks(file: &Path, json: bool, out: &mut impl Write) -> anyhow::Result<()> {
     use fluentpick_demo::picks::{STILL_SPEED, picks_in_log};
     use fluentpick_msgs::fluentpick::Episode;
-    let (a, undecodable) = picks_in_log(file, Default::default())?;
+    let read = picks_in_log(file, Default::default())?;
+    let a = &read.analysis;
     let kind = |k: i8| match k {
         Episode::KIND_DEMONSTRATION => "demonstration".to_string(),
         Episode::KIND_CORRECTION_ROUND => "round".to_string(),
@@ -206,6 +231,9 @@ pub fn picks(file: &Path, json: bool, out: &mut impl Write) -> anyhow::Result<()
         }
         let mut v = serde_json::to_value(s)?;
         v["type"] = "summary".into();
+        v["whole_log"] = read.whole().into();
+        v["damaged_bytes"] = read.damaged_bytes.into();
+        v["undecodable"] = read.undecodable.into();
         writeln!(out, "{v}")?;
     } else {
         writeln!(
@@ -252,8 +280,11 @@ pub fn picks(file: &Path, json: bool, out: &mut impl Write) -> anyhow::Result<()
             s.mean_speed_text()
         )?;
     }
-    if undecodable > 0 {
-        eprintln!("{undecodable} messages did not decode and were skipped");
+    if let Some(loss) = read.loss_text() {
+        if !json {
+            writeln!(out, "incomplete: {loss}")?;
+        }
+        eprintln!("warning: {}: {loss}", file.display());
     }
     Ok(())
 }
@@ -276,9 +307,28 @@ fn event_line(e: &LogEvent) -> String {
         "{:>8} {} {:<24} {:>9} bytes  {ty}",
         e.event_number,
         e.timestamp,
-        e.channel,
+        printable(&e.channel),
         e.data.len()
     )
+}
+
+/// A channel name as it can go to a terminal: control characters (escape sequences, bells,
+/// carriage returns from a hostile or damaged log) written as `\u{..}` escapes.
+fn printable(name: &str) -> std::borrow::Cow<'_, str> {
+    if name.chars().any(char::is_control) {
+        name.chars()
+            .map(|c| {
+                if c.is_control() {
+                    c.escape_unicode().to_string()
+                } else {
+                    c.to_string()
+                }
+            })
+            .collect::<String>()
+            .into()
+    } else {
+        name.into()
+    }
 }
 
 /// One JSON object, keys in the documented order.
@@ -304,6 +354,36 @@ pub fn event_json(e: &LogEvent) -> String {
             }
         }
     }
+}
+
+/// The log `log record` writes: a new file, or with `append` the end of an existing one. An
+/// existing file is never truncated: a session's log is the lab's data.
+fn open_record_file(
+    file: &Path,
+    append: bool,
+) -> anyhow::Result<LogWriter<std::io::BufWriter<std::fs::File>>> {
+    if append {
+        return LogWriter::append(file)
+            .with_context(|| format!("opening {} to append", file.display()));
+    }
+    let f = std::fs::OpenOptions::new()
+        .write(true)
+        .create_new(true)
+        .open(file)
+        .map_err(|e| {
+            if e.kind() == std::io::ErrorKind::AlreadyExists {
+                anyhow::anyhow!(
+                    "{} exists: give a new name, or --append to add to it",
+                    file.display()
+                )
+            } else {
+                anyhow::Error::new(e).context(format!("creating {}", file.display()))
+            }
+        })?;
+    Ok(LogWriter::new(std::io::BufWriter::with_capacity(
+        1 << 20,
+        f,
+    )))
 }
 
 /// What `log record` wrote.
@@ -347,19 +427,57 @@ pub fn record<W: Write>(
     Ok(counts)
 }
 
-/// Publishes the events of `file` whose channel matches, keeping their spacing divided by
-/// `speed` (0: no waiting). Returns how many were published.
+/// A file bus that writes the log being played would truncate it before a byte is read.
+fn refuse_writing_over(lcm_url: &str, file: &Path) -> anyhow::Result<()> {
+    use fluentpick_lcm::{FileMode, Url};
+    let url = if lcm_url.is_empty() {
+        std::env::var("LCM_DEFAULT_URL").unwrap_or_default()
+    } else {
+        lcm_url.to_string()
+    };
+    let Ok(Url::File(p)) = Url::parse(&url) else {
+        return Ok(());
+    };
+    if p.mode == FileMode::Read {
+        return Ok(());
+    }
+    let same = match (std::fs::canonicalize(&p.path), std::fs::canonicalize(file)) {
+        (Ok(a), Ok(b)) => a == b,
+        _ => false,
+    };
+    if same {
+        bail!(
+            "--lcm-url {url} would write over {}, the log being played: give another file",
+            file.display()
+        );
+    }
+    Ok(())
+}
+
+/// How `log play` keeps time: log spacing divided by `speed` (0: no waiting), no pause longer
+/// than `max_gap_us` of log time.
+#[derive(Debug, Clone, Copy)]
+pub struct Pace {
+    pub speed: f64,
+    pub max_gap_us: i64,
+}
+
+/// Publishes the events of `file` whose channel matches, keeping their spacing as `pace` says.
+/// A timestamp that goes back plays at once; a gap longer than the pace allows is cut to it,
+/// with a warning. Returns how many were published.
 pub fn play(
     lcm: &Lcm,
     file: &Path,
-    speed: f64,
+    pace: Pace,
     channel: &str,
     stop: &AtomicBool,
 ) -> anyhow::Result<u64> {
     let re = channel_regex(channel)?;
     let mut r = LogReader::open(file).with_context(|| format!("opening {}", file.display()))?;
+    // Log time played so far (gaps cut), and the previous event's timestamp.
     let start = Instant::now();
-    let mut first: Option<i64> = None;
+    let mut played_us: i64 = 0;
+    let mut previous: Option<i64> = None;
     let mut n = 0;
     while let Some(rec) = r
         .next_record()
@@ -378,9 +496,21 @@ pub fn play(
         if !re.is_match(&e.channel) {
             continue;
         }
-        if speed > 0.0 {
-            let t0 = *first.get_or_insert(e.timestamp);
-            let due = Duration::from_secs_f64((e.timestamp - t0).max(0) as f64 / 1e6 / speed);
+        let gap = previous.map_or(0, |t| e.timestamp.saturating_sub(t).max(0));
+        previous = Some(e.timestamp);
+        if gap > pace.max_gap_us {
+            tracing::warn!(
+                log = %file.display(),
+                event = e.event_number,
+                gap_s = gap as f64 / 1e6,
+                "log time jumps: playing on after {} s",
+                pace.max_gap_us as f64 / 1e6
+            );
+        }
+        played_us = played_us.saturating_add(gap.min(pace.max_gap_us));
+        if pace.speed > 0.0 {
+            let due = Duration::try_from_secs_f64(played_us as f64 / 1e6 / pace.speed)
+                .unwrap_or(Duration::MAX);
             while let Some(wait) = due.checked_sub(start.elapsed()).filter(|w| !w.is_zero()) {
                 if stop.load(Ordering::Acquire) {
                     return Ok(n);
@@ -607,10 +737,94 @@ mod tests {
 
         let target = Lcm::new("memq://").unwrap();
         let got = target.subscribe_with_capacity(".*", 1000).unwrap();
-        let n = play(&target, &path, 0.0, "KEEP", &AtomicBool::new(false)).unwrap();
+        let fast = Pace {
+            speed: 0.0,
+            max_gap_us: 10_000_000,
+        };
+        let n = play(&target, &path, fast, "KEEP", &AtomicBool::new(false)).unwrap();
         assert_eq!(n, 50);
         let first = got.try_recv().unwrap();
         assert_eq!((&*first.channel, &*first.data), ("KEEP", &[0u8; 3][..]));
         assert_eq!(got.len(), 49);
+    }
+
+    /// A timestamp damaged to 2^62 in the middle of a log: played at once, not waited for
+    /// (the wait was 146,000 years), and the events after it keep their spacing.
+    #[test]
+    fn play_cuts_a_corrupt_timestamp_gap_to_the_maximum_pause() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("jump.lcm");
+        let mut w = LogWriter::create(&path).unwrap();
+        w.write(1_000_000, "A", b"1").unwrap();
+        w.write(1_i64 << 62, "A", b"2").unwrap();
+        w.write((1_i64 << 62) + 20_000, "A", b"3").unwrap();
+        w.write(5, "A", b"4").unwrap(); // and one back in time
+        w.sync().unwrap();
+        let bus = Lcm::new("memq://").unwrap();
+        let got = bus.subscribe(".*").unwrap();
+        let pace = Pace {
+            speed: 1.0,
+            max_gap_us: 50_000,
+        };
+        let t0 = Instant::now();
+        let n = play(&bus, &path, pace, ".*", &AtomicBool::new(false)).unwrap();
+        let took = t0.elapsed();
+        assert_eq!(n, 4);
+        assert_eq!(got.len(), 4);
+        // 50 ms for the cut gap, 20 ms after it, nothing for the step back.
+        assert!(
+            took >= Duration::from_millis(65) && took < Duration::from_secs(2),
+            "{took:?}"
+        );
+    }
+
+    #[test]
+    fn a_channel_name_with_control_bytes_prints_escaped() {
+        assert_eq!(printable("FRANKA_STATE"), "FRANKA_STATE");
+        let hostile = "X\u{1b}[2J\rY\u{7}";
+        let shown = printable(hostile);
+        assert!(!shown.chars().any(char::is_control), "{shown:?}");
+        assert_eq!(shown, "X\\u{1b}[2J\\u{d}Y\\u{7}");
+    }
+
+    #[test]
+    fn record_refuses_an_existing_log_unless_appending() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("session.lcm");
+        let mut w = LogWriter::create(&path).unwrap();
+        w.write(1, "A", b"kept").unwrap();
+        w.sync().unwrap();
+        drop(w);
+        let len = std::fs::metadata(&path).unwrap().len();
+        let err = open_record_file(&path, false).unwrap_err().to_string();
+        assert!(err.contains("exists") && err.contains("--append"), "{err}");
+        assert_eq!(std::fs::metadata(&path).unwrap().len(), len, "untouched");
+        let mut w = open_record_file(&path, true).unwrap();
+        w.write(2, "A", b"added").unwrap();
+        w.sync().unwrap();
+        let mut r = LogReader::open(&path).unwrap();
+        let numbers: Vec<i64> = std::iter::from_fn(|| r.next_event().unwrap())
+            .map(|e| e.event_number)
+            .collect();
+        assert_eq!(numbers, [0, 1]);
+        let fresh = dir.path().join("new.lcm");
+        assert!(open_record_file(&fresh, false).is_ok());
+    }
+
+    #[test]
+    fn play_refuses_a_file_bus_that_writes_over_the_log_it_plays() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("p.lcm");
+        LogWriter::create(&path).unwrap().sync().unwrap();
+        for mode in ["w", "a"] {
+            let url = format!("file://{}?mode={mode}", path.display());
+            let err = refuse_writing_over(&url, &path).unwrap_err().to_string();
+            assert!(err.contains("write over"), "{err}");
+        }
+        let other = format!("file://{}?mode=w", dir.path().join("q.lcm").display());
+        assert!(refuse_writing_over(&other, &path).is_ok());
+        let read = format!("file://{}?mode=r", path.display());
+        assert!(refuse_writing_over(&read, &path).is_ok());
+        assert!(refuse_writing_over("memq://", &path).is_ok());
     }
 }

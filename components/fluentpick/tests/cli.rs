@@ -255,3 +255,19 @@ fn demo_refuses_a_bad_scenario_with_its_file_and_key() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("bad.toml") && err.contains("mass"), "{err}");
 }
+
+#[test]
+fn log_play_refuses_a_speed_it_cannot_keep_without_panicking() {
+    let dir = tempfile::tempdir().unwrap();
+    let log = dir.path().join("a.lcm");
+    std::fs::write(&log, b"").unwrap();
+    let log = log.to_str().unwrap();
+    for speed in ["1e-23", "-1", "NaN", "inf", "1e9"] {
+        let speed = format!("--speed={speed}");
+        let out = fluentpick(&["log", "play", "--lcm-url", "memq://", &speed, log]);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "--speed {speed}: {err}");
+        assert!(err.contains("--speed must be"), "--speed {speed}: {err}");
+        assert!(!err.contains("panicked"), "{err}");
+    }
+}
