@@ -124,18 +124,17 @@ impl AttractorConfig {
         if !positive(self.command_rate_hz) || self.command_rate_hz > 1000.0 {
             return Err(bad("command_rate_hz", "must be in (0, 1000]"));
         }
-        if !positive(self.status_rate_hz) {
-            return Err(bad("status_rate_hz", "must be positive"));
-        }
-        for (key, v) in [
-            ("goal_tolerance_m", self.goal_tolerance_m),
-            ("goal_speed_m_s", self.goal_speed_m_s),
-            ("execution_timeout_s", self.execution_timeout_s),
-            ("teleop_timeout_s", self.teleop_timeout_s),
-            ("start_tolerance_m", self.start_tolerance_m),
+        // Positive, and at most what can be meant.
+        for (key, v, hi) in [
+            ("status_rate_hz", self.status_rate_hz, 1000.0),
+            ("goal_tolerance_m", self.goal_tolerance_m, 0.5),
+            ("goal_speed_m_s", self.goal_speed_m_s, 2.0),
+            ("execution_timeout_s", self.execution_timeout_s, 3600.0),
+            ("teleop_timeout_s", self.teleop_timeout_s, 60.0),
+            ("start_tolerance_m", self.start_tolerance_m, 0.5),
         ] {
-            if !positive(v) {
-                return Err(bad(key, "must be positive"));
+            if !(positive(v) && v <= hi) {
+                return Err(bad(key, &format!("= {v}: must be in (0, {hi}]")));
             }
         }
         if !(self.hold_stiffness.is_finite() && (0.0..=4000.0).contains(&self.hold_stiffness)) {
@@ -152,8 +151,8 @@ impl AttractorConfig {
             ));
         }
         self.muds
-            .validate()
-            .map_err(|e| bad("muds", &e.to_string()))
+            .check()
+            .map_err(|e| ConfigError::invalid(origin, format!("muds.{}", e.key), e.message))
     }
 }
 
@@ -210,5 +209,30 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(err.contains("f_max") && err.contains("line 2"), "{err}");
+    }
+
+    /// "MUDS configuration out of range" named no key; every value now has its key and range,
+    /// and the ranges have ceilings.
+    #[test]
+    fn muds_values_out_of_range_name_their_key() {
+        for (text, key) in [
+            (
+                "[muds]\nrotational_stiffness = inf",
+                "muds.rotational_stiffness",
+            ),
+            ("[muds]\nrestarts = 100000000", "muds.restarts"),
+            ("[muds]\nstiffness = 1e9", "muds.stiffness"),
+            ("[muds]\nf_max = 1e9", "muds.f_max"),
+            ("[muds]\nattractor_bound = 100.0", "muds.attractor_bound"),
+            ("[muds]\ngamma_range = [0.1, 1e9]", "muds.gamma_range"),
+            ("status_rate_hz = 1e12", "status_rate_hz"),
+            ("execution_timeout_s = 1e12", "execution_timeout_s"),
+        ] {
+            let err = AttractorConfig::from_toml_str(text, "a.toml").unwrap_err();
+            assert!(
+                matches!(&err, ConfigError::Invalid { key: k, .. } if k == key),
+                "{text}: {err}"
+            );
+        }
     }
 }

@@ -189,7 +189,8 @@ fn read_set(dir: &Path, g: Generation) -> Result<Option<PolicySet>, PolicyError>
 }
 
 fn read(path: &Path) -> Result<Vec<u8>, PolicyError> {
-    std::fs::read(path).map_err(|source| PolicyError::Io {
+    let max = fluentpick_policy::persist::MAX_POLICY_BYTES;
+    fluentpick_config::read_limited(path, max).map_err(|source| PolicyError::Io {
         path: path.to_path_buf(),
         source,
     })

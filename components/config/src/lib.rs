@@ -60,10 +60,36 @@ pub fn from_toml_str<T: NodeConfig>(text: &str, origin: &str) -> Result<T, T::Er
     Ok(cfg)
 }
 
-/// Reads, parses and validates a file.
+/// The largest configuration or scenario file read, bytes: the shipped ones are a few kB.
+pub const MAX_CONFIG_BYTES: u64 = 1 << 20;
+
+/// Reads a whole file of at most `max_bytes`: a larger one (a wrong path, a device, a hostile
+/// file) is an `InvalidData` error before more than that is read into memory.
+pub fn read_limited(path: &Path, max_bytes: u64) -> std::io::Result<Vec<u8>> {
+    use std::io::Read;
+    let mut bytes = Vec::new();
+    std::fs::File::open(path)?
+        .take(max_bytes.saturating_add(1))
+        .read_to_end(&mut bytes)?;
+    if bytes.len() as u64 > max_bytes {
+        return Err(std::io::Error::new(
+            std::io::ErrorKind::InvalidData,
+            format!("larger than the {max_bytes} bytes such a file may have"),
+        ));
+    }
+    Ok(bytes)
+}
+
+/// As [`read_limited`], as UTF-8 text.
+pub fn read_text_limited(path: &Path, max_bytes: u64) -> std::io::Result<String> {
+    String::from_utf8(read_limited(path, max_bytes)?)
+        .map_err(|e| std::io::Error::new(std::io::ErrorKind::InvalidData, e))
+}
+
+/// Reads (at most [`MAX_CONFIG_BYTES`]), parses and validates a file.
 pub fn load<T: NodeConfig>(path: &Path) -> Result<T, T::Error> {
     let origin = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Read {
+    let text = read_text_limited(path, MAX_CONFIG_BYTES).map_err(|source| ConfigError::Read {
         path: origin.clone(),
         source,
     })?;
@@ -73,6 +99,23 @@ pub fn load<T: NodeConfig>(path: &Path) -> Result<T, T::Error> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_file_larger_than_its_bound_is_refused_before_it_is_read_whole() {
+        let dir = std::env::temp_dir().join(format!("fp-config-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("big.toml");
+        std::fs::write(&path, vec![b'#'; 2000]).unwrap();
+        assert_eq!(read_limited(&path, 2000).unwrap().len(), 2000);
+        let e = read_limited(&path, 1999).unwrap_err();
+        assert_eq!(e.kind(), std::io::ErrorKind::InvalidData);
+        assert!(e.to_string().contains("1999 bytes"), "{e}");
+        std::fs::write(&path, [0xff, 0xfe]).unwrap();
+        assert!(read_text_limited(&path, 10).is_err(), "not UTF-8");
+        // /dev/zero never ends: the bound is what stops the read.
+        assert!(read_limited(Path::new("/dev/zero"), 1 << 16).is_err());
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 
     #[derive(Debug, serde::Deserialize)]
     #[serde(deny_unknown_fields)]

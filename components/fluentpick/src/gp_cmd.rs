@@ -57,9 +57,13 @@ pub fn run(cmd: GpCommand) -> anyhow::Result<()> {
     }
 }
 
-fn read_table(path: &PathBuf) -> anyhow::Result<Table> {
-    let text =
-        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+/// The largest CSV read: far more rows than a GP takes (`fluentpick_policy::gp::MAX_POINTS`),
+/// so the fit, not the reader, says how many it takes.
+const MAX_CSV_BYTES: u64 = 256 << 20;
+
+fn read_table(path: &std::path::Path) -> anyhow::Result<Table> {
+    let text = fluentpick_config::read_text_limited(path, MAX_CSV_BYTES)
+        .with_context(|| format!("reading {}", path.display()))?;
     Ok(Table::parse(&path.display().to_string(), &text)?)
 }
 

@@ -271,3 +271,33 @@ fn log_play_refuses_a_speed_it_cannot_keep_without_panicking() {
         assert!(!err.contains("panicked"), "{err}");
     }
 }
+
+/// A configuration directory that is not there is an error, not the shipped defaults.
+#[test]
+fn up_refuses_a_missing_config_dir() {
+    let out = fluentpick(&["up", "--config-dir", "/nonexistent", "--lcm-url", "memq://"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(err.contains("/nonexistent/franka-shim.toml"), "{err}");
+}
+
+/// Inputs that size memory are refused up front: a hundred million restarts grew to 7 GB.
+#[test]
+fn gp_fit_refuses_restarts_beyond_its_bound_at_once() {
+    let dir = tempfile::tempdir().unwrap();
+    let csv = dir.path().join("d.csv");
+    std::fs::write(&csv, "x0,y0\n0.0,0.0\n0.5,0.4\n1.0,0.8\n").unwrap();
+    let started = std::time::Instant::now();
+    let out = fluentpick(&[
+        "gp",
+        "fit",
+        "--data",
+        csv.to_str().unwrap(),
+        "--restarts",
+        "100000000",
+    ]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(err.contains("at most 1000"), "{err}");
+    assert!(started.elapsed() < std::time::Duration::from_secs(5));
+}

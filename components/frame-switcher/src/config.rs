@@ -176,21 +176,20 @@ impl Config {
                 format!("{nv} must be in (0, 1]"),
             ));
         }
-        for (key, pose) in [("object", &self.object), ("goal", &self.goal)] {
-            let finite = pose
-                .position
-                .iter()
-                .chain(&pose.orientation)
-                .all(|v| v.is_finite());
-            let norm = pose.orientation.iter().map(|v| v * v).sum::<f64>().sqrt();
-            if !finite || (norm - 1.0).abs() > 1e-3 {
-                let key = if key == "object" {
-                    "object.orientation"
-                } else {
-                    "goal.orientation"
-                };
+        for (keys, pose) in [
+            (("object.position", "object.orientation"), &self.object),
+            (("goal.position", "goal.orientation"), &self.goal),
+        ] {
+            if !pose.position.iter().all(|v| v.is_finite()) {
                 return Err(bad(
-                    key,
+                    keys.0,
+                    format!("{:?} must be finite (m)", pose.position),
+                ));
+            }
+            let norm = pose.orientation.iter().map(|v| v * v).sum::<f64>().sqrt();
+            if !(norm.is_finite() && (norm - 1.0).abs() <= 1e-3) {
+                return Err(bad(
+                    keys.1,
                     format!("must be a finite unit quaternion (w, x, y, z), norm {norm}"),
                 ));
             }
@@ -249,6 +248,13 @@ mod tests {
         )
         .unwrap_err();
         assert!(err.to_string().contains("`goal.orientation`"), "{err}");
+        // A bad position is blamed on the position, not the orientation next to it.
+        let err = Config::from_toml_str(
+            "[object]\nposition = [nan, 0, 0]\norientation = [1, 0, 0, 0]\n",
+            "f.toml",
+        )
+        .unwrap_err();
+        assert!(err.to_string().contains("`object.position`"), "{err}");
         let err = Config::from_toml_str("publish_rate_hz = 0\n", "f.toml").unwrap_err();
         assert!(err.to_string().starts_with("f.toml: "), "{err}");
     }

@@ -189,6 +189,9 @@ impl Default for Envelope {
     }
 }
 
+/// Where a workspace may lie, per axis, m in the robot base frame: around a Panda's 0.855 m reach.
+const REACH: [(f64, f64); 3] = [(-1.0, 1.0), (-1.0, 1.0), (-0.5, 1.5)];
+
 impl ShimConfig {
     /// Parses and validates; `file` names the source in errors.
     pub fn from_toml_str(text: &str, file: &str) -> Result<ShimConfig, ConfigError> {
@@ -200,6 +203,8 @@ impl ShimConfig {
     }
 
     /// Every number positive and finite where it must be, the box non-empty.
+    /// Values out of their ranges are refused, naming the key: every bound has a ceiling as well as
+    /// a floor (an envelope that allows 10³⁰⁸ N bounds nothing).
     pub fn validate(&self, file: &str) -> Result<(), ConfigError> {
         let bad = |key: &'static str, why: &str| Err(ConfigError::invalid(file, key, why));
         let e = &self.envelope;
@@ -217,39 +222,84 @@ impl ShimConfig {
                 );
             }
         }
-        let pos = [
-            ("envelope.max_attractor_distance", e.max_attractor_distance),
-            ("envelope.max_rotation_distance", e.max_rotation_distance),
+        for (i, (lo, hi)) in REACH.into_iter().enumerate() {
+            if e.workspace_min[i] < lo || e.workspace_max[i] > hi {
+                return bad(
+                    "envelope.workspace_max",
+                    "the workspace must lie within x, y in [-1, 1] m and z in [-0.5, 1.5] m \
+                     of the robot base (a Panda reaches 0.855 m)",
+                );
+            }
+        }
+        // Each bound positive, and at most what the robot or the method can mean by it.
+        let bounded = [
+            (
+                "envelope.max_attractor_distance",
+                e.max_attractor_distance,
+                0.2,
+                "m",
+            ),
+            (
+                "envelope.max_rotation_distance",
+                e.max_rotation_distance,
+                std::f64::consts::PI,
+                "rad",
+            ),
             (
                 "envelope.max_stiffness_translational",
                 e.max_stiffness_translational,
+                4000.0,
+                "N/m (the authors' controller clip)",
             ),
             (
                 "envelope.max_stiffness_rotational",
                 e.max_stiffness_rotational,
+                50.0,
+                "N m/rad (the authors' controller clip)",
             ),
-            ("envelope.max_force", e.max_force),
-            ("envelope.max_torque", e.max_torque),
-            ("envelope.max_stiffness_rate", e.max_stiffness_rate),
+            ("envelope.max_force", e.max_force, 200.0, "N"),
+            ("envelope.max_torque", e.max_torque, 40.0, "N m"),
+            (
+                "envelope.max_stiffness_rate",
+                e.max_stiffness_rate,
+                1e6,
+                "N/m per s",
+            ),
             (
                 "envelope.max_stiffness_rate_rotational",
                 e.max_stiffness_rate_rotational,
+                1e4,
+                "N m/rad per s",
             ),
-            ("envelope.command_timeout_ms", e.command_timeout_ms),
-            ("envelope.log_interval_ms", e.log_interval_ms),
-            ("rates.gripper_state_hz", self.rates.gripper_state_hz),
-            ("rates.sim_world_hz", self.rates.sim_world_hz),
+            (
+                "envelope.command_timeout_ms",
+                e.command_timeout_ms,
+                1000.0,
+                "ms",
+            ),
+            ("envelope.log_interval_ms", e.log_interval_ms, 3.6e6, "ms"),
+            (
+                "rates.gripper_state_hz",
+                self.rates.gripper_state_hz,
+                1000.0,
+                "Hz",
+            ),
+            ("rates.sim_world_hz", self.rates.sim_world_hz, 1000.0, "Hz"),
         ];
-        for (key, v) in pos {
-            if !(v.is_finite() && v > 0.0) {
-                return bad(key, "must be a positive number");
+        for (key, v, hi, unit) in bounded {
+            if !(v.is_finite() && v > 0.0 && v <= hi) {
+                return Err(ConfigError::invalid(
+                    file,
+                    key,
+                    format!("= {v}: must be in (0, {hi}] {unit}"),
+                ));
             }
         }
         let hz = self.rates.object_frame_hz;
-        if !(hz.is_finite() && hz >= 0.0) {
+        if !(hz.is_finite() && (0.0..=1000.0).contains(&hz)) {
             return bad(
                 "rates.object_frame_hz",
-                "must be 0 (off) or a positive number",
+                "must be 0 (off) or a rate up to 1000 Hz",
             );
         }
         if !(e.hold_stiffness_translational >= 0.0

@@ -79,3 +79,27 @@ fn errors_name_the_key() {
         .to_string();
     assert!(e.contains("`envelope.workspace_max`"), "{e}");
 }
+
+/// Every bound has a ceiling: an envelope that accepts `max_force = 1e308` bounds nothing.
+#[test]
+fn envelope_values_beyond_what_the_robot_can_mean_are_refused() {
+    for (table, key, value) in [
+        ("envelope", "max_force", "1e308"),
+        ("envelope", "max_torque", "1e9"),
+        ("envelope", "max_stiffness_translational", "1e9"),
+        ("envelope", "max_stiffness_rotational", "inf"),
+        ("envelope", "max_attractor_distance", "100.0"),
+        ("envelope", "command_timeout_ms", "1e12"),
+        ("envelope", "workspace_max", "[100.0, 0.6, 0.7]"),
+        ("rates", "sim_world_hz", "1e9"),
+    ] {
+        let text = format!("[{table}]\n{key} = {value}\n");
+        let e = ShimConfig::from_toml_str(&text, "c.toml").unwrap_err();
+        let want = format!("{table}.{key}");
+        assert!(
+            matches!(&e, ConfigError::Invalid { key, .. } if *key == want),
+            "{want} = {value}: {e}"
+        );
+    }
+    assert!(ShimConfig::from_toml_str("[envelope]\nmax_force = 200.0\n", "c.toml").is_ok());
+}

@@ -102,11 +102,16 @@ pub fn parse_script(text: &str, file: &str) -> Result<Vec<TimedEvent>, ScriptErr
     }
 }
 
+/// The largest pad script read, bytes (an hour of events at 100 Hz is a few MB).
+pub const MAX_SCRIPT_BYTES: u64 = 16 << 20;
+
 pub fn load_script(path: &Path) -> Result<Vec<TimedEvent>, ScriptError> {
     let file = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|source| ScriptError::Read {
-        file: file.clone(),
-        source,
+    let text = fluentpick_config::read_text_limited(path, MAX_SCRIPT_BYTES).map_err(|source| {
+        ScriptError::Read {
+            file: file.clone(),
+            source,
+        }
     })?;
     parse_script(&text, &file)
 }

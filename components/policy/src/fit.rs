@@ -192,7 +192,11 @@ fn sq_weighted(w: &[f64], x: &[f64], x0: f64) -> f64 {
 /// An objective value and its gradient, as the optimiser takes them.
 type Evaluated = (f64, Vec<f64>);
 
-/// Bounded maximum-likelihood fit with `restarts` seeded log-uniform restarts.
+/// Likelihood evaluations remembered by a fit (for starts that end on the same point).
+const SEEN_MAX: usize = 4096;
+
+/// Bounded maximum-likelihood fit with `restarts` seeded log-uniform restarts (at most
+/// [`crate::muds::MAX_RESTARTS`]) on at most [`crate::gp::MAX_POINTS`] points.
 pub fn fit(x: &DMatrix<f64>, y: &DMatrix<f64>, opts: &FitOptions) -> Result<FitResult> {
     let d = x.ncols();
     if x.nrows() == 0 || x.nrows() != y.nrows() || y.ncols() == 0 {
@@ -201,27 +205,36 @@ pub fn fit(x: &DMatrix<f64>, y: &DMatrix<f64>, opts: &FitOptions) -> Result<FitR
     if !opts.bounds.is_valid() || opts.init.dim() != d {
         return Err(invalid("invalid bounds or initial hyper-parameters"));
     }
+    crate::gp::check_points(x.nrows())?;
+    if opts.restarts > crate::muds::MAX_RESTARTS {
+        return Err(invalid(format!(
+            "{} restarts: at most {}",
+            opts.restarts,
+            crate::muds::MAX_RESTARTS
+        )));
+    }
     let (lo, hi) = opts.bounds.log_box(d);
     let bx = LogBox {
         lo: lo.clone(),
         hi: hi.clone(),
     };
     let mut rng = ChaCha8Rng::seed_from_u64(opts.seed);
-    let mut starts = vec![opts.init.to_log()];
-    for _ in 0..opts.restarts {
-        starts.push(
-            lo.iter()
-                .zip(&hi)
-                .map(|(l, h)| rng.gen_range(*l..=*h))
-                .collect(),
-        );
-    }
+    // Drawn as they are needed, in the same order as a list of them would be.
+    let first = opts.init.to_log();
+    let random_starts = (0..opts.restarts).map(|_| -> Vec<f64> {
+        lo.iter()
+            .zip(&hi)
+            .map(|(l, h)| rng.gen_range(*l..=*h))
+            .collect()
+    });
+    let starts = std::iter::once(first).chain(random_starts);
     let mut best: Option<(f64, Vec<f64>)> = None;
     let mut evaluations = 0;
     let mut work = LmlWork::new(x, y);
     // Starts often end on the same corner of the box (bit for bit, being clamped to the same
     // bounds): each distinct point is evaluated once. Results are exactly what a new evaluation
     // would return, so this changes the cost only.
+    // At most SEEN_MAX points are remembered, so many restarts cannot grow it without bound.
     let mut seen: Vec<(Vec<f64>, Option<Evaluated>)> = Vec::new();
     for s in starts {
         // Minimise −LML.
@@ -236,7 +249,9 @@ pub fn fit(x: &DMatrix<f64>, y: &DMatrix<f64>, opts: &FitOptions) -> Result<FitR
                     g.iter_mut().for_each(|v| *v = -*v);
                     (-f, g)
                 });
-                seen.push((t.to_vec(), v.clone()));
+                if seen.len() < SEEN_MAX {
+                    seen.push((t.to_vec(), v.clone()));
+                }
                 v
             },
             &s,

@@ -83,6 +83,23 @@ pub struct QueryStats {
     pub most_correlated: usize,
 }
 
+/// The most training points a GP takes. Memory grows as N²: the packed factor holds N²/2
+/// doubles (64 MB at the bound) and a fit two N × N matrices (256 MB); the policies of a
+/// teaching session hold hundreds.
+pub const MAX_POINTS: usize = 4000;
+
+/// Refuses a training set larger than [`MAX_POINTS`] before anything is allocated for it.
+pub(crate) fn check_points(n: usize) -> Result<()> {
+    if n > MAX_POINTS {
+        return Err(invalid(format!(
+            "{n} training points: a GP takes at most {MAX_POINTS} (memory grows as N², \
+             {} MB to fit at the bound)",
+            16 * MAX_POINTS * MAX_POINTS / 1_000_000
+        )));
+    }
+    Ok(())
+}
+
 impl Gp {
     /// Builds and factorises a GP from inputs (n × dim) and labels (n × outputs).
     pub fn new(x: &DMatrix<f64>, y: &DMatrix<f64>, hyper: Hyper) -> Result<Self> {
@@ -120,6 +137,7 @@ impl Gp {
         if x.len() % dim != 0 || y.len() != x.len() / dim * outputs {
             return Err(invalid("input and label arrays have inconsistent sizes"));
         }
+        check_points(x.len() / dim)?;
         if hyper.dim() != dim || !hyper.is_valid() {
             return Err(invalid(format!(
                 "hyper-parameters {hyper:?} do not fit {dim} inputs"

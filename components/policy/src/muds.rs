@@ -98,28 +98,147 @@ impl Default for MudsConfig {
     }
 }
 
+/// The most random restarts of a fit: each costs a full optimisation, and more than a few
+/// dozen find nothing the first twenty do not.
+pub const MAX_RESTARTS: usize = 1000;
+
+/// Upper bounds of the impedance the policy may ask for: the authors' controller clips the
+/// stiffness at 4000 N/m and 50 N·m/rad; the attractor stays within the shim's 10 cm envelope.
+pub const MAX_STIFFNESS: f64 = 4000.0;
+pub const MAX_ROTATIONAL_STIFFNESS: f64 = 50.0;
+pub const MAX_ATTRACTOR_BOUND: f64 = 0.1;
+/// The stabilising force's threshold, N (the authors use 10, later 20).
+pub const MAX_F_MAX: f64 = 100.0;
+
+/// Which setting is out of range, and its range.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ConfigRangeError {
+    /// The key as the TOML names it under `[muds]` (`stiffness`, `gamma_range`).
+    pub key: &'static str,
+    pub message: String,
+}
+
 impl MudsConfig {
+    /// Every value within its stated range. A policy file carries its configuration, so this is
+    /// also what a loaded policy must pass: it cannot ask for what the configuration refuses.
     pub fn validate(&self) -> Result<()> {
-        let pos = |v: f64| v.is_finite() && v > 0.0;
-        let ok = self.bounds.is_valid()
-            && pos(self.f_max)
-            && pos(self.stiffness)
-            && self.stiffness_max >= self.stiffness
-            && self.rotational_stiffness >= 0.0
-            && pos(self.attractor_bound)
-            && self.arrest_threshold > 0.0
-            && self.arrest_threshold < 1.0
-            && (0.0..=1.0).contains(&self.insert_threshold)
-            && (0.0..1.0).contains(&self.dead_zone)
-            && self.gamma_range.0 <= 1.0
-            && self.gamma_range.1 >= 1.0
-            && self.width_range.0 <= self.width_range.1
-            && pos(self.max_rotation_step);
-        if ok {
-            Ok(())
-        } else {
-            Err(invalid("MUDS configuration out of range"))
+        self.check()
+            .map_err(|e| invalid(format!("MUDS configuration: `{}` {}", e.key, e.message)))
+    }
+
+    /// As [`validate`](Self::validate), naming the key.
+    pub fn check(&self) -> std::result::Result<(), ConfigRangeError> {
+        let err = |key: &'static str, message: String| Err(ConfigRangeError { key, message });
+        // (lo, hi] or [lo, hi], finite.
+        let within = |key: &'static str, v: f64, lo: f64, lo_open: bool, hi: f64, unit: &str| {
+            let above = if lo_open { v > lo } else { v >= lo };
+            if v.is_finite() && above && v <= hi {
+                Ok(())
+            } else {
+                let open = if lo_open { "(" } else { "[" };
+                err(key, format!("= {v}: must be in {open}{lo}, {hi}]{unit}"))
+            }
+        };
+        if !self.bounds.is_valid() {
+            return err(
+                "bounds",
+                "hyper-parameter bounds must be 0 < lo ≤ hi, finite".into(),
+            );
         }
+        if self.restarts > MAX_RESTARTS {
+            return err(
+                "restarts",
+                format!("= {}: at most {MAX_RESTARTS}", self.restarts),
+            );
+        }
+        if !(1..=100).contains(&self.lookahead) {
+            return err(
+                "lookahead",
+                format!("= {}: must be in [1, 100] samples", self.lookahead),
+            );
+        }
+        within("f_max", self.f_max, 0.0, true, MAX_F_MAX, " N")?;
+        within(
+            "stiffness",
+            self.stiffness,
+            0.0,
+            true,
+            MAX_STIFFNESS,
+            " N/m",
+        )?;
+        within(
+            "stiffness_max",
+            self.stiffness_max,
+            self.stiffness,
+            false,
+            MAX_STIFFNESS,
+            " N/m (from `stiffness`)",
+        )?;
+        within(
+            "rotational_stiffness",
+            self.rotational_stiffness,
+            0.0,
+            false,
+            MAX_ROTATIONAL_STIFFNESS,
+            " N·m/rad",
+        )?;
+        within(
+            "attractor_bound",
+            self.attractor_bound,
+            0.0,
+            true,
+            MAX_ATTRACTOR_BOUND,
+            " m",
+        )?;
+        if !(self.arrest_threshold > 0.0 && self.arrest_threshold < 1.0) {
+            return err(
+                "arrest_threshold",
+                format!("= {}: must be in (0, 1)", self.arrest_threshold),
+            );
+        }
+        within(
+            "insert_threshold",
+            self.insert_threshold,
+            0.0,
+            false,
+            1.0,
+            "",
+        )?;
+        if !(0.0..1.0).contains(&self.dead_zone) {
+            return err(
+                "dead_zone",
+                format!("= {}: must be in [0, 1)", self.dead_zone),
+            );
+        }
+        within("gamma_step", self.gamma_step, 0.0, true, 1.0, "")?;
+        let (g0, g1) = self.gamma_range;
+        if !(g0.is_finite()
+            && g1.is_finite()
+            && g0 > 0.0
+            && g0 <= 1.0
+            && (1.0..=20.0).contains(&g1))
+        {
+            return err(
+                "gamma_range",
+                format!("= [{g0}, {g1}]: need 0 < low ≤ 1 ≤ high ≤ 20"),
+            );
+        }
+        within("width_step", self.width_step, 0.0, true, 0.08, " m")?;
+        let (w0, w1) = self.width_range;
+        if !(w0.is_finite() && w1.is_finite() && 0.0 <= w0 && w0 <= w1 && w1 <= 0.08) {
+            return err(
+                "width_range",
+                format!("= [{w0}, {w1}]: need 0 ≤ low ≤ high ≤ 0.08 m"),
+            );
+        }
+        within(
+            "max_rotation_step",
+            self.max_rotation_step,
+            0.0,
+            true,
+            std::f64::consts::PI,
+            " rad",
+        )
     }
 }
 

@@ -97,10 +97,15 @@ fn save(p: &MudsPolicy, frame: Option<&str>, path: &Path) -> Result<()> {
     write_atomic(path, &json)
 }
 
+/// The largest policy file read, bytes: at the bound of points a policy is about 2 MB.
+pub const MAX_POLICY_BYTES: u64 = 64 << 20;
+
 fn load(path: &Path) -> Result<(MudsPolicy, Option<String>)> {
-    let bytes = std::fs::read(path).map_err(|source| PolicyError::Io {
-        path: path.to_path_buf(),
-        source,
+    let bytes = fluentpick_config::read_limited(path, MAX_POLICY_BYTES).map_err(|source| {
+        PolicyError::Io {
+            path: path.to_path_buf(),
+            source,
+        }
     })?;
     parse(&bytes, path)
 }

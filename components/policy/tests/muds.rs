@@ -186,7 +186,7 @@ fn arrests_by_ramping_stiffness_where_uncertain() {
 #[test]
 fn minimum_uncertainty_inference_uses_the_most_correlated_sample() {
     let cfg = MudsConfig {
-        max_rotation_step: 10.0,
+        max_rotation_step: std::f64::consts::PI, // no rotation is larger: no limit
         ..config()
     };
     let mut p = policy(1.0, &cfg);
@@ -329,4 +329,39 @@ fn framed_policy_matches_the_local_one() {
         1e-9
     ));
     assert_eq!(fp.frame, "object");
+}
+
+/// Inputs that size memory have a stated bound and fail before allocating: a million points
+/// (8 TB of kernel matrix) and a hundred million restarts (7 GB of start points) are refused.
+#[test]
+fn a_fit_too_large_for_memory_is_refused_up_front() {
+    use fluentpick_policy::gp::MAX_POINTS;
+    use fluentpick_policy::muds::MAX_RESTARTS;
+    use fluentpick_policy::{Bounds, FitOptions, Gp, Hyper, fit};
+    use nalgebra::DMatrix;
+    let n = 1_000_000;
+    let x = DMatrix::from_fn(n, 1, |i, _| i as f64);
+    let y = DMatrix::from_fn(n, 1, |i, _| (i as f64).sin());
+    let hyper = Hyper {
+        sigma_f2: 1.0,
+        lengthscales: vec![1.0],
+        noise: 1e-3,
+    };
+    let opts = |restarts| FitOptions {
+        init: hyper.clone(),
+        bounds: Bounds::default(),
+        restarts,
+        seed: 0,
+    };
+    let msg = fit(&x, &y, &opts(0)).unwrap_err().to_string();
+    assert!(msg.contains(&format!("at most {MAX_POINTS}")), "{msg}");
+    let msg = Gp::new(&x, &y, hyper.clone()).unwrap_err().to_string();
+    assert!(msg.contains(&format!("at most {MAX_POINTS}")), "{msg}");
+    let small = DMatrix::from_fn(10, 1, |i, _| i as f64);
+    let msg = fit(&small, &small, &opts(100_000_000))
+        .unwrap_err()
+        .to_string();
+    assert!(msg.contains(&format!("at most {MAX_RESTARTS}")), "{msg}");
+    // At the bounds, a fit runs.
+    assert!(fit(&small, &small, &opts(MAX_RESTARTS.min(30))).is_ok());
 }

@@ -186,3 +186,35 @@ fn dmp_tau_follows_the_sign_of_error_along_velocity() {
     let e = m.clone().step(0.001, c.desired, DVec3::new(0.5, 0.01, 0.0));
     assert!((e.attractor - e.desired - DVec3::new(0.02, 0.0, 0.0)).length() < 1e-12);
 }
+
+/// A policy file carries its configuration: one edited to ask for more than the configuration
+/// allows (the robot then peaked at 1.21 m/s instead of 0.74) is refused, naming the key.
+#[test]
+fn a_policy_file_cannot_ask_for_what_the_configuration_refuses() {
+    let p = trained();
+    let dir = tempfile::tempdir().unwrap();
+    let good = dir.path().join("good.json");
+    p.save(&good).unwrap();
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&good).unwrap()).unwrap();
+    for (key, value) in [
+        ("stiffness", serde_json::json!(1e9)),
+        ("stiffness_max", serde_json::json!(1e9)),
+        ("f_max", serde_json::json!(1e9)),
+        ("attractor_bound", serde_json::json!(100.0)),
+        ("rotational_stiffness", serde_json::json!(1e6)),
+        ("restarts", serde_json::json!(100_000_000u64)),
+        ("gamma_range", serde_json::json!([0.1, 1e6])),
+        ("width_range", serde_json::json!([0.0, 5.0])),
+    ] {
+        let mut edited = v.clone();
+        edited["config"][key] = value;
+        let path = dir.path().join(format!("{key}.json"));
+        std::fs::write(&path, serde_json::to_string(&edited).unwrap()).unwrap();
+        let msg = MudsPolicy::load(&path).unwrap_err().to_string();
+        assert!(
+            msg.contains(&format!("`{key}`")) && msg.contains(&format!("{key}.json")),
+            "{key}: {msg}"
+        );
+    }
+}

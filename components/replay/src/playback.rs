@@ -42,18 +42,30 @@ pub enum ReplayError {
     Policies(std::io::Error),
 }
 
-/// Reads a whole LCM log (`.gz`: gzip-compressed) into memory, with its damage count.
+/// The largest log replayed, bytes (inflated): replay holds every event in memory.
+pub const MAX_LOG_BYTES: u64 = 4 << 30;
+
+/// Reads a whole LCM log (`.gz`: gzip-compressed) of at most [`MAX_LOG_BYTES`] into memory,
+/// with its damage count.
 pub fn read_log(path: &Path) -> Result<(Vec<Event>, usize), ReplayError> {
     let err = |source| ReplayError::Read {
         path: path.display().to_string(),
         source,
     };
-    let mut bytes = std::fs::read(path).map_err(err)?;
+    let mut bytes = fluentpick_config::read_limited(path, MAX_LOG_BYTES).map_err(err)?;
     if path.extension().is_some_and(|e| e == "gz") {
+        // Bounded as it is inflated: a small file can claim any size.
         let mut plain = Vec::new();
         flate2::read::GzDecoder::new(bytes.as_slice())
+            .take(MAX_LOG_BYTES + 1)
             .read_to_end(&mut plain)
             .map_err(err)?;
+        if plain.len() as u64 > MAX_LOG_BYTES {
+            return Err(err(std::io::Error::new(
+                std::io::ErrorKind::InvalidData,
+                format!("inflates to more than the {MAX_LOG_BYTES} bytes a replayed log may have"),
+            )));
+        }
         bytes = plain;
     }
     let mut reader = LogReader::new(std::io::Cursor::new(bytes)).map_err(err)?;

@@ -18,6 +18,9 @@ pub const GROCERY_TOML: &str = include_str!("../../../config/scenarios/grocery.t
 /// file and its dotted path (`objects[0].mass`).
 pub type ScenarioError = fluentpick_config::ConfigError;
 
+/// How far from a surface an object's base may be given and still count as standing on it, m.
+pub const SURFACE_TOLERANCE_M: f64 = 1e-3;
+
 /// A complete simulated set-up.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -360,6 +363,30 @@ impl Scenario {
         if !(g.max_tilt_deg.is_finite() && g.max_tilt_deg >= 0.0 && g.max_tilt_deg < 90.0) {
             return bad("goal.max_tilt_deg", "must be within [0, 90)");
         }
+        // Where things are must make sense together: a goal board below the table top, an
+        // object inside the table or floating above it would run and report success.
+        let t = &self.table;
+        if g.floor() < t.height - SURFACE_TOLERANCE_M {
+            return bad(
+                "goal.position",
+                &format!(
+                    "the goal's board (z = position.z - half_extent.z = {:.3} m) is below the table \
+                     top (table.height = {} m)",
+                    g.floor(),
+                    t.height
+                ),
+            );
+        }
+        let start = self.start_position();
+        if t.covers(start) && start.z < t.height {
+            return bad(
+                "robot.start_position",
+                &format!(
+                    "z = {} m is inside the table (table.height = {} m)",
+                    start.z, t.height
+                ),
+            );
+        }
         for (i, o) in self.objects.iter().enumerate() {
             let key = |k: &str| format!("objects[{i}].{k}");
             if o.name.is_empty() || o.name.contains('\0') {
@@ -391,6 +418,27 @@ impl Scenario {
             }
             if !(o.squeeze.is_finite() && (0.0..0.5).contains(&o.squeeze)) {
                 return bad(&key("squeeze"), "must be within [0, 0.5)");
+            }
+            // The base centre rests on the table top or on the goal's board.
+            let p = DVec3::from_array(o.position);
+            let on = |surface: f64| (p.z - surface).abs() <= SURFACE_TOLERANCE_M;
+            if !((t.covers(p) && on(t.height)) || (g.covers(p) && on(g.floor()))) {
+                let where_ = if !t.covers(p) && !g.covers(p) {
+                    format!(
+                        "is off the table (x in [{}, {}], y in [{}, {}])",
+                        t.x[0], t.x[1], t.y[0], t.y[1]
+                    )
+                } else if p.z < t.height {
+                    format!("is inside the table (its top at z = {} m)", t.height)
+                } else {
+                    format!(
+                        "floats: the base centre must rest on the table top (z = {} m) or on \
+                         the goal's board (z = {:.3} m)",
+                        t.height,
+                        g.floor()
+                    )
+                };
+                return bad(&key("position"), &format!("{:?} {where_}", o.position));
             }
         }
         Ok(())

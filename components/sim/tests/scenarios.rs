@@ -137,3 +137,49 @@ fn nonsense_values_are_named_by_their_path() {
     ));
     assert!(e.contains("`goal.half_extent`"), "{e}");
 }
+
+/// Set-ups that parse but cannot be: each ran before and reported 100 % success.
+#[test]
+fn an_object_must_rest_on_a_surface_and_the_goal_above_the_table() {
+    let object = "position = [0.55, -0.30, 0.0]";
+    for (to, key, why) in [
+        (
+            "position = [0.55, -0.30, 0.2]",
+            "objects[0].position",
+            "floats",
+        ),
+        (
+            "position = [0.55, -0.30, -0.05]",
+            "objects[0].position",
+            "inside the table",
+        ),
+        (
+            "position = [1.5, -0.30, 0.0]",
+            "objects[0].position",
+            "off the table",
+        ),
+    ] {
+        let e = Scenario::from_toml_str(&grocery_with(object, to), "x.toml").unwrap_err();
+        assert!(
+            matches!(&e, ScenarioError::Invalid { key: k, .. } if k == key)
+                && e.to_string().contains(why),
+            "{to}: {e}"
+        );
+    }
+    let e = err(&grocery_with(
+        "position = [0.50, 0.30, 0.16]",
+        "position = [0.50, 0.30, -0.2]",
+    ));
+    assert!(
+        e.contains("`goal.position`") && e.contains("below the table"),
+        "{e}"
+    );
+    let e = err(&grocery_with(
+        "start_position = [0.35, -0.30, 0.25]",
+        "start_position = [0.35, -0.30, -0.1]",
+    ));
+    assert!(e.contains("`robot.start_position`"), "{e}");
+    // Standing on the goal's board (z = its floor, 0.10 m) is a place an object can start.
+    let on_board = grocery_with(object, "position = [0.50, 0.30, 0.10]");
+    assert!(Scenario::from_toml_str(&on_board, "x.toml").is_ok());
+}

@@ -122,10 +122,11 @@ impl Configs {
 
     /// Replaces `kind`'s configuration with the file at `path`.
     pub fn set_from_file(&mut self, kind: NodeKind, path: &Path) -> Result<(), WireError> {
-        let text = std::fs::read_to_string(path).map_err(|e| WireError::ConfigFile {
-            path: path.display().to_string(),
-            source: e,
-        })?;
+        let text = fluentpick_config::read_text_limited(path, fluentpick_config::MAX_CONFIG_BYTES)
+            .map_err(|e| WireError::ConfigFile {
+                path: path.display().to_string(),
+                source: e,
+            })?;
         self.set_from_toml(kind, &text, &path.display().to_string())
     }
 
