@@ -575,3 +575,68 @@ fn a_go_to_during_fast_tracking_brakes_then_keeps_to_the_go_to_limits() {
     let end = *after.last().unwrap();
     assert!(end.distance(home) < 1e-3, "reached {end}, sent {home}");
 }
+
+/// One stretch of a valid command stream: a kind, a target and how long it is sent, ms.
+fn segment() -> impl Strategy<Value = (i8, [f64; 3], u16)> {
+    (
+        prop_oneof![
+            4 => Just(KIND_IMPEDANCE),
+            3 => Just(KIND_GO_TO),
+            1 => Just(KIND_HOLD),
+            1 => Just(KIND_COMPLIANT)
+        ],
+        (0.2f64..0.8, -0.5f64..0.5, 0.05f64..0.6),
+        20u16..400,
+    )
+        .prop_map(|(kind, (x, y, z), ms)| (kind, [x, y, z], ms))
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 24, ..ProptestConfig::default() })]
+
+    /// Across every switch between modes the equilibrium keeps to the limits: never faster or
+    /// harder than tracking allows, and in a go-to, once braked from the motion it came with,
+    /// never faster than the go-to's own velocity limit.
+    #[test]
+    fn every_mode_switch_keeps_the_equilibrium_within_its_limits(stream in prop::collection::vec(segment(), 3..12)) {
+        let cfg = ShimConfig::default();
+        let (track, go_to) = (&cfg.limits, &cfg.go_to_limits);
+        let per_axis_acc = track.max_acceleration / 3f64.sqrt();
+        let mut r = Rig::new();
+        let mut prev: Option<(DVec3, DVec3, Mode)> = None;
+        let mut t = 0i64;
+        for (kind, target, ms) in &stream {
+            let mut since_switch = 0u32;
+            let v_at_switch = prev.map_or(0.0, |(_, v, _)| v.length());
+            for i in 0..*ms as i64 {
+                let c = (i % 10 == 0).then(|| {
+                    let mut c = cmd(*kind, DVec3::from_array(*target), 1500.0);
+                    c.utime = t;
+                    c
+                });
+                let (a, _) = r.cycle(c.as_ref());
+                t += 1000;
+                since_switch += 1;
+                let p = a.attractor_position;
+                let mode = r.core.mode();
+                if let Some((p0, v0, m0)) = prev {
+                    let v = (p - p0) / DT;
+                    let moving = |m: Mode| matches!(m, Mode::Impedance | Mode::GoTo);
+                    if moving(mode) && moving(m0) {
+                        prop_assert!(v.length() <= track.max_velocity + 1e-6, "{} m/s in {mode:?}", v.length());
+                        let acc = (v - v0) / DT;
+                        prop_assert!(acc.abs().max_element() <= per_axis_acc * 1.01, "{acc} m/s² in {mode:?}");
+                    }
+                    // Braking from the switch's speed takes v/a plus the jerk ramps; allow 60 ms.
+                    let braked = since_switch as f64 * DT > v_at_switch / per_axis_acc + 0.06;
+                    if mode == Mode::GoTo && m0 == Mode::GoTo && braked {
+                        prop_assert!(v.length() <= go_to.max_velocity * 1.01, "go-to at {} m/s", v.length());
+                    }
+                    prev = Some((p, v, mode));
+                } else {
+                    prev = Some((p, DVec3::ZERO, mode));
+                }
+            }
+        }
+    }
+}
