@@ -377,3 +377,46 @@ fn udpm_self_delivery_and_hostile_datagrams_in_namespace() {
     assert_eq!(s.dropped_bad_fragment, 4, "{s:?}");
     assert!(s.recv_buf_bytes >= 4 << 20, "receive buffer {s:?}");
 }
+
+/// Faults asked for on the URL: each subscriber's copy is dropped, duplicated or held back
+/// behind the next one on its own, in the asked proportions, from a seeded stream.
+#[test]
+fn injected_faults_drop_duplicate_and_reorder_each_subscribers_copy() {
+    let run = |url: &str| {
+        let lcm = Lcm::new(url).unwrap();
+        let (a, b) = (
+            lcm.subscribe_with_capacity("F", 20_000).unwrap(),
+            lcm.subscribe_with_capacity("F", 20_000).unwrap(),
+        );
+        for i in 0..10_000u32 {
+            lcm.publish_raw("F", &i.to_be_bytes()).unwrap();
+        }
+        let got = |s: &fluentpick_lcm::Subscription| -> Vec<u32> {
+            std::iter::from_fn(|| s.try_recv())
+                .map(|m| u32::from_be_bytes(m.data[..4].try_into().unwrap()))
+                .collect()
+        };
+        (got(&a), got(&b), lcm.stats().injected_faults)
+    };
+    let (a, b, injected) =
+        run("memq://?fault_drop=0.1&fault_dup=0.05&fault_reorder=0.05&fault_seed=4");
+    let distinct = |v: &[u32]| v.iter().collect::<std::collections::BTreeSet<_>>().len();
+    for got in [&a, &b] {
+        let lost = 10_000 - distinct(got);
+        assert!((800..1200).contains(&lost), "lost {lost} of 10000");
+        let dups = got.len() - distinct(got);
+        assert!((350..650).contains(&dups), "{dups} duplicates");
+        let swaps = got.windows(2).filter(|w| w[1] < w[0]).count();
+        assert!((300..700).contains(&swaps), "{swaps} reordered");
+    }
+    assert_ne!(a, b, "each subscriber's copies meet their own faults");
+    assert!(injected > 3000, "{injected}");
+    // The same seed gives the same faults; without faults, everything in order.
+    assert_eq!(
+        run("memq://?fault_drop=0.1&fault_dup=0.05&fault_reorder=0.05&fault_seed=4").0,
+        a
+    );
+    let (clean, _, none) = run("memq://");
+    assert_eq!(clean, (0..10_000).collect::<Vec<_>>());
+    assert_eq!(none, 0);
+}

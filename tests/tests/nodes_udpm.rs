@@ -446,15 +446,26 @@ fn joystick_teacher_plays_a_script_and_shows_the_bus_status() {
     };
     let got = live(&ns, url, node, |lcm| {
         let teleop = sub::<Teleop>(lcm, "TELEOP");
-        wait_for(&teleop, SEC, |t| t.command == Teleop::CMD_EXECUTE).expect("the scripted press");
-        collect(&teleop, Duration::from_millis(100))
+        let press = wait_for(&teleop, SEC, |t| t.command == Teleop::CMD_EXECUTE)
+            .expect("the scripted press");
+        (press, collect(&teleop, Duration::from_millis(400)))
     });
+    let (press, got) = got;
     assert!(got.len() >= 5);
     assert!(got.iter().all(|t| t.connected && t.deadman));
+    // One press: repeated under its sequence while held (a lost datagram does not lose it),
+    // then no command.
+    let repeats = got
+        .iter()
+        .take_while(|t| t.command == Teleop::CMD_EXECUTE)
+        .count();
     assert!(
-        got.iter().all(|t| t.command == Teleop::CMD_NONE),
-        "a press is sent once"
+        got[repeats..]
+            .iter()
+            .all(|t| t.command == Teleop::CMD_NONE && t.command_sequence == press.command_sequence),
+        "a press is one press"
     );
+    assert!(repeats < got.len(), "the hold ends");
 
     // MUDS_STATUS and EPISODE over udpm reach the status line.
     let line = Mutex::new(String::new());

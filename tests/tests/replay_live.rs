@@ -203,18 +203,30 @@ fn a_live_session_recorded_by_the_reference_logger_replays_within_tolerance() {
     .unwrap()[0];
     let report = compare(&r.recorded, &r.replayed, &Mode::Tolerant(tolerance));
     assert!(!report.passed, "{}", report.to_text());
-    let first = report.first_divergence.as_ref().expect("a divergence");
-    assert_eq!(first.channel, "FRANKA_COMMAND", "{}", report.to_text());
+    let commands = report
+        .channels
+        .iter()
+        .find(|c| c.channel == "FRANKA_COMMAND")
+        .expect("FRANKA_COMMAND compared");
+    assert!(
+        commands.differing > commands.matched,
+        "{}",
+        report.to_text()
+    );
 }
 
 /// How far a live run and its replay may differ. Live, a node steps a few hundred µs after the
 /// millisecond and may read the state one tick older than replay gives it (udpm delivers after
 /// the step that published it): positions then differ by the motion of a millisecond, speeds by
 /// a few mm/s, a mode's stiffness ramp and the command counters by a tick, and an episode's
-/// start by one attractor step (10 ms) either side. The fit is made from these samples, so its
-/// gains agree to a few millionths. Times (`*_utime`) are matched by the window, not compared.
-const LIVE_TOLERANCE: &str = "window=20ms,abs=1e-3,rel=1e-5,pass=0.95,*.state_utime=ignore,\
+/// start by one attractor step (10 ms) either side. A live shim that misses a millisecond on a
+/// loaded machine falls a step behind for the rest of a motion (2 mm at most here), and one
+/// message in ten may be off by more than these while it catches up. The fit is made from these
+/// samples, so its gains agree to a few millionths. Times (`*_utime`) are matched by the window,
+/// not compared.
+const LIVE_TOLERANCE: &str = "window=20ms,abs=1e-3,rel=1e-5,pass=0.9,*.state_utime=ignore,\
     *.command_utime=ignore,*.start_utime=ignore,*.end_utime=ignore,\
-    FRANKA_STATE.linear_velocity=1e-2,FRANKA_STATE.external_force=0.5,\
+    FRANKA_STATE.position=2e-3,FRANKA_STATE.attractor_position=2e-3,\
+    FRANKA_STATE.linear_velocity=2e-2,FRANKA_STATE.external_force=0.5,\
     FRANKA_STATE.stiffness_translational=50,FRANKA_STATE.stiffness_rotational=1,\
     GRIPPER_TARGET.speed=1e-2,EPISODE.duration_s=0.02";

@@ -85,6 +85,8 @@ pub enum DropReason {
     BadFrame,
     CommandOutOfPhase,
     NoPolicy,
+    /// A TELEOP no newer than the last one: a duplicate, or overtaken by a newer one.
+    StaleTeleop,
 }
 
 struct Execution {
@@ -281,6 +283,16 @@ impl AttractorCore {
             }
         }
         for t in inputs.teleop {
+            // A duplicated or overtaken message would step γ or the gripper a second time, or
+            // bring back an older correction; its command is known by its sequence anyway.
+            if self
+                .last_teleop
+                .as_ref()
+                .is_some_and(|l| t.utime <= l.utime)
+            {
+                self.drop_input(DropReason::StaleTeleop);
+                continue;
+            }
             self.last_teleop = Some(t.clone());
             self.last_teleop_utime = now_us;
             if t.connected && t.deadman {

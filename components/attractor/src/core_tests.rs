@@ -413,10 +413,11 @@ fn each_step_message_is_one_step_however_the_ticks_fall() {
         execute_from(&mut core, &mut t, &mut us, mid);
         // Several step messages may arrive within one tick; each counts once.
         us += 10_000;
+        // Distinct messages (a pad's are a publish period apart) queued for one tick.
         let steps: Vec<Teleop> = (0..step_messages)
-            .map(|_| Teleop {
+            .map(|i| Teleop {
                 gamma_step: 1,
-                ..t.hold(us)
+                ..t.hold(us - 1000 * (step_messages - 1 - i) as i64)
             })
             .collect();
         core.step(
@@ -448,6 +449,56 @@ fn each_step_message_is_one_step_however_the_ticks_fall() {
         gamma_after(2, 0) > one + 0.01,
         "two messages in one tick are two steps"
     );
+}
+
+/// On a lossy network a TELEOP can arrive twice or after a newer one: neither steps γ again.
+#[test]
+fn a_duplicated_or_overtaken_teleop_is_not_a_second_step() {
+    let (mut core, t, mut us) = trained();
+    let mid = START.lerp(END, 0.5);
+    us += 10_000;
+    let step = Teleop {
+        gamma_step: 1,
+        ..t.hold(us)
+    };
+    let older = Teleop {
+        gamma_step: 1,
+        ..t.hold(us - 5000)
+    };
+    let dropped = core.dropped_inputs();
+    core.step(
+        us,
+        Inputs {
+            state: Some(&state(us, mid, DVec3::ZERO)),
+            teleop: &[step.clone(), step, older],
+            ..Default::default()
+        },
+    );
+    assert_eq!(core.dropped_inputs(), dropped + 2);
+    us += 100_000;
+    let twice = step_at_rest(&mut core, us, mid, &[t.hold(us)])
+        .status
+        .expect("status")
+        .gamma;
+    let (mut fresh, t2, mut us2) = trained();
+    us2 += 10_000;
+    fresh.step(
+        us2,
+        Inputs {
+            state: Some(&state(us2, mid, DVec3::ZERO)),
+            teleop: &[Teleop {
+                gamma_step: 1,
+                ..t2.hold(us2)
+            }],
+            ..Default::default()
+        },
+    );
+    us2 += 100_000;
+    let once = step_at_rest(&mut fresh, us2, mid, &[t2.hold(us2)])
+        .status
+        .expect("status")
+        .gamma;
+    assert_eq!(twice, once, "one step, however often the message came");
 }
 
 #[test]

@@ -49,11 +49,13 @@ impl PersonNode {
         Ok(Self {
             person,
             lcm: lcm.clone(),
-            robot: lcm.subscribe_typed(ch::FRANKA_STATE.name)?,
-            world: lcm.subscribe_typed(ch::SIM_WORLD.name)?,
-            gripper: lcm.subscribe_typed(ch::FRANKA_GRIPPER_STATE.name)?,
-            status: lcm.subscribe_typed(ch::MUDS_STATUS.name)?,
-            episodes: lcm.subscribe_typed(ch::EPISODE.name)?,
+            // A person sees the robot and the world, not their messages: injected bus faults
+            // (`DemoOptions::bus_faults`) are the robot's network, not the teacher's eyes.
+            robot: lcm.subscribe_typed_unfaulted(ch::FRANKA_STATE.name)?,
+            world: lcm.subscribe_typed_unfaulted(ch::SIM_WORLD.name)?,
+            gripper: lcm.subscribe_typed_unfaulted(ch::FRANKA_GRIPPER_STATE.name)?,
+            status: lcm.subscribe_typed_unfaulted(ch::MUDS_STATUS.name)?,
+            episodes: lcm.subscribe_typed_unfaulted(ch::EPISODE.name)?,
             next_us: 0,
             last: Last::default(),
             demo_path: Vec::new(),
@@ -232,6 +234,9 @@ pub struct DemoOptions {
     pub anticipation: bool,
     /// Republish every message on this LCM URL as well (for lcm-spy).
     pub mirror_url: Option<String>,
+    /// Delivery faults on the demo's bus (every receiver's copies, the recorder's too): to see
+    /// the system under a lossy network. None by default.
+    pub bus_faults: fluentpick_lcm::Faults,
 }
 
 impl DemoOptions {
@@ -246,6 +251,7 @@ impl DemoOptions {
             temperament: Temperament::default(),
             anticipation: false,
             mirror_url: None,
+            bus_faults: fluentpick_lcm::Faults::default(),
         }
     }
 }
@@ -322,12 +328,17 @@ pub fn run_demo(
         .clone()
         .context("the demo runs on its scenario")?;
     let scene = scene_of(&scenario)?;
-    let lcm = Lcm::new("memq://")?;
+    let f = &opts.bus_faults;
+    let lcm = Lcm::new(&format!(
+        "memq://?fault_drop={}&fault_dup={}&fault_reorder={}&fault_seed={}",
+        f.drop, f.duplicate, f.reorder, f.seed
+    ))?;
     let log_path = opts.out_dir.join("demo.lcmlog");
     let policy_dir = configs.attractor.policy_dir.clone();
     // Subscribe the recorder first so it sees every message, in publish order.
     let mut recorder = Recorder {
-        sub: lcm.subscribe_with_capacity(".*", 1 << 20)?,
+        // What was sent, whatever the faults did to the nodes' copies.
+        sub: lcm.subscribe_unfaulted(".*", 1 << 20)?,
         mirror: opts.mirror_url.as_deref().map(Lcm::new).transpose()?,
         writer: LogWriter::create(&log_path)
             .with_context(|| format!("creating {}", log_path.display()))?,

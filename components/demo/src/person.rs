@@ -256,6 +256,12 @@ pub struct Person {
     legs: Vec<Leg>,
     seq: i32,
     command: i8,
+    /// Since when the current press is repeated (same sequence), so a lost message does not
+    /// lose it; `None` right after the press.
+    command_since_us: Option<i64>,
+    /// Since when the hand's letting go is repeated: a lost release would leave the hand
+    /// pulling on the robot for good.
+    release_since_us: Option<i64>,
     resets: i32,
     demo_time_s: f64,
     plan: Plan,
@@ -303,6 +309,11 @@ impl std::fmt::Debug for Person {
     }
 }
 
+/// How long the person waits to see the world reset before asking again, µs.
+const RESET_REPEAT_US: i64 = 200_000;
+/// How long a press, or letting go with the hand, is repeated, µs: as the pad teacher's
+/// default hold.
+const REPEAT_US: i64 = 200_000;
 const HAND_STIFFNESS: f64 = 400.0;
 const HAND_MAX_FORCE: f64 = 40.0;
 /// How fast the person makes up for a load sagging the arm, 1/s; and at most how much, m.
@@ -325,6 +336,8 @@ impl Person {
             legs,
             seq: 0,
             command: Teleop::CMD_NONE,
+            command_since_us: None,
+            release_since_us: None,
             resets: 0,
             demo_time_s: 0.0,
             plan: Plan {
@@ -380,6 +393,7 @@ impl Person {
     fn press(&mut self, command: i8) {
         self.seq += 1;
         self.command = command;
+        self.command_since_us = None;
     }
 
     fn teleop(&self, now_us: i64, deadman: bool) -> Teleop {
@@ -585,6 +599,16 @@ impl Person {
                         sent_home,
                         reset_us: Some(now_us),
                     };
+                } else if home
+                    && !object_ready
+                    && reset_us.is_some_and(|t| now_us - t > RESET_REPEAT_US)
+                {
+                    // The world has not reset: the request was lost. The same one again, each
+                    // step until it has (its sequence makes it one reset).
+                    acts.reset = Some(SimReset {
+                        utime: now_us,
+                        sequence: self.resets,
+                    });
                 } else if home && object_ready && reset_us.is_some_and(|t| now_us - t > 300_000) {
                     self.press(Teleop::CMD_EXECUTE);
                     self.fingers_seen_closing = false;
@@ -650,8 +674,24 @@ impl Person {
         }
         self.hold_up_the_load(now_us, ee.map(|e| e.0), &mut acts);
         acts.teleop = Some(teleop);
-        // A press is sent in one message; the sequence number says it was one press.
-        self.command = Teleop::CMD_NONE;
+        // Letting go is repeated for a while too (it is sent once, not streamed).
+        match &acts.hand {
+            Some(h) if !h.active => self.release_since_us = Some(now_us),
+            Some(_) => self.release_since_us = None,
+            None => {
+                if self
+                    .release_since_us
+                    .is_some_and(|t| now_us - t < REPEAT_US)
+                {
+                    acts.hand = Some(self.hand(now_us, None));
+                }
+            }
+        }
+        // A press is repeated for a while; the sequence number says it was one press.
+        let since = *self.command_since_us.get_or_insert(now_us);
+        if now_us - since >= REPEAT_US {
+            self.command = Teleop::CMD_NONE;
+        }
         acts
     }
 

@@ -34,6 +34,27 @@ pub struct DemoArgs {
     /// off by default to reproduce the paper).
     #[arg(long)]
     pub anticipate: bool,
+    /// Delivery faults on the demo's bus, e.g. `drop=0.05,dup=0.01,reorder=0.01` (each a
+    /// probability per received copy; the seed is the run's).
+    #[arg(long, value_parser = parse_faults)]
+    pub bus_faults: Option<fluentpick_lcm::Faults>,
+}
+
+/// `drop=P,dup=P,reorder=P` as the bus URL's `fault_*` options take them.
+fn parse_faults(spec: &str) -> std::result::Result<fluentpick_lcm::Faults, String> {
+    let mut query = Vec::new();
+    for item in spec.split(',').map(str::trim).filter(|s| !s.is_empty()) {
+        let (k, v) = item
+            .split_once('=')
+            .ok_or_else(|| format!("`{item}`: expected KEY=P"))?;
+        if !matches!(k, "drop" | "dup" | "reorder") {
+            return Err(format!("`{k}`: expected drop, dup or reorder"));
+        }
+        query.push(format!("fault_{k}={v}"));
+    }
+    fluentpick_lcm::Url::parse_with_faults(&format!("memq://?{}", query.join("&")))
+        .map(|(_, f)| f)
+        .map_err(|e| e.to_string())
 }
 
 pub fn run(args: DemoArgs) -> Result<()> {
@@ -47,6 +68,10 @@ pub fn run(args: DemoArgs) -> Result<()> {
     opts.autonomous_runs = args.executions;
     opts.anticipation = args.anticipate;
     opts.mirror_url = args.lcm_url.clone();
+    if let Some(mut f) = args.bus_faults {
+        f.seed = args.seed.unwrap_or(opts.scenario.seed);
+        opts.bus_faults = f;
+    }
     let wall = std::time::Instant::now();
     eprintln!(
         "fluentpick demo: scenario {}, teaching in simulation...",

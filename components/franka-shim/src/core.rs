@@ -71,6 +71,11 @@ pub struct Counters {
     pub stale_holds: i32,
     pub last_rejection: String,
     pub gripper_rejected: i32,
+    /// Gripper commands that repeated the last one's sequence (a scheduler sending a command
+    /// again that was not lost after all, or a duplicated datagram): not restarted.
+    pub gripper_repeats: i32,
+    /// The sequence of the last gripper command passed to the hand.
+    pub gripper_last_sequence: Option<i32>,
 }
 
 /// Logging reasons, each rate-limited on its own.
@@ -359,8 +364,14 @@ impl ShimCore {
             .gripper_commands
             .iter()
             .filter_map(|g| {
+                if self.counters.gripper_last_sequence == Some(g.sequence) {
+                    self.counters.gripper_repeats += 1;
+                    return None;
+                }
                 let c = self.decode_gripper(now_us, g)?;
-                Some((g.sequence, self.check_gripper(now_us, &c)?))
+                let c = self.check_gripper(now_us, &c)?;
+                self.counters.gripper_last_sequence = Some(g.sequence);
+                Some((g.sequence, c))
             })
             .collect();
         let setpoint = self.tick(now_us, inputs.measured);

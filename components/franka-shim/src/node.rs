@@ -16,6 +16,10 @@ use crate::config::ShimConfig;
 use crate::core::{Inputs, ShimCore};
 use crate::motion::DT;
 
+/// The most time one step lets pass on the robot side, s: after a longer stall the simulated
+/// arm is not thrown forward in one integration step (the simulator caps it there too).
+const MAX_STEP_S: f64 = 0.01;
+
 #[derive(Debug, Error)]
 pub enum NodeError {
     #[error(transparent)]
@@ -40,6 +44,8 @@ pub struct ShimNode {
     gripper_buf: Vec<msg::GripperCommand>,
     gripper_schedule: Schedule,
     steps: u64,
+    /// When the previous step ran: the backend advances by the time that really passed.
+    last_step_us: Option<i64>,
     state: msg::FrankaState,
 }
 
@@ -72,6 +78,7 @@ impl ShimNode {
             backend,
             gripper_schedule: Schedule::new(cfg.rates.gripper_state_hz),
             steps: 0,
+            last_step_us: None,
             state: msg::FrankaState::default(),
         })
     }
@@ -152,7 +159,13 @@ impl ShimNode {
             };
             self.lcm.publish(&self.cfg.channels.gripper_state, &m)?;
         }
-        self.backend.advance(now_us, DT)?;
+        // A live step that came late (a loaded machine) lets that much more time pass on the
+        // robot side, as it does for a real robot; lockstep steps are exactly DT apart.
+        let dt = self
+            .last_step_us
+            .map_or(DT, |t| ((now_us - t) as f64 * 1e-6).clamp(0.0, MAX_STEP_S));
+        self.last_step_us = Some(now_us);
+        self.backend.advance(now_us, dt)?;
         self.steps += 1;
         Ok(())
     }

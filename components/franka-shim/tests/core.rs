@@ -640,3 +640,33 @@ proptest! {
         }
     }
 }
+
+/// A gripper command repeating the last one's sequence (sent again by a scheduler that did not
+/// see it taken, or duplicated by the network) is not passed on: the hand would restart it.
+#[test]
+fn a_repeated_gripper_sequence_is_not_restarted() {
+    use fluentpick_msgs::fluentpick::GripperCommand as Msg;
+    let mut r = Rig::new();
+    let grasp = |sequence| Msg {
+        utime: 0,
+        sequence,
+        action: Msg::ACTION_GRASP,
+        width: 0.0,
+        speed: 0.1,
+        force: 5.0,
+        epsilon_inner: 0.005,
+        epsilon_outer: 0.08,
+    };
+    let m = r.sim.read_state(0).unwrap();
+    let out = r.core.step(
+        0,
+        Inputs {
+            measured: &m,
+            commands: &[],
+            gripper_commands: &[grasp(5), grasp(5), grasp(6), grasp(6)],
+        },
+    );
+    let passed: Vec<i32> = out.gripper.iter().map(|(s, _)| *s).collect();
+    assert_eq!(passed, [5, 6]);
+    assert_eq!(r.core.counters().gripper_repeats, 2);
+}

@@ -16,6 +16,11 @@ pub struct Config {
     /// Desired width above this: open. Between the two: keep the last decision.
     pub open_above_m: f64,
     pub target_timeout_s: f64,
+    /// A command the hand has not reported taking (its FRANKA_GRIPPER_STATE.last_sequence) is
+    /// sent again, same sequence, after this long, at most `max_resends` times: a lost
+    /// datagram would otherwise leave the hand closed or open for good.
+    pub resend_after_s: f64,
+    pub max_resends: u32,
     pub grasp: GraspConfig,
     pub open: OpenConfig,
     pub delay: DelayConfig,
@@ -73,6 +78,8 @@ impl Default for Config {
             close_below_m: 0.07,
             open_above_m: 0.074,
             target_timeout_s: 0.2,
+            resend_after_s: 0.2,
+            max_resends: 10,
             grasp: GraspConfig::default(),
             open: OpenConfig::default(),
             delay: DelayConfig::default(),
@@ -171,6 +178,18 @@ impl Config {
                     format!("{v} m is outside the Franka Hand's 0..0.08 m"),
                 ));
             }
+        }
+        if !(self.resend_after_s.is_finite() && (0.02..=10.0).contains(&self.resend_after_s)) {
+            return Err(bad(
+                "resend_after_s",
+                format!("{} s must be in [0.02, 10]", self.resend_after_s),
+            ));
+        }
+        if self.max_resends > 1000 {
+            return Err(bad(
+                "max_resends",
+                format!("{} must be at most 1000", self.max_resends),
+            ));
         }
         for (key, v) in [
             ("grasp.speed_mps", self.grasp.speed_mps),

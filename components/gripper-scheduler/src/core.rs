@@ -117,6 +117,9 @@ pub struct GripperScheduler {
     anticipated_at: Option<i64>,
     /// Anticipation may fire only after the closing point was seen farther than the lead.
     armed: bool,
+    /// The last command sent, when it was (last) sent and how often it was sent again.
+    last_sent: Option<(Command, i64, u32)>,
+    resends: u64,
 }
 
 impl GripperScheduler {
@@ -134,6 +137,8 @@ impl GripperScheduler {
             hand: None,
             anticipated_at: None,
             armed: true,
+            last_sent: None,
+            resends: 0,
         }
     }
 
@@ -173,15 +178,51 @@ impl GripperScheduler {
         if let Some(v) = inputs.ee_speed.filter(|v| v.is_finite()) {
             self.ee_speed = Some((v.abs(), now_us));
         }
-        let (desired, reason) = self.desired(now_us)?;
+        let Some((desired, reason)) = self.desired(now_us) else {
+            return self.resend(now_us);
+        };
         if Some(desired) == self.commanded {
-            return None;
+            return self.resend(now_us);
         }
         // Before the hand has reported, an open request may well be for an already open hand.
         if self.commanded.is_none() && self.hand.is_none() && desired == Grip::Open {
             return None;
         }
         Some(self.emit(now_us, desired, reason))
+    }
+
+    /// The last command again (same sequence), if the hand reported `resend_after_s` after it
+    /// was sent and still does not know it. (Without reports from the hand, nothing is known to
+    /// be lost, and nothing is sent again.)
+    fn resend(&mut self, now_us: i64) -> Option<Command> {
+        let (cmd, at, n) = self.last_sent.as_mut()?;
+        let after_us = (self.cfg.resend_after_s * US_PER_S) as i64;
+        let lost = self
+            .hand
+            .is_some_and(|h| h.last_sequence != cmd.sequence && h.utime >= *at + after_us);
+        if !lost || *n >= self.cfg.max_resends {
+            return None;
+        }
+        *at = now_us;
+        *n += 1;
+        cmd.utime = now_us;
+        let cmd = *cmd;
+        self.resends += 1;
+        // The delay is measured from the copy that got through, most likely this one.
+        if let Some(p) = self.pending.iter_mut().find(|p| p.sequence == cmd.sequence) {
+            p.utime = now_us;
+        }
+        tracing::debug!(
+            sequence = cmd.sequence,
+            resends = self.resends,
+            "gripper command sent again"
+        );
+        Some(cmd)
+    }
+
+    /// Commands sent again because the hand did not report taking them.
+    pub fn resends(&self) -> u64 {
+        self.resends
     }
 
     fn observe_hand(&mut self, hand: HandState) {
@@ -332,6 +373,7 @@ impl GripperScheduler {
             utime: now_us,
             action: cmd.action,
         });
+        self.last_sent = Some((cmd, now_us, 0));
         cmd
     }
 }

@@ -102,6 +102,59 @@ fn commands_never_repeat_and_sequences_increment() {
     assert_eq!(cmds[0].1.sequence, 1);
 }
 
+/// A command lost on the way: the hand keeps reporting the previous sequence, so the same
+/// command (same sequence) goes again every `resend_after_s`, at most `max_resends` times,
+/// and stops once the hand reports it.
+#[test]
+fn a_command_the_hand_never_reports_is_sent_again_with_its_sequence() {
+    let cfg = Config::default();
+    let mut s = GripperScheduler::new(cfg.clone());
+    let hand_at = |t: i64, seq: i32| HandState {
+        utime: t,
+        last_sequence: seq,
+        ..open_hand()
+    };
+    let mut sent = Vec::new();
+    for i in 0..600 {
+        let now = (i + 1) * TICK_US;
+        let w = if i < 10 { 0.08 } else { 0.0 };
+        // The hand reports every 20 ms; the grasp (sequence 1) arrives on the 4th try.
+        let seq = if sent.len() >= 4 { 1 } else { -1 };
+        let inputs = Inputs {
+            target: Some(target(w)),
+            hand: (i % 2 == 0).then(|| hand_at(now, seq)),
+            ee_speed: None,
+        };
+        if let Some(c) = s.step(now, &inputs) {
+            sent.push((now, c));
+        }
+    }
+    let seqs: Vec<i32> = sent.iter().map(|(_, c)| c.sequence).collect();
+    assert_eq!(seqs, [1, 1, 1, 1], "{sent:?}");
+    assert!(sent.iter().all(|(_, c)| c.action == Action::Grasp));
+    let gaps: Vec<i64> = sent.windows(2).map(|w| w[1].0 - w[0].0).collect();
+    let after = (cfg.resend_after_s * 1e6) as i64;
+    assert!(
+        gaps.iter()
+            .all(|&g| (after..=after + 2 * TICK_US).contains(&g)),
+        "{gaps:?}"
+    );
+    assert_eq!(s.resends(), 3);
+    // A hand that never takes it: no more than max_resends.
+    let mut s = GripperScheduler::new(cfg.clone());
+    let mut n = 0;
+    for i in 0..10_000 {
+        let now = (i + 1) * TICK_US;
+        let inputs = Inputs {
+            target: Some(target(if i < 10 { 0.08 } else { 0.0 })),
+            hand: Some(hand_at(now, -1)),
+            ee_speed: None,
+        };
+        n += usize::from(s.step(now, &inputs).is_some());
+    }
+    assert_eq!(n, 1 + cfg.max_resends as usize);
+}
+
 #[test]
 fn grasp_uses_the_authors_parameters() {
     let mut s = GripperScheduler::new(Config::default());

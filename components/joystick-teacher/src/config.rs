@@ -55,7 +55,7 @@ impl Default for Config {
             script: PathBuf::from("config/scripts/teach-example.toml"),
             mapping: "builtin:f710".into(),
             publish_rate_hz: 100.0,
-            command_hold_s: 0.0,
+            command_hold_s: 0.2,
             corrections_need_deadman: true,
             status_line: true,
             status_rate_hz: 5.0,

@@ -35,15 +35,16 @@ fn memory_pad_drives_teleop_on_the_bus() {
         msgs.iter()
             .all(|m| m.connected && m.deadman && m.attractor_correction == [1.0, 0.0, 0.0])
     );
-    let cmds: Vec<_> = msgs
+    // One press, repeated (same sequence) while the command is held, so a lost datagram
+    // does not lose it.
+    let mut cmds: Vec<_> = msgs
         .iter()
         .filter(|m| m.command != Teleop::CMD_NONE)
+        .map(|m| (m.command, m.command_sequence))
         .collect();
-    assert_eq!(cmds.len(), 1);
-    assert_eq!(
-        (cmds[0].command, cmds[0].command_sequence),
-        (Teleop::CMD_EXECUTE, 1)
-    );
+    assert!(cmds.len() > 1, "repeated: {cmds:?}");
+    cmds.dedup();
+    assert_eq!(cmds, [(Teleop::CMD_EXECUTE, 1)]);
     // The pad goes away: the next message (at once) has the dead-man released.
     pad.push(PadEvent::Disconnected);
     node.step(100_500).unwrap();
@@ -66,11 +67,13 @@ fn scripted_session_replays_in_lockstep() {
         node.step(t).unwrap();
     }
     let msgs: Vec<Teleop> = std::iter::from_fn(|| sub.try_recv().map(|(_, m)| m)).collect();
-    let cmds: Vec<(i8, i32)> = msgs
+    let mut cmds: Vec<(i8, i32)> = msgs
         .iter()
         .filter(|m| m.command != 0)
         .map(|m| (m.command, m.command_sequence))
         .collect();
+    // Each press is repeated while held; its sequence makes it one press.
+    cmds.dedup();
     assert_eq!(
         cmds,
         vec![

@@ -93,8 +93,12 @@ impl Lcm {
     /// Opens a bus: `udpm://group:port?ttl=N&recv_buf_size=B`, `memq://` or
     /// `file://path?mode=r|w|a&speed=S`; `""` means `LCM_DEFAULT_URL` or the LCM default.
     pub fn new(url: &str) -> Result<Lcm, LcmError> {
-        let parsed = Url::parse(url)?;
+        let (parsed, faults) = Url::parse_with_faults(url)?;
         let dispatcher = Dispatcher::new();
+        if faults.any() {
+            tracing::warn!(url, "injecting delivery faults: {faults:?}");
+            dispatcher.set_faults(faults);
+        }
         let provider = match parsed {
             Url::Memq => Provider::Memq,
             Url::Udpm(p) => Provider::Udpm(udpm::Udpm::new(p, dispatcher.clone())?),
@@ -161,8 +165,42 @@ impl Lcm {
         channel_regex: &str,
         capacity: usize,
     ) -> Result<Subscription, LcmError> {
+        self.subscribe_inner(channel_regex, capacity, true)
+    }
+
+    /// As [`Lcm::subscribe_with_capacity`], for a receiver outside the network the injected
+    /// faults stand for ([`crate::Faults`]): a simulated person who sees the robot rather than
+    /// its messages, or a recorder of what was sent. Without faults it is the same.
+    pub fn subscribe_unfaulted(
+        &self,
+        channel_regex: &str,
+        capacity: usize,
+    ) -> Result<Subscription, LcmError> {
+        self.subscribe_inner(channel_regex, capacity, false)
+    }
+
+    /// As [`Lcm::subscribe_typed`], outside the faulty network (see [`Lcm::subscribe_unfaulted`]).
+    pub fn subscribe_typed_unfaulted<M: Message>(
+        &self,
+        channel_regex: &str,
+    ) -> Result<TypedSubscription<M>, LcmError> {
+        Ok(TypedSubscription::new(self.subscribe_unfaulted(
+            channel_regex,
+            DEFAULT_QUEUE_CAPACITY,
+        )?))
+    }
+
+    fn subscribe_inner(
+        &self,
+        channel_regex: &str,
+        capacity: usize,
+        faulted: bool,
+    ) -> Result<Subscription, LcmError> {
         let regex = self::channel_regex(channel_regex)?;
-        let (id, queue) = self.inner.dispatcher.add(regex, channel_regex, capacity);
+        let (id, queue) = self
+            .inner
+            .dispatcher
+            .add(regex, channel_regex, capacity, faulted);
         let sub = Subscription {
             id,
             queue,

@@ -2,6 +2,7 @@
 //! which puts them into the bounded queue of each subscription whose regex matches. The channel
 //! name and payload are shared between those queues, not copied per subscriber.
 
+use crate::faults::{Fate, FaultDice, Faults};
 use crate::ratelimit::RateLimit;
 use crate::{DecodeError, Message};
 use regex_lite::Regex;
@@ -132,6 +133,8 @@ pub struct BusStats {
     pub dropped_kernel: u64,
     /// The kernel receive buffer the udpm socket got, in bytes (0 for other providers).
     pub recv_buf_bytes: u64,
+    /// Copies dropped, duplicated or held back by injected faults (the URL's `fault_*`).
+    pub injected_faults: u64,
 }
 
 #[derive(Debug, Default)]
@@ -144,6 +147,7 @@ pub(crate) struct StatsCounters {
     pub dropped_incomplete: AtomicU64,
     pub dropped_kernel: AtomicU64,
     pub recv_buf_bytes: AtomicU64,
+    pub injected_faults: AtomicU64,
 }
 
 impl StatsCounters {
@@ -158,6 +162,7 @@ impl StatsCounters {
             dropped_incomplete: g(&self.dropped_incomplete),
             dropped_kernel: g(&self.dropped_kernel),
             recv_buf_bytes: g(&self.recv_buf_bytes),
+            injected_faults: g(&self.injected_faults),
         }
     }
 }
@@ -169,6 +174,8 @@ pub(crate) fn bump(a: &AtomicU64, n: u64) {
 #[derive(Debug)]
 struct QueueState {
     items: VecDeque<ReceivedMessage>,
+    /// A copy an injected fault holds back: delivered after the next one.
+    held: Option<ReceivedMessage>,
     /// The subscription was dropped: stop delivering.
     unsubscribed: bool,
     /// Threads waiting in `pop` (for a message) and in a blocking `push` (for room): a notify
@@ -189,6 +196,8 @@ pub(crate) struct SubQueue {
     dropped: AtomicU64,
     warn: RateLimit,
     pattern: String,
+    /// Injected faults apply to this subscriber's copies.
+    faulted: bool,
 }
 
 impl SubQueue {
@@ -236,6 +245,9 @@ pub(crate) struct Dispatcher {
     /// as lcm-proj/lcm's file provider reads events only from `lcm_handle`).
     start_hook: Mutex<Option<StartHook>>,
     has_start_hook: AtomicBool,
+    /// Injected faults, when the URL asked for them (`has_faults`: without a lock).
+    faults: Mutex<Option<FaultDice>>,
+    has_faults: AtomicBool,
 }
 
 impl std::fmt::Debug for Dispatcher {
@@ -260,7 +272,27 @@ impl Dispatcher {
             closed: AtomicBool::new(false),
             start_hook: Mutex::new(None),
             has_start_hook: AtomicBool::new(false),
+            faults: Mutex::new(None),
+            has_faults: AtomicBool::new(false),
         })
+    }
+
+    pub fn set_faults(&self, faults: Faults) {
+        *self.faults.lock().unwrap_or_else(|e| e.into_inner()) = Some(FaultDice::new(faults));
+        self.has_faults.store(true, Ordering::Release);
+    }
+
+    /// The fate of one copy: delivered unless faults were asked for.
+    fn fate(&self) -> Fate {
+        match self
+            .faults
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .as_mut()
+        {
+            Some(d) => d.roll(),
+            None => Fate::Deliver,
+        }
     }
 
     pub fn set_start_hook(&self, hook: StartHook) {
@@ -285,10 +317,17 @@ impl Dispatcher {
     }
 
     /// Registers a subscription; `regex` must already be anchored.
-    pub fn add(&self, regex: Regex, pattern: &str, capacity: usize) -> (u64, Arc<SubQueue>) {
+    pub fn add(
+        &self,
+        regex: Regex,
+        pattern: &str,
+        capacity: usize,
+        faulted: bool,
+    ) -> (u64, Arc<SubQueue>) {
         let queue = Arc::new(SubQueue {
             state: Mutex::new(QueueState {
                 items: VecDeque::new(),
+                held: None,
                 unsubscribed: false,
                 pop_waiters: 0,
                 push_waiters: 0,
@@ -300,6 +339,7 @@ impl Dispatcher {
             dropped: AtomicU64::new(0),
             warn: RateLimit::new(Duration::from_secs(1)),
             pattern: pattern.to_string(),
+            faulted,
         });
         let id = self.next_id.fetch_add(1, Ordering::Relaxed);
         let mut entries = self.entries.write().unwrap_or_else(|e| e.into_inner());
@@ -387,8 +427,49 @@ impl Dispatcher {
             data: Payload::new(data, route.queues.len()),
             recv_utime,
         };
+        if !self.has_faults.load(Ordering::Acquire) {
+            for q in route.queues.iter() {
+                self.push(q, msg.clone(), when_full);
+            }
+            return;
+        }
         for q in route.queues.iter() {
-            self.push(q, msg.clone(), when_full);
+            if !q.faulted {
+                self.push(q, msg.clone(), when_full);
+                continue;
+            }
+            match self.fate() {
+                Fate::Deliver => self.push(q, msg.clone(), when_full),
+                Fate::Drop => bump(&self.stats.injected_faults, 1),
+                Fate::Duplicate => {
+                    bump(&self.stats.injected_faults, 1);
+                    self.push(q, msg.clone(), when_full);
+                    self.push(q, msg.clone(), when_full);
+                }
+                Fate::HoldBack => {
+                    bump(&self.stats.injected_faults, 1);
+                    let earlier = q
+                        .state
+                        .lock()
+                        .unwrap_or_else(|e| e.into_inner())
+                        .held
+                        .replace(msg.clone());
+                    if let Some(m) = earlier {
+                        self.push(q, m, when_full);
+                    }
+                    continue;
+                }
+            }
+            // A copy held back comes after the one that overtook it.
+            let held = q
+                .state
+                .lock()
+                .unwrap_or_else(|e| e.into_inner())
+                .held
+                .take();
+            if let Some(m) = held {
+                self.push(q, m, when_full);
+            }
         }
     }
 

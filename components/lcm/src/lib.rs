@@ -10,6 +10,7 @@
 //! - [`netns`]: private network namespaces for multicast tests and benchmarks (Linux, root).
 
 pub mod codec;
+pub mod faults;
 pub mod log;
 #[cfg(target_os = "linux")]
 pub mod netns;
@@ -30,6 +31,7 @@ pub use bus::{
 pub use codec::{DecodeError, EncodeError, Message, Reader};
 pub use dispatch::{BusStats, Payload, ReceivedMessage};
 pub use error::LcmError;
+pub use faults::Faults;
 pub use ratelimit::RateLimit;
 pub use schedule::{MAX_SLACK_US, Schedule};
 pub use url::{DEFAULT_URL, FileMode, FileParams, UdpmParams, Url};

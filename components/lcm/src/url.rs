@@ -42,8 +42,14 @@ pub struct FileParams {
 }
 
 impl Url {
-    /// Parses `url`; the empty string means `LCM_DEFAULT_URL` or [`DEFAULT_URL`].
+    /// Parses `url`; the empty string means `LCM_DEFAULT_URL` or [`DEFAULT_URL`]. Injected
+    /// faults (`fault_*` options, [`crate::Faults`]) are accepted and left out.
     pub fn parse(url: &str) -> Result<Url, LcmError> {
+        Url::parse_with_faults(url).map(|(u, _)| u)
+    }
+
+    /// As [`Url::parse`], with the injected faults the URL asks for.
+    pub fn parse_with_faults(url: &str) -> Result<(Url, crate::Faults), LcmError> {
         let owned;
         let url = if url.is_empty() {
             owned = std::env::var("LCM_DEFAULT_URL")
@@ -70,7 +76,8 @@ impl Url {
                 .ok_or_else(|| bad("option without `=`"))?;
             opts.push((k, v));
         }
-        match provider {
+        let faults = crate::Faults::take_from(&mut opts, |why| bad(why))?;
+        let url = match provider {
             "udpm" => {
                 let mut p = UdpmParams {
                     group: Ipv4Addr::new(239, 255, 76, 67),
@@ -143,7 +150,8 @@ impl Url {
             other => Err(bad(&format!(
                 "unknown provider `{other}` (udpm, memq, file)"
             ))),
-        }
+        };
+        Ok((url?, faults))
     }
 }
 
@@ -172,6 +180,29 @@ mod tests {
             Url::parse(DEFAULT_URL).unwrap(),
             Url::parse("udpm://239.255.76.67:7667").unwrap()
         );
+    }
+
+    #[test]
+    fn fault_options_are_taken_out_for_any_provider() {
+        let (u, f) = Url::parse_with_faults("memq://?fault_drop=0.05&fault_seed=9").unwrap();
+        assert_eq!(u, Url::Memq);
+        assert_eq!(
+            (f.drop, f.duplicate, f.reorder, f.seed),
+            (0.05, 0.0, 0.0, 9)
+        );
+        let (u, f) =
+            Url::parse_with_faults("udpm://239.1.2.3:1234?ttl=0&fault_reorder=0.1").unwrap();
+        assert!(matches!(u, Url::Udpm(p) if p.port == 1234));
+        assert_eq!(f.reorder, 0.1);
+        for bad in [
+            "memq://?fault_drop=1.5",
+            "memq://?fault_dup=-0.1",
+            "memq://?fault_drop=0.6&fault_dup=0.6",
+            "memq://?fault_seed=x",
+        ] {
+            assert!(Url::parse_with_faults(bad).is_err(), "{bad}");
+        }
+        assert!(!Url::parse_with_faults("memq://").unwrap().1.any());
     }
 
     #[test]
