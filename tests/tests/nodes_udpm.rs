@@ -514,3 +514,70 @@ fn joystick_teacher_plays_a_script_and_shows_the_bus_status() {
         "{shown}"
     );
 }
+
+/// Two publishers on FRANKA_COMMAND (a second attractor, `up` in one terminal and a node in
+/// another): the shim follows the first, refuses and reports the second, and hands over only
+/// once the first has fallen silent.
+#[test]
+fn franka_shim_over_udpm_follows_one_commander_at_a_time() {
+    const T: &str = "franka_shim_over_udpm_follows_one_commander_at_a_time";
+    let Some(ns) = netns(T, "cmdr") else { return };
+    let url = "udpm://239.255.77.9:7709?ttl=0";
+    let node =
+        |lcm: Lcm, stop: &AtomicBool| run_node(NodeKind::FrankaShim, Configs::default(), lcm, stop);
+    let (while_both, after_handover) = live(&ns, url, node, |a| {
+        let b = Lcm::new(url).expect("a second publisher");
+        let state = sub::<FrankaState>(a, "FRANKA_STATE");
+        let start = wait_for(&state, SEC, |_| true)
+            .expect("the shim runs")
+            .position;
+        let command = |dx: f64| FrankaCommand {
+            utime: now_utime(),
+            kind: FrankaCommand::KIND_IMPEDANCE,
+            deadman: true,
+            attractor_position: [start[0] + dx, start[1], start[2]],
+            attractor_orientation: [0.0, 1.0, 0.0, 0.0],
+            stiffness_translational: [600.0; 3],
+            stiffness_rotational: [30.0; 3],
+            ..FrankaCommand::default()
+        };
+        for _ in 0..60 {
+            a.publish("FRANKA_COMMAND", &command(0.05)).unwrap();
+            b.publish("FRANKA_COMMAND", &command(-0.05)).unwrap();
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        drain(&state);
+        let while_both = wait_for(&state, SEC, |_| true).unwrap();
+        // The first falls silent: after the handover the second is followed.
+        for _ in 0..150 {
+            b.publish("FRANKA_COMMAND", &command(-0.05)).unwrap();
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        drain(&state);
+        let after = wait_for(&state, SEC, |_| true).unwrap();
+        (while_both, (after, start))
+    });
+    let (after, start) = after_handover;
+    assert!(
+        while_both.attractor_position[0] > start[0] + 0.03,
+        "follows the first commander: {:?}",
+        while_both.attractor_position
+    );
+    assert!(
+        while_both.commands_rejected >= 40,
+        "{}",
+        while_both.commands_rejected
+    );
+    assert!(
+        while_both
+            .last_rejection
+            .contains("a second commander on FRANKA_COMMAND"),
+        "{}",
+        while_both.last_rejection
+    );
+    assert!(
+        after.attractor_position[0] < start[0] - 0.03,
+        "the second after the handover: {:?}",
+        after.attractor_position
+    );
+}

@@ -26,6 +26,36 @@ pub struct ShimConfig {
     pub envelope: Envelope,
     pub limits: Limits,
     pub go_to_limits: Limits,
+    pub access: Access,
+}
+
+/// Who may command the robot (docs/SECURITY.md).
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Access {
+    /// Addresses (`a.b.c.d` or `a.b.c.d/len`) commands are heard from; empty: any.
+    pub command_sources: Vec<String>,
+    /// A commander silent this long may be replaced by another sender, ms.
+    pub handover_ms: f64,
+}
+
+impl Default for Access {
+    fn default() -> Self {
+        Access {
+            command_sources: Vec::new(),
+            handover_ms: 500.0,
+        }
+    }
+}
+
+impl Access {
+    /// The configured sources as networks (validated, so each parses).
+    pub fn sources(&self) -> Vec<crate::commander::Ipv4Net> {
+        self.command_sources
+            .iter()
+            .filter_map(|s| crate::commander::Ipv4Net::parse(s))
+            .collect()
+    }
 }
 
 #[derive(Debug, Clone, PartialEq, Deserialize)]
@@ -130,6 +160,7 @@ impl Default for ShimConfig {
             envelope: Envelope::default(),
             limits: Limits::TRACKING,
             go_to_limits: Limits::GO_TO,
+            access: Access::default(),
         }
     }
 }
@@ -294,6 +325,19 @@ impl ShimConfig {
                     format!("= {v}: must be in (0, {hi}] {unit}"),
                 ));
             }
+        }
+        for s in &self.access.command_sources {
+            if crate::commander::Ipv4Net::parse(s).is_none() {
+                return Err(ConfigError::invalid(
+                    file,
+                    "access.command_sources",
+                    format!("{s:?} is not an IPv4 address or network (a.b.c.d or a.b.c.d/len)"),
+                ));
+            }
+        }
+        let h = self.access.handover_ms;
+        if !(h.is_finite() && (10.0..=60_000.0).contains(&h)) {
+            return bad("access.handover_ms", "must be in [10, 60000] ms");
         }
         let hz = self.rates.object_frame_hz;
         if !(hz.is_finite() && (0.0..=1000.0).contains(&hz)) {

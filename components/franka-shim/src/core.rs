@@ -352,6 +352,14 @@ impl ShimCore {
         }
     }
 
+    /// A command the node did not pass on (a second commander, a source not allowed): counted
+    /// and reported as a rejection, logged at a limited rate.
+    pub fn refuse_command(&mut self, now_us: i64, why: &str) {
+        self.counters.commands_rejected += 1;
+        self.counters.last_rejection = why.to_string();
+        self.log(now_us, Why::Rejected, &format!("command refused: {why}"));
+    }
+
     /// One 1 kHz cycle at `now_us`: takes the commands that arrived, then computes the setpoint
     /// for the measured state.
     pub fn step(&mut self, now_us: i64, inputs: Inputs<'_>) -> Outputs {

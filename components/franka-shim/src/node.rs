@@ -12,6 +12,7 @@ use fluentpick_robot::{BackendError, RobotBackend};
 use glam::DQuat;
 use thiserror::Error;
 
+use crate::commander::{Admission, Commander};
 use crate::config::ShimConfig;
 use crate::core::{Inputs, ShimCore};
 use crate::motion::DT;
@@ -28,6 +29,19 @@ pub enum NodeError {
     Backend(#[from] BackendError),
 }
 
+/// Why a command was not taken, for last_rejection and the log.
+fn refusal(a: &Admission, channel: &str) -> String {
+    match a {
+        Admission::SecondCommander { sender, commander } => format!(
+            "a second commander on {channel}: {sender} (following {commander} until it falls silent)"
+        ),
+        Admission::NotAllowed(sender) => {
+            format!("{channel} from {sender}, not among access.command_sources")
+        }
+        Admission::Admitted => String::new(),
+    }
+}
+
 fn wxyz(q: DQuat) -> [f64; 4] {
     [q.w, q.x, q.y, q.z]
 }
@@ -42,6 +56,9 @@ pub struct ShimNode {
     gripper_commands: TypedSubscription<msg::GripperCommand>,
     command_buf: Vec<msg::FrankaCommand>,
     gripper_buf: Vec<msg::GripperCommand>,
+    /// One sender at a time per command channel (docs/SECURITY.md).
+    commander: Commander,
+    gripper_commander: Commander,
     gripper_schedule: Schedule,
     steps: u64,
     /// When the previous step ran: the backend advances by the time that really passed.
@@ -73,6 +90,8 @@ impl ShimNode {
             gripper_commands: lcm.subscribe_typed(&literal_channel(&ch.gripper_command))?,
             command_buf: Vec::new(),
             gripper_buf: Vec::new(),
+            commander: Commander::new(cfg.access.sources(), cfg.access.handover_ms),
+            gripper_commander: Commander::new(cfg.access.sources(), cfg.access.handover_ms),
             cfg: cfg.clone(),
             lcm: lcm.clone(),
             backend,
@@ -98,13 +117,23 @@ impl ShimNode {
     pub fn step(&mut self, now_us: i64) -> Result<(), NodeError> {
         let measured = self.backend.read_state(now_us)?;
         self.command_buf.clear();
-        self.command_buf.extend(std::iter::from_fn(|| {
-            self.commands.try_recv().map(|(_, c)| c)
-        }));
+        while let Some((c, sender)) = self.commands.try_recv_from() {
+            match self.commander.admit(now_us, sender) {
+                Admission::Admitted => self.command_buf.push(c),
+                refused => self
+                    .core
+                    .refuse_command(now_us, &refusal(&refused, "FRANKA_COMMAND")),
+            }
+        }
         self.gripper_buf.clear();
-        self.gripper_buf.extend(std::iter::from_fn(|| {
-            self.gripper_commands.try_recv().map(|(_, g)| g)
-        }));
+        while let Some((g, sender)) = self.gripper_commands.try_recv_from() {
+            match self.gripper_commander.admit(now_us, sender) {
+                Admission::Admitted => self.gripper_buf.push(g),
+                refused => self
+                    .core
+                    .refuse_command(now_us, &refusal(&refused, "FRANKA_GRIPPER_COMMAND")),
+            }
+        }
         let out = self.core.step(
             now_us,
             Inputs {

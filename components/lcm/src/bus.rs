@@ -141,6 +141,7 @@ impl Lcm {
                     channel,
                     data.into_owned(),
                     now_utime(),
+                    None,
                     WhenFull::Drop,
                 );
                 Ok(())
@@ -318,8 +319,15 @@ impl<M: Message> TypedSubscription<M> {
     }
 
     fn decode(&self, m: ReceivedMessage) -> Option<(Arc<str>, M)> {
+        self.decode_from(m).map(|(c, v, _)| (c, v))
+    }
+
+    fn decode_from(
+        &self,
+        m: ReceivedMessage,
+    ) -> Option<(Arc<str>, M, Option<std::net::SocketAddrV4>)> {
         match m.data.decode::<M>() {
-            Ok(v) => Some((m.channel, v)),
+            Ok(v) => Some((m.channel, v, m.sender)),
             Err(e) => {
                 let n = self.decode_errors.fetch_add(1, Ordering::Relaxed) + 1;
                 if let Some(suppressed) = self.warn.check() {
@@ -343,6 +351,16 @@ impl<M: Message> TypedSubscription<M> {
             let m = self.sub.try_recv()?;
             if let Some(v) = self.decode(m) {
                 return Some(v);
+            }
+        }
+    }
+
+    /// As [`try_recv`](Self::try_recv), with the sender ([`ReceivedMessage::sender`]).
+    pub fn try_recv_from(&self) -> Option<(M, Option<std::net::SocketAddrV4>)> {
+        loop {
+            let m = self.sub.try_recv()?;
+            if let Some((_, v, sender)) = self.decode_from(m) {
+                return Some((v, sender));
             }
         }
     }

@@ -103,6 +103,9 @@ pub struct ReceivedMessage {
     /// Wall-clock receive time, microseconds since the Unix epoch (file playback: the event's
     /// timestamp), as LCM's `recv_utime`.
     pub recv_utime: i64,
+    /// The UDP source of the datagram (udpm; each bus instance sends from its own socket), so
+    /// a receiver can tell two publishers apart. `None` in-process (memq) and from a file.
+    pub sender: Option<std::net::SocketAddrV4>,
 }
 
 /// What a provider does when a subscriber's queue is full.
@@ -414,7 +417,14 @@ impl Dispatcher {
         m
     }
 
-    pub fn dispatch(&self, channel: &str, data: Vec<u8>, recv_utime: i64, when_full: WhenFull) {
+    pub fn dispatch(
+        &self,
+        channel: &str,
+        data: Vec<u8>,
+        recv_utime: i64,
+        sender: Option<std::net::SocketAddrV4>,
+        when_full: WhenFull,
+    ) {
         bump(&self.stats.received, 1);
         // Collect the queues and release the registry before pushing: a blocked (file playback)
         // push must not hold the lock that unsubscribing needs.
@@ -426,6 +436,7 @@ impl Dispatcher {
             channel: route.channel,
             data: Payload::new(data, route.queues.len()),
             recv_utime,
+            sender,
         };
         if !self.has_faults.load(Ordering::Acquire) {
             for q in route.queues.iter() {

@@ -91,7 +91,7 @@ fn play(
                 std::thread::sleep(wait.min(Duration::from_millis(100)));
             }
         }
-        d.dispatch(&ev.channel, ev.data, ev.timestamp, WhenFull::Block);
+        d.dispatch(&ev.channel, ev.data, ev.timestamp, None, WhenFull::Block);
     }
     d.close();
 }

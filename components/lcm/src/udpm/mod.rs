@@ -266,12 +266,18 @@ fn receive_loop(sock: &Socket, d: &Dispatcher, stop: &AtomicBool) {
             Ok(wire::Datagram::Short {
                 channel, payload, ..
             }) => {
-                d.dispatch(channel, payload.to_vec(), r.recv_utime, WhenFull::Drop);
+                d.dispatch(
+                    channel,
+                    payload.to_vec(),
+                    r.recv_utime,
+                    Some(r.from),
+                    WhenFull::Drop,
+                );
             }
             Ok(wire::Datagram::Fragment { header, body }) => {
                 match reasm.accept(&r.from, &header, body) {
                     Outcome::Complete { channel, data } => {
-                        d.dispatch(&channel, data, r.recv_utime, WhenFull::Drop)
+                        d.dispatch(&channel, data, r.recv_utime, Some(r.from), WhenFull::Drop)
                     }
                     Outcome::Pending | Outcome::Duplicate => {}
                     Outcome::Rejected(why) => {
