@@ -35,6 +35,9 @@ pub struct AttractorConfig {
     pub execution_timeout_s: f64,
     /// TELEOP older than this counts as a released dead-man.
     pub teleop_timeout_s: f64,
+    /// FRANKA_STATE older than this: the robot is not seen, so nothing is commanded (an
+    /// execution or a go-to ends) until it is seen again.
+    pub state_timeout_s: f64,
     /// Stiffness while holding and going to the start.
     pub hold_stiffness: f64,
     pub rotational_stiffness: f64,
@@ -92,6 +95,7 @@ impl Default for AttractorConfig {
             goal_speed_m_s: 0.03,
             execution_timeout_s: 30.0,
             teleop_timeout_s: 0.25,
+            state_timeout_s: 0.1,
             hold_stiffness: 600.0,
             rotational_stiffness: 30.0,
             start_tolerance_m: 0.005,
@@ -131,6 +135,7 @@ impl AttractorConfig {
             ("goal_speed_m_s", self.goal_speed_m_s, 2.0),
             ("execution_timeout_s", self.execution_timeout_s, 3600.0),
             ("teleop_timeout_s", self.teleop_timeout_s, 60.0),
+            ("state_timeout_s", self.state_timeout_s, 10.0),
             ("start_tolerance_m", self.start_tolerance_m, 0.5),
         ] {
             if !(positive(v) && v <= hi) {

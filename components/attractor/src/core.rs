@@ -116,6 +116,9 @@ pub struct AttractorCore {
     frame: ActiveFrame,
     last_teleop: Option<Teleop>,
     last_teleop_utime: i64,
+    /// When the last valid FRANKA_STATE arrived, and whether it has gone stale since.
+    state_seen_us: Option<i64>,
+    robot_lost: bool,
     last_command_sequence: Option<i32>,
     taught_width: f64,
     execution: Option<Execution>,
@@ -178,6 +181,8 @@ impl AttractorCore {
             frame: world_frame(),
             last_teleop: None,
             last_teleop_utime: i64::MIN,
+            state_seen_us: None,
+            robot_lost: false,
             last_command_sequence: None,
             taught_width,
             execution: None,
@@ -270,6 +275,7 @@ impl AttractorCore {
                 .all(|v| v.is_finite());
             if finite && quat_from_wxyz(state.orientation).is_some() {
                 self.state = Some(state.clone());
+                self.state_seen_us = Some(now_us);
             } else {
                 self.drop_input(DropReason::NonFiniteState);
             }
@@ -477,6 +483,39 @@ impl AttractorCore {
         }
     }
 
+    /// Whether the robot's state has gone stale. Then nothing is commanded: a command computed
+    /// from where the robot was is not one to send, and a motion (an execution, a go-to) ends, so
+    /// the robot does not set off again by itself when the state comes back.
+    fn robot_unseen(&mut self, now_us: i64, out: &mut Outputs) -> bool {
+        let timeout_us = (self.cfg.state_timeout_s * 1e6) as i64;
+        let stale = self.state_seen_us.is_some_and(|t| now_us - t > timeout_us);
+        if !stale {
+            if std::mem::take(&mut self.robot_lost) {
+                tracing::info!("attractor: robot state back; holding where it is");
+            }
+            return false;
+        }
+        if !self.robot_lost {
+            self.robot_lost = true;
+            tracing::warn!(
+                timeout_s = self.cfg.state_timeout_s,
+                "attractor: no robot state: not commanding until it is back"
+            );
+            self.end_execution(now_us, Episode::OUTCOME_ABORTED, "robot state lost", out);
+            if self.phase == Phase::GoingToStart {
+                self.phase = Phase::Idle;
+            }
+            // Hold where the robot is found when it is back, not where it was.
+            self.hold_pose = None;
+        }
+        true
+    }
+
+    /// Whether the robot's state has gone stale (MUDS_STATUS reports it as `arrested`).
+    pub fn robot_lost(&self) -> bool {
+        self.robot_lost
+    }
+
     fn end_execution(&mut self, now_us: i64, outcome: i8, note: &str, out: &mut Outputs) {
         let Some(exec) = self.execution.take() else {
             return;
@@ -516,6 +555,9 @@ impl AttractorCore {
         let Some(state) = self.state.clone() else {
             return;
         };
+        if self.robot_unseen(now_us, out) {
+            return;
+        }
         let x = DVec3::from_array(state.position);
         let q = quat_from_wxyz(state.orientation).unwrap_or(DQuat::IDENTITY);
         let speed = DVec3::from_array(state.linear_velocity).length();
@@ -794,7 +836,7 @@ impl AttractorCore {
             gamma: q.map_or(1.0, |q| q.gamma),
             alpha: policy.map_or(0.0, |p| p.alpha()),
             attractor_norm: q.map_or(0.0, |q| q.attractor_norm),
-            arrested: q.is_some_and(|q| q.arrested) || self.frame.arrest,
+            arrested: q.is_some_and(|q| q.arrested) || self.frame.arrest || self.robot_lost,
             dropped_inputs: self.dropped,
             saves: self.saves,
             save_failures: self.save_failures,

@@ -776,3 +776,53 @@ fn saving_with_no_policy_is_refused_not_counted() {
     assert!(out.requests.is_empty());
     assert_eq!(core.dropped_inputs(), 1);
 }
+
+/// The robot's state stops (the shim died, the link went): nothing is commanded from where the
+/// robot was, the execution ends ("robot state lost"), and when the state is back the core holds
+/// where the robot is found instead of setting off again by itself.
+#[test]
+fn without_robot_state_nothing_is_commanded_and_the_execution_ends() {
+    let (mut core, mut t, mut us) = trained();
+    execute_from(&mut core, &mut t, &mut us, START);
+    assert_eq!(core.phase(), Phase::Executing);
+    let mut commands = 0;
+    let mut episodes = Vec::new();
+    // 0.5 s of TELEOP only: no FRANKA_STATE.
+    for _ in 0..50 {
+        us += 10_000;
+        let out = core.step(
+            us,
+            Inputs {
+                teleop: &[t.hold(us)],
+                ..Default::default()
+            },
+        );
+        commands += usize::from(out.command.is_some());
+        episodes.extend(out.episodes);
+        if let Some(s) = out.status {
+            if !episodes.is_empty() {
+                assert!(s.arrested, "reported while the robot is not seen");
+            }
+        }
+    }
+    // Commands go on for the state timeout (0.1 s), then stop.
+    assert!(
+        (9..=11).contains(&commands),
+        "{commands} commands without a state"
+    );
+    assert!(core.robot_lost());
+    assert_eq!(episodes.len(), 1);
+    assert_eq!(
+        (episodes[0].outcome, episodes[0].note.as_str()),
+        (Episode::OUTCOME_ABORTED, "robot state lost")
+    );
+    assert_eq!(core.phase(), Phase::Idle);
+    // The state is back, the robot 5 cm away from where it was: held there.
+    let found = START + DVec3::new(0.05, 0.0, 0.0);
+    us += 10_000;
+    let out = step_at_rest(&mut core, us, found, &[t.hold(us)]);
+    let c = out.command.expect("commanding again");
+    assert_eq!(c.kind, FrankaCommand::KIND_HOLD);
+    assert!(DVec3::from_array(c.attractor_position).distance(found) < 1e-9);
+    assert!(!core.robot_lost());
+}
