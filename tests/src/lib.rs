@@ -7,6 +7,8 @@
 
 use std::path::{Path, PathBuf};
 
+pub mod fuzz;
+
 pub use fluentpick_lcm::netns::NetNs;
 
 /// The workspace root (parent of this crate).

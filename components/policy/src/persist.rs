@@ -159,6 +159,11 @@ fn parse(bytes: &[u8], path: &Path) -> Result<(MudsPolicy, Option<String>)> {
 }
 
 impl MudsPolicy {
+    /// A policy from a policy file's contents, read already; `origin` names it in errors.
+    pub fn from_json(bytes: &[u8], origin: &Path) -> Result<Self> {
+        parse(bytes, origin).map(|(p, _)| p)
+    }
+
     /// Saves the policy (data, labels, hyper-parameters, α, configuration) atomically.
     pub fn save(&self, path: impl AsRef<Path>) -> Result<()> {
         save(self, None, path.as_ref())
