@@ -8,8 +8,11 @@ use fluentpick_lcm::udpm::reassembly::{Limits, Reassembler};
 use fluentpick_lcm::udpm::wire::{self, Datagram};
 use fluentpick_system::{Configs, NodeKind};
 
+/// A target's body.
+pub type Target = fn(&[u8]);
+
 /// The targets, by the name of their corpus directory.
-pub const TARGETS: &[(&str, fn(&[u8]))] = &[
+pub const TARGETS: &[(&str, Target)] = &[
     ("datagrams", datagrams),
     ("messages", messages),
     ("log", log),
