@@ -219,10 +219,17 @@ fn attractor_alone_over_udpm_records_and_trains() {
         assert_eq!(trained.phase, MudsStatus::PHASE_IDLE);
 
         // The live rates over 2 s: commands at 100 Hz, status at 10 Hz (a tick that woke a few
-        // µs early used to be skipped: 65 Hz and 9.3 Hz).
+        // µs early used to be skipped: 65 Hz and 9.3 Hz), with the robot's state coming in (without
+        // it, the attractor commands nothing).
+        let end = start[0] + 0.1;
+        state([end, 0.0, 0.3]);
         drain(&commands);
         drain(&status);
-        std::thread::sleep(2 * SEC);
+        let until = Instant::now() + 2 * SEC;
+        while Instant::now() < until {
+            state([end, 0.0, 0.3]);
+            std::thread::sleep(Duration::from_millis(5));
+        }
         let (c, s) = (
             collect(&commands, Duration::ZERO),
             collect(&status, Duration::ZERO),

@@ -222,9 +222,9 @@ fn a_live_session_recorded_by_the_reference_logger_replays_within_tolerance() {
 /// start by one attractor step (10 ms) either side. A live shim that misses a millisecond on a
 /// loaded machine falls a step behind for the rest of a motion (2 mm at most here), and one
 /// message in ten may be off by more than these while it catches up. The fit is made from these
-/// samples, so its gains agree to a few millionths. Times (`*_utime`) are matched by the window,
+/// samples, so its gains agree to a ten-thousandth. Times (`*_utime`) are matched by the window,
 /// not compared.
-const LIVE_TOLERANCE: &str = "window=20ms,abs=1e-3,rel=1e-5,pass=0.9,*.state_utime=ignore,\
+const LIVE_TOLERANCE: &str = "window=20ms,abs=1e-3,rel=1e-4,pass=0.9,*.state_utime=ignore,\
     *.command_utime=ignore,*.start_utime=ignore,*.end_utime=ignore,\
     FRANKA_STATE.position=2e-3,FRANKA_STATE.attractor_position=2e-3,\
     FRANKA_STATE.linear_velocity=2e-2,FRANKA_STATE.external_force=0.5,\

@@ -27,6 +27,9 @@ pub struct AttractorConfig {
     /// Where policies are saved (one file per frame), atomically after every round.
     pub policy_dir: PathBuf,
     pub autosave: bool,
+    /// At start, the last whole save in `policy_dir` is loaded: a restarted attractor goes on
+    /// with the policies the session had (none there: it starts empty).
+    pub load_on_start: bool,
     /// Execution ends at the goal: this close to the last taught point of the last frame...
     pub goal_tolerance_m: f64,
     /// ...and slower than this.
@@ -91,6 +94,7 @@ impl Default for AttractorConfig {
             seed: 1,
             policy_dir: PathBuf::from("out/policies"),
             autosave: true,
+            load_on_start: true,
             goal_tolerance_m: 0.02,
             goal_speed_m_s: 0.03,
             execution_timeout_s: 30.0,

@@ -49,11 +49,15 @@ impl std::fmt::Debug for AttractorNode {
 impl AttractorNode {
     pub fn new(cfg: AttractorConfig, lcm: &Lcm, fits: FitRunner) -> Result<Self, LcmError> {
         let ch = &cfg.channels;
+        let mut core = AttractorCore::new(cfg.clone());
+        if cfg.load_on_start {
+            load_saved(&mut core, &cfg.policy_dir);
+        }
         Ok(Self {
             state: lcm.subscribe_typed(&literal_channel(&ch.franka_state))?,
             frame: lcm.subscribe_typed(&literal_channel(&ch.active_frame))?,
             teleop: lcm.subscribe_typed(&literal_channel(&ch.teleop))?,
-            core: AttractorCore::new(cfg),
+            core,
             lcm: lcm.clone(),
             fits,
             teleop_buf: Vec::with_capacity(TELEOP_PER_TICK),
@@ -187,6 +191,7 @@ impl AttractorNode {
     }
 
     /// Save and load never stop the node: a failure is logged and the policies in memory stay.
+    /// (A load at start: see [`load_saved`].)
     fn handle(&mut self, req: Request) {
         let dir = self.core.config().policy_dir.clone();
         match req {
@@ -210,6 +215,28 @@ impl AttractorNode {
                     tracing::error!(dir = %dir.display(), error = %e, "attractor: load failed")
                 }
             },
+        }
+    }
+}
+
+/// The policies of the last whole save in `dir`, installed at start. Nothing saved there yet is
+/// the usual first start; a save that does not load is logged and the node starts empty (the
+/// files stay for a person to look at; a new save replaces them).
+fn load_saved(core: &mut AttractorCore, dir: &std::path::Path) {
+    if !dir.is_dir() {
+        tracing::info!(dir = %dir.display(), "attractor: no saved policies; starting without");
+        return;
+    }
+    match load_policies(dir) {
+        Ok(p) if !p.is_empty() => {
+            tracing::info!(dir = %dir.display(), frames = p.len(), "attractor: saved policies loaded at start");
+            core.install_policies(p);
+        }
+        Ok(_) => {
+            tracing::info!(dir = %dir.display(), "attractor: no saved policies; starting without")
+        }
+        Err(e) => {
+            tracing::error!(dir = %dir.display(), error = %e, "attractor: saved policies do not load; starting without")
         }
     }
 }

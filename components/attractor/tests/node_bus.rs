@@ -7,7 +7,7 @@
 #[path = "../../../tests/tests/attractor_bus/world.rs"]
 mod world;
 
-use fluentpick_attractor::{CorrectionStyle, FitRunner};
+use fluentpick_attractor::{AttractorNode, CorrectionStyle, FitRunner};
 use fluentpick_msgs::fluentpick::{Episode, FrankaCommand, MudsStatus, Teleop};
 use world::*;
 
@@ -301,4 +301,35 @@ fn a_node_stopped_while_a_fit_runs_waits_for_it_and_saves_the_policy() {
         .find(|e| e.kind == Episode::KIND_DEMONSTRATION)
         .expect("the demonstration's episode");
     assert!(demo.note.starts_with("trained 1 frame"), "{}", demo.note);
+}
+
+/// The attractor restarted (killed mid-session, or a new `up`): it goes on with the policies of
+/// the last whole save instead of starting empty; with `load_on_start = false` it starts empty.
+#[test]
+fn a_restarted_attractor_goes_on_with_the_saved_policies() {
+    let mut w = World::with_fits(FitRunner::Inline, |_| {});
+    w.robot.hand_origin = Some(w.now);
+    w.press(Teleop::CMD_RECORD_START);
+    w.run_for(2.0 * STILL_S + MOVE_S);
+    w.press(Teleop::CMD_RECORD_STOP);
+    w.run_for(0.1);
+    let (policy, _) = w.policy_files("world");
+    assert!(policy.is_file(), "autosaved");
+    let cfg = w.bus.node.core().config().clone();
+    let before = w.bus.node.core().policies()["world"].points();
+    let lcm = fluentpick_lcm::Lcm::new("memq://").unwrap();
+    let again = AttractorNode::new(cfg.clone(), &lcm, FitRunner::Inline).unwrap();
+    let loaded = again.core().policies();
+    assert_eq!(loaded.keys().collect::<Vec<_>>(), ["world"]);
+    assert_eq!(loaded["world"].points(), before);
+    let fresh = AttractorNode::new(
+        fluentpick_attractor::AttractorConfig {
+            load_on_start: false,
+            ..cfg
+        },
+        &lcm,
+        FitRunner::Inline,
+    )
+    .unwrap();
+    assert!(fresh.core().policies().is_empty());
 }

@@ -307,6 +307,8 @@ pub fn demo_configs(opts: &DemoOptions) -> anyhow::Result<Configs> {
     let scene = scene_of(&scenario)?;
     let mut c = Configs::default();
     c.attractor.policy_dir = opts.out_dir.join("policies");
+    // Each demo teaches from nothing, whatever an earlier run left in its directory.
+    c.attractor.load_on_start = false;
     c.attractor.seed = scenario.seed;
     c.frame_switcher.object.position = scene.object.to_array();
     c.frame_switcher.goal.position = scene.goal.to_array();

@@ -496,9 +496,14 @@ impl Replay {
     }
 
     /// A node that has never seen a demonstration, reading `dir`.
+    /// A new node over `dir` that loads nothing by itself (the policies come only by CMD_LOAD).
     pub fn fresh_node(dir: &Path) -> NodeOnBus {
         let lcm = Lcm::new("memq://").unwrap();
-        let node = AttractorNode::new(test_config(dir), &lcm, FitRunner::Inline).unwrap();
+        let cfg = AttractorConfig {
+            load_on_start: false,
+            ..test_config(dir)
+        };
+        let node = AttractorNode::new(cfg, &lcm, FitRunner::Inline).unwrap();
         NodeOnBus { lcm, node }
     }
 
