@@ -77,6 +77,7 @@ fn run_live(kinds: &[NodeKind], configs: &Configs, lcm: &Lcm) -> Result<()> {
         tracing::info!(
             node = s.node,
             steps = s.steps,
+            p50_us = s.lateness_p50_us,
             p99_us = s.lateness_p99_us,
             max_us = s.lateness_max_us,
             overruns = s.overruns,
