@@ -11,112 +11,19 @@
 //! FLUENTPICK_REQUIRE_REFERENCE=1).
 
 use fluentpick_gripper_scheduler::DelayEstimate;
-use fluentpick_lcm::{Lcm, TypedSubscription};
-use fluentpick_msgs::channels;
-use fluentpick_msgs::fluentpick::{FrankaState, MudsStatus, SimHand, Teleop};
+use fluentpick_lcm::Lcm;
 use fluentpick_replay::compare::{Mode, Tolerance, compare};
 use fluentpick_replay::playback::{REPLAYABLE, ReplayOptions, read_log, replay};
 use fluentpick_system::{Configs, NodeKind, System, Timing};
 use fluentpick_tests::{ChildGuard, Venv, netns};
-use std::cell::Cell;
 use std::process::Stdio;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::time::{Duration, Instant};
+use std::time::Duration;
+
+mod live_session;
+use live_session::teach;
 
 const URL: &str = "udpm://239.255.76.91:7691?ttl=0";
-
-/// The person: waits for the robot, demonstrates a 12 cm reach with the hand while recording
-/// (closing the gripper on the way, as on an object), waits for the fit, sends the robot to the
-/// start and lets it execute.
-fn teach(lcm: &Lcm) -> Result<(), String> {
-    let state: TypedSubscription<FrankaState> = lcm
-        .subscribe_typed(channels::FRANKA_STATE.name)
-        .map_err(|e| e.to_string())?;
-    let status: TypedSubscription<MudsStatus> = lcm
-        .subscribe_typed(channels::MUDS_STATUS.name)
-        .map_err(|e| e.to_string())?;
-    let start = state
-        .recv_timeout(Duration::from_secs(10))
-        .ok_or("no FRANKA_STATE from the shim")?
-        .1
-        .position;
-    let seq = Cell::new(0);
-    // One pad message: a command press, and the gripper button (-1 closes one width step).
-    let teleop = |command: i8, gripper_step: i8| -> Result<(), String> {
-        if command != Teleop::CMD_NONE {
-            seq.set(seq.get() + 1);
-        }
-        let t = Teleop {
-            utime: fluentpick_lcm::now_utime(),
-            connected: true,
-            deadman: true,
-            command,
-            command_sequence: seq.get(),
-            gripper_step,
-            ..Teleop::default()
-        };
-        lcm.publish(channels::TELEOP.name, &t)
-            .map_err(|e| e.to_string())
-    };
-    let hand = |active: bool, s: f64| -> Result<(), String> {
-        let h = SimHand {
-            utime: fluentpick_lcm::now_utime(),
-            active,
-            target_position: [
-                start[0] + 0.12 * s,
-                start[1] + 0.04 * s,
-                start[2] - 0.05 * s,
-            ],
-            stiffness: 400.0,
-            max_force: 40.0,
-        };
-        lcm.publish(channels::SIM_HAND.name, &h)
-            .map_err(|e| e.to_string())
-    };
-    // At 100 Hz, as a pad: for `secs`, `each` is told the fraction of the time gone and says
-    // what the gripper button does.
-    let during = |secs: f64, each: &dyn Fn(f64) -> Result<i8, String>| -> Result<(), String> {
-        let t0 = Instant::now();
-        while t0.elapsed().as_secs_f64() < secs {
-            let gripper = each(t0.elapsed().as_secs_f64() / secs)?;
-            teleop(Teleop::CMD_NONE, gripper)?;
-            std::thread::sleep(Duration::from_millis(10));
-        }
-        Ok(())
-    };
-    let idle = |_: f64| Ok(0);
-    during(0.3, &idle)?;
-    teleop(Teleop::CMD_RECORD_START, 0)?;
-    // Three presses of "close" from 70 % of the way: 8 cm to 5 cm, past the scheduler's 7 cm.
-    let presses = Cell::new(0);
-    during(2.0, &|s| {
-        hand(true, (s * 1.2).min(1.0))?;
-        let press = s >= 0.7 && presses.get() < 3;
-        presses.set(presses.get() + i32::from(press));
-        Ok(if press { -1 } else { 0 })
-    })?;
-    teleop(Teleop::CMD_RECORD_STOP, 0)?;
-    hand(false, 1.0)?;
-    // The fit runs on a thread: wait until the attractor is idle again.
-    let t0 = Instant::now();
-    loop {
-        teleop(Teleop::CMD_NONE, 0)?;
-        std::thread::sleep(Duration::from_millis(10));
-        let phase = status.latest().map(|(_, s)| s.phase);
-        if phase == Some(MudsStatus::PHASE_IDLE) && t0.elapsed() > Duration::from_millis(300) {
-            break;
-        }
-        if t0.elapsed() > Duration::from_secs(20) {
-            return Err(format!("the fit never ended (phase {phase:?})"));
-        }
-    }
-    teleop(Teleop::CMD_GO_TO_START, 0)?;
-    during(2.0, &idle)?;
-    teleop(Teleop::CMD_EXECUTE, 0)?;
-    during(2.5, &idle)?;
-    teleop(Teleop::CMD_STOP, 0)?;
-    during(0.3, &idle)
-}
 
 #[test]
 fn a_live_session_recorded_by_the_reference_logger_replays_within_tolerance() {
