@@ -1,5 +1,6 @@
 //! The bus handle: [`Lcm`], chosen by URL, with raw and typed subscriptions.
 
+use crate::clock::now_utime;
 use crate::dispatch::{BusStats, Dispatcher, ReceivedMessage, SubQueue, WhenFull};
 use crate::ratelimit::RateLimit;
 use crate::udpm::wire::MAX_CHANNEL_LEN;
@@ -50,14 +51,6 @@ impl Drop for Inner {
         }
         self.dispatcher.close();
     }
-}
-
-/// Wall-clock microseconds since the Unix epoch.
-pub fn now_utime() -> i64 {
-    std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map(|d| d.as_micros() as i64)
-        .unwrap_or(0)
 }
 
 /// Compiles an LCM channel pattern: a regex that must match the whole channel name.

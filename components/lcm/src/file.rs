@@ -2,7 +2,7 @@
 //! published message as an event.
 
 use crate::LcmError;
-use crate::bus::now_utime;
+use crate::clock::now_utime;
 use crate::dispatch::{Dispatcher, WhenFull};
 use crate::log::{LogReader, LogWriter};
 use crate::url::{FileMode, FileParams};

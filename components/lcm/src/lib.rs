@@ -17,6 +17,7 @@ pub mod netns;
 pub mod udpm;
 
 mod bus;
+mod clock;
 mod dispatch;
 mod error;
 mod file;
@@ -26,8 +27,8 @@ mod url;
 
 pub use bus::{
     DEFAULT_QUEUE_CAPACITY, Lcm, Subscription, TypedSubscription, channel_regex, literal_channel,
-    now_utime,
 };
+pub use clock::now_utime;
 pub use codec::{DecodeError, EncodeError, Message, Reader};
 pub use dispatch::{BusStats, Payload, ReceivedMessage};
 pub use error::LcmError;

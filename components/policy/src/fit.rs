@@ -192,11 +192,15 @@ fn sq_weighted(w: &[f64], x: &[f64], x0: f64) -> f64 {
 /// An objective value and its gradient, as the optimiser takes them.
 type Evaluated = (f64, Vec<f64>);
 
+/// The most random restarts of a fit: each costs a full optimisation, and more than a few
+/// dozen find nothing the first twenty do not.
+pub const MAX_RESTARTS: usize = 1000;
+
 /// Likelihood evaluations remembered by a fit (for starts that end on the same point).
 const SEEN_MAX: usize = 4096;
 
 /// Bounded maximum-likelihood fit with `restarts` seeded log-uniform restarts (at most
-/// [`crate::muds::MAX_RESTARTS`]) on at most [`crate::gp::MAX_POINTS`] points.
+/// [`MAX_RESTARTS`]) on at most [`crate::gp::MAX_POINTS`] points.
 pub fn fit(x: &DMatrix<f64>, y: &DMatrix<f64>, opts: &FitOptions) -> Result<FitResult> {
     let d = x.ncols();
     if x.nrows() == 0 || x.nrows() != y.nrows() || y.ncols() == 0 {
@@ -206,11 +210,10 @@ pub fn fit(x: &DMatrix<f64>, y: &DMatrix<f64>, opts: &FitOptions) -> Result<FitR
         return Err(invalid("invalid bounds or initial hyper-parameters"));
     }
     crate::gp::check_points(x.nrows())?;
-    if opts.restarts > crate::muds::MAX_RESTARTS {
+    if opts.restarts > MAX_RESTARTS {
         return Err(invalid(format!(
-            "{} restarts: at most {}",
-            opts.restarts,
-            crate::muds::MAX_RESTARTS
+            "{} restarts: at most {MAX_RESTARTS}",
+            opts.restarts
         )));
     }
     let (lo, hi) = opts.bounds.log_box(d);

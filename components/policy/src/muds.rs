@@ -98,9 +98,7 @@ impl Default for MudsConfig {
     }
 }
 
-/// The most random restarts of a fit: each costs a full optimisation, and more than a few
-/// dozen find nothing the first twenty do not.
-pub const MAX_RESTARTS: usize = 1000;
+pub use crate::fit::MAX_RESTARTS;
 
 /// Upper bounds of the impedance the policy may ask for: the authors' controller clips the
 /// stiffness at 4000 N/m and 50 N·m/rad; the attractor stays within the shim's 10 cm envelope.

@@ -133,7 +133,7 @@ pub(crate) fn recv_datagram(s: &Socket, buf: &mut [u8]) -> io::Result<Received> 
     Ok(Received {
         len: n as usize,
         from,
-        recv_utime: recv_utime.unwrap_or_else(crate::bus::now_utime),
+        recv_utime: recv_utime.unwrap_or_else(crate::clock::now_utime),
         kernel_drops,
     })
 }
