@@ -588,3 +588,51 @@ fn franka_shim_over_udpm_follows_one_commander_at_a_time() {
         after.attractor_position
     );
 }
+
+/// The commander dies mid-motion (its process killed: its stream just stops): the shim holds
+/// where the robot is within 100 ms, and says so.
+#[test]
+fn franka_shim_over_udpm_holds_within_100_ms_when_its_commander_dies() {
+    const T: &str = "franka_shim_over_udpm_holds_within_100_ms_when_its_commander_dies";
+    let Some(ns) = netns(T, "cmddie") else { return };
+    let url = "udpm://239.255.77.11:7711?ttl=0";
+    let node =
+        |lcm: Lcm, stop: &AtomicBool| run_node(NodeKind::FrankaShim, Configs::default(), lcm, stop);
+    let (held_after, hold) = live(&ns, url, node, |a| {
+        let state = sub::<FrankaState>(a, "FRANKA_STATE");
+        let start = wait_for(&state, SEC, |_| true)
+            .expect("the shim runs")
+            .position;
+        // A stream moving the attractor along +x at 0.2 m/s, as an execution does.
+        let t0 = Instant::now();
+        for i in 0..50 {
+            let c = FrankaCommand {
+                utime: now_utime(),
+                kind: FrankaCommand::KIND_IMPEDANCE,
+                deadman: true,
+                attractor_position: [start[0] + 0.002 * i as f64 + 0.02, start[1], start[2]],
+                attractor_orientation: [0.0, 1.0, 0.0, 0.0],
+                stiffness_translational: [600.0; 3],
+                stiffness_rotational: [30.0; 3],
+                ..FrankaCommand::default()
+            };
+            a.publish("FRANKA_COMMAND", &c).unwrap();
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        let died = Instant::now();
+        assert!(died - t0 > Duration::from_millis(400));
+        let hold =
+            wait_for(&state, SEC, |s| s.mode == FrankaState::MODE_HOLD).expect("the shim holds");
+        (died.elapsed(), hold)
+    });
+    assert!(
+        held_after < Duration::from_millis(100),
+        "held {held_after:?} after the last command"
+    );
+    assert!(hold.stale_holds >= 1);
+    assert!(
+        hold.last_rejection.contains("holding"),
+        "{}",
+        hold.last_rejection
+    );
+}

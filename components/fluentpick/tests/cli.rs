@@ -301,3 +301,80 @@ fn gp_fit_refuses_restarts_beyond_its_bound_at_once() {
     assert!(err.contains("at most 1000"), "{err}");
     assert!(started.elapsed() < std::time::Duration::from_secs(5));
 }
+
+/// `log record` killed with SIGKILL (no chance to flush): the log loses at most its flush
+/// interval (100 ms) of what it had received, and reads back without error up to there.
+/// Over udpm in a private network namespace (skipped without one, unless
+/// FLUENTPICK_REQUIRE_REFERENCE=1).
+#[test]
+fn a_killed_log_record_loses_at_most_its_flush_interval() {
+    use fluentpick_lcm::Lcm;
+    use fluentpick_lcm::log::LogReader;
+    use fluentpick_lcm::netns::NetNs;
+    use std::time::{Duration, Instant};
+    if let Some(why) = NetNs::unavailable_reason() {
+        assert!(
+            std::env::var_os("FLUENTPICK_REQUIRE_REFERENCE").is_none(),
+            "no network namespace: {why}"
+        );
+        eprintln!("skipped: no network namespace: {why}");
+        return;
+    }
+    const URL: &str = "udpm://239.255.76.95:7695?ttl=0";
+    let ns = NetNs::create("logkill").unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let log = dir.path().join("session.lcm");
+    let mut recorder = ns
+        .command(env!("CARGO_BIN_EXE_fluentpick"))
+        .args(["log", "record", "--lcm-url", URL])
+        .arg(&log)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let (sent, killed_at) = ns
+        .run(|| {
+            let lcm = Lcm::new(URL).unwrap();
+            // Until the recorder has written something, it may not be listening yet.
+            let deadline = Instant::now() + Duration::from_secs(10);
+            while std::fs::metadata(&log).map(|m| m.len()).unwrap_or(0) == 0 {
+                assert!(Instant::now() < deadline, "the recorder never recorded");
+                lcm.publish_raw("PROBE", b"probe").unwrap();
+                std::thread::sleep(Duration::from_millis(20));
+            }
+            let start = Instant::now();
+            let mut sent = Vec::new();
+            for i in 0u32..1000 {
+                lcm.publish_raw("SEQ", &i.to_be_bytes()).unwrap();
+                sent.push(start.elapsed());
+                std::thread::sleep(Duration::from_millis(1));
+            }
+            let killed_at = start.elapsed();
+            recorder.kill().unwrap(); // SIGKILL: nothing is flushed on the way out
+            recorder.wait().unwrap();
+            (sent, killed_at)
+        })
+        .unwrap();
+    let mut r = LogReader::open(&log).unwrap();
+    let mut got = Vec::new();
+    while let Some(e) = r.next_event().unwrap() {
+        if e.channel == "SEQ" {
+            got.push(u32::from_be_bytes(e.data[..4].try_into().unwrap()));
+        }
+    }
+    // What it has is a prefix of what was sent, in order, with nothing missing.
+    assert!(
+        got.iter().enumerate().all(|(i, &s)| s == i as u32),
+        "{got:?}"
+    );
+    let kept = got.len();
+    let lost_ms = killed_at
+        .saturating_sub(sent[kept.saturating_sub(1)])
+        .as_millis();
+    eprintln!(
+        "killed after {} messages; the log kept {kept}, the last {lost_ms} ms before the kill lost",
+        sent.len()
+    );
+    // The flush interval (100 ms), and as much again for a loaded machine's scheduling.
+    assert!(lost_ms <= 200, "lost {lost_ms} ms");
+}
