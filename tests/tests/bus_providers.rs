@@ -420,3 +420,30 @@ fn injected_faults_drop_duplicate_and_reorder_each_subscribers_copy() {
     assert_eq!(clean, (0..10_000).collect::<Vec<_>>());
     assert_eq!(none, 0);
 }
+
+/// A delay fault delivers a copy that much later on the wall clock (a live bus's network delay).
+#[test]
+fn delayed_copies_arrive_later_on_the_wall_clock() {
+    let lcm = Lcm::new("memq://?fault_delay=0.3&fault_delay_ms=40&fault_seed=2").unwrap();
+    let sub = lcm.subscribe_with_capacity("D", 10_000).unwrap();
+    let sent = std::time::Instant::now();
+    for i in 0..1000u32 {
+        lcm.publish_raw("D", &i.to_be_bytes()).unwrap();
+    }
+    let now: Vec<u32> = std::iter::from_fn(|| sub.try_recv())
+        .map(|m| u32::from_be_bytes(m.data[..4].try_into().unwrap()))
+        .collect();
+    assert!(
+        sent.elapsed() < Duration::from_millis(30),
+        "the check ran late"
+    );
+    assert!((600..800).contains(&now.len()), "{} at once", now.len());
+    std::thread::sleep(Duration::from_millis(150));
+    let later: Vec<u32> = std::iter::from_fn(|| sub.try_recv())
+        .map(|m| u32::from_be_bytes(m.data[..4].try_into().unwrap()))
+        .collect();
+    assert_eq!(now.len() + later.len(), 1000, "every delayed copy came");
+    let mut all: Vec<u32> = now.iter().chain(&later).copied().collect();
+    all.sort_unstable();
+    assert_eq!(all, (0..1000).collect::<Vec<_>>());
+}

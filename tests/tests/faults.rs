@@ -62,6 +62,7 @@ fn loss(drop: f64, duplicate: f64, reorder: f64) -> Faults {
         duplicate,
         reorder,
         seed: 1,
+        ..Faults::default()
     }
 }
 

@@ -1,8 +1,7 @@
 //! A live teaching session over a lossy network: the four nodes run live over udpm in a private
-//! namespace with 5 % of their received copies dropped, 2 % duplicated and 2 % reordered (the
-//! bus URL's injected faults); the scripted person of the live-session tests teaches as usual.
-//! The demonstration is fitted and the execution reaches the goal, and the gripper scheduler's
-//! delay measurements still come in.
+//! namespace with 5 % of their received copies dropped, 2 % duplicated, 2 % reordered and 2 %
+//! delayed by 20 ms (the bus URL's injected faults); the scripted person of the live-session
+//! tests teaches as usual. The demonstration is fitted and the execution reaches the goal.
 //!
 //! Needs root and `ip` (skipped otherwise, unless FLUENTPICK_REQUIRE_REFERENCE=1).
 
@@ -18,7 +17,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
 const URL: &str = "udpm://239.255.76.93:7693?ttl=0";
-const FAULTS: &str = "&fault_drop=0.05&fault_dup=0.02&fault_reorder=0.02&fault_seed=5";
+const FAULTS: &str = "&fault_drop=0.05&fault_dup=0.02&fault_reorder=0.02&fault_delay=0.02&fault_delay_ms=20&fault_seed=5";
 
 #[test]
 fn a_live_session_over_a_lossy_network_still_teaches_and_reaches_the_goal() {

@@ -251,6 +251,15 @@ pub(crate) struct Dispatcher {
     /// Injected faults, when the URL asked for them (`has_faults`: without a lock).
     faults: Mutex<Option<FaultDice>>,
     has_faults: AtomicBool,
+    /// Copies a delay fault holds, and when each is due; a thread delivers them.
+    delayed: Arc<DelayLine>,
+}
+
+/// Delayed copies: (due, queue, message), delivered by the thread `set_faults` starts.
+#[derive(Default)]
+struct DelayLine {
+    held: Mutex<Vec<(Instant, Arc<SubQueue>, ReceivedMessage)>>,
+    wake: Condvar,
 }
 
 impl std::fmt::Debug for Dispatcher {
@@ -262,6 +271,39 @@ impl std::fmt::Debug for Dispatcher {
             )
             .field("closed", &self.closed.load(Ordering::Relaxed))
             .finish()
+    }
+}
+
+/// The delay faults' thread: delivers each held copy when it is due; ends with the bus.
+fn deliver_delayed(line: &DelayLine, dispatcher: &std::sync::Weak<Dispatcher>) {
+    let mut held = line.held.lock().unwrap_or_else(|e| e.into_inner());
+    loop {
+        let Some(d) = dispatcher.upgrade() else {
+            return;
+        };
+        if d.is_closed() {
+            return;
+        }
+        let now = Instant::now();
+        let (due, later): (Vec<_>, Vec<_>) = held.drain(..).partition(|(t, _, _)| *t <= now);
+        *held = later;
+        let next = held.iter().map(|(t, _, _)| *t).min();
+        drop(held);
+        for (_, q, m) in due {
+            d.deliver_late(&q, m);
+        }
+        drop(d);
+        held = line.held.lock().unwrap_or_else(|e| e.into_inner());
+        // Wake at the next due copy, for a new one, or to notice the bus has gone.
+        let wait = next.map_or(Duration::from_millis(100), |t| {
+            t.saturating_duration_since(Instant::now())
+                .min(Duration::from_millis(100))
+        });
+        held = line
+            .wake
+            .wait_timeout(held, wait)
+            .unwrap_or_else(|e| e.into_inner())
+            .0;
     }
 }
 
@@ -277,12 +319,22 @@ impl Dispatcher {
             has_start_hook: AtomicBool::new(false),
             faults: Mutex::new(None),
             has_faults: AtomicBool::new(false),
+            delayed: Arc::new(DelayLine::default()),
         })
     }
 
-    pub fn set_faults(&self, faults: Faults) {
+    pub fn set_faults(self: &Arc<Self>, faults: Faults) {
         *self.faults.lock().unwrap_or_else(|e| e.into_inner()) = Some(FaultDice::new(faults));
         self.has_faults.store(true, Ordering::Release);
+        if faults.delay > 0.0 {
+            let (line, me) = (self.delayed.clone(), Arc::downgrade(self));
+            let spawned = std::thread::Builder::new()
+                .name("lcm-fault-delay".into())
+                .spawn(move || deliver_delayed(&line, &me));
+            if let Err(e) = spawned {
+                tracing::warn!("no thread for delay faults ({e}): delayed copies are dropped");
+            }
+        }
     }
 
     /// The fate of one copy: delivered unless faults were asked for.
@@ -392,6 +444,10 @@ impl Dispatcher {
         self.closed.load(Ordering::Acquire)
     }
 
+    fn deliver_late(&self, q: &SubQueue, m: ReceivedMessage) {
+        self.push(q, m, WhenFull::Drop);
+    }
+
     /// Delivers one complete message to every matching subscription.
     /// The queues `channel` goes to, from the cache or by matching every subscription.
     fn matching(&self, channel: &str) -> Route {
@@ -456,6 +512,20 @@ impl Dispatcher {
                     bump(&self.stats.injected_faults, 1);
                     self.push(q, msg.clone(), when_full);
                     self.push(q, msg.clone(), when_full);
+                }
+                Fate::Delay => {
+                    bump(&self.stats.injected_faults, 1);
+                    let delay_ms = self
+                        .faults
+                        .lock()
+                        .unwrap_or_else(|e| e.into_inner())
+                        .as_ref()
+                        .map_or(0.0, |d| d.delay_ms());
+                    let due = Instant::now() + Duration::from_secs_f64(delay_ms / 1e3);
+                    let mut held = self.delayed.held.lock().unwrap_or_else(|e| e.into_inner());
+                    held.push((due, q.clone(), msg.clone()));
+                    self.delayed.wake.notify_one();
+                    continue;
                 }
                 Fate::HoldBack => {
                     bump(&self.stats.injected_faults, 1);

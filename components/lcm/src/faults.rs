@@ -4,8 +4,10 @@
 //! multicast loses and reorders on its own.
 //!
 //! Asked for on the bus URL of any provider: `memq://?fault_drop=0.05&fault_dup=0.01&
-//! fault_reorder=0.02&fault_seed=7`. Off unless asked for; lcm-proj/lcm has no such options,
-//! so a URL that asks for them is fluentpick's own.
+//! fault_reorder=0.02&fault_seed=7`, and `fault_delay=0.05&fault_delay_ms=20` to deliver a copy
+//! that much later on the wall clock (for live buses: lockstep's simulated time does not pass
+//! while it waits). Off unless asked for; lcm-proj/lcm has no such options, so a URL that asks
+//! for them is fluentpick's own.
 
 use crate::LcmError;
 use rand::{Rng, SeedableRng};
@@ -17,6 +19,9 @@ pub struct Faults {
     pub drop: f64,
     pub duplicate: f64,
     pub reorder: f64,
+    /// Probability that a copy is delivered `delay_ms` later (wall clock).
+    pub delay: f64,
+    pub delay_ms: f64,
     pub seed: u64,
 }
 
@@ -27,12 +32,13 @@ pub(crate) enum Fate {
     Drop,
     Duplicate,
     HoldBack,
+    Delay,
 }
 
 impl Faults {
     /// Whether any fault is asked for.
     pub fn any(&self) -> bool {
-        self.drop > 0.0 || self.duplicate > 0.0 || self.reorder > 0.0
+        self.drop > 0.0 || self.duplicate > 0.0 || self.reorder > 0.0 || self.delay > 0.0
     }
 
     /// Takes the `fault_*` options out of a URL's `key=value` pairs; the rest stay for the
@@ -54,6 +60,14 @@ impl Faults {
                 "fault_drop" => f.drop = p()?,
                 "fault_dup" => f.duplicate = p()?,
                 "fault_reorder" => f.reorder = p()?,
+                "fault_delay" => f.delay = p()?,
+                "fault_delay_ms" => {
+                    f.delay_ms = v
+                        .parse::<f64>()
+                        .ok()
+                        .filter(|d| (0.0..=10_000.0).contains(d))
+                        .ok_or_else(|| bad("`fault_delay_ms` must be from 0 to 10000"))?
+                }
                 "fault_seed" => {
                     f.seed = v
                         .parse()
@@ -62,7 +76,7 @@ impl Faults {
                 _ => rest.push((k, v)),
             }
         }
-        if f.drop + f.duplicate + f.reorder > 1.0 {
+        if f.drop + f.duplicate + f.reorder + f.delay > 1.0 {
             return Err(bad("fault probabilities must sum to at most 1"));
         }
         *opts = rest;
@@ -85,6 +99,10 @@ impl FaultDice {
         }
     }
 
+    pub fn delay_ms(&self) -> f64 {
+        self.faults.delay_ms
+    }
+
     pub fn roll(&mut self) -> Fate {
         let f = &self.faults;
         let x: f64 = self.rng.r#gen();
@@ -94,6 +112,8 @@ impl FaultDice {
             Fate::Duplicate
         } else if x < f.drop + f.duplicate + f.reorder {
             Fate::HoldBack
+        } else if x < f.drop + f.duplicate + f.reorder + f.delay {
+            Fate::Delay
         } else {
             Fate::Deliver
         }
@@ -110,6 +130,8 @@ mod tests {
             drop: 0.2,
             duplicate: 0.1,
             reorder: 0.05,
+            delay: 0.05,
+            delay_ms: 1.0,
             seed: 3,
         };
         let roll = |n| {
@@ -122,5 +144,6 @@ mod tests {
         assert!((share(Fate::Drop) - 0.2).abs() < 0.01);
         assert!((share(Fate::Duplicate) - 0.1).abs() < 0.01);
         assert!((share(Fate::HoldBack) - 0.05).abs() < 0.01);
+        assert!((share(Fate::Delay) - 0.05).abs() < 0.01);
     }
 }
