@@ -636,3 +636,64 @@ fn franka_shim_over_udpm_holds_within_100_ms_when_its_commander_dies() {
         hold.last_rejection
     );
 }
+
+/// Two teachers on TELEOP (a pad teacher in another terminal beside `up`): the attractor follows
+/// the first, counts the second's messages as dropped inputs, and does not act on its presses.
+#[test]
+fn attractor_over_udpm_follows_one_teacher_at_a_time() {
+    const T: &str = "attractor_over_udpm_follows_one_teacher_at_a_time";
+    let Some(ns) = netns(T, "teach2") else { return };
+    let url = "udpm://239.255.77.13:7713?ttl=0";
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = fluentpick_attractor::AttractorConfig {
+        policy_dir: dir.path().to_path_buf(),
+        ..Default::default()
+    };
+    let node = move |lcm: Lcm, stop: &AtomicBool| {
+        run_node(
+            NodeKind::Attractor,
+            Configs {
+                attractor: cfg,
+                ..Configs::default()
+            },
+            lcm,
+            stop,
+        )
+    };
+    let last = live(&ns, url, node, |a| {
+        let b = Lcm::new(url).expect("a second teacher");
+        let status = sub::<MudsStatus>(a, "MUDS_STATUS");
+        let pad = |command: i8, seq: i32| Teleop {
+            utime: now_utime(),
+            connected: true,
+            deadman: true,
+            command,
+            command_sequence: seq,
+            ..Default::default()
+        };
+        for i in 0..120 {
+            let s = FrankaState {
+                utime: now_utime(),
+                position: [0.4, 0.0, 0.3],
+                orientation: [0.0, 1.0, 0.0, 0.0],
+                ..Default::default()
+            };
+            a.publish("FRANKA_STATE", &s).unwrap();
+            a.publish("TELEOP", &pad(Teleop::CMD_NONE, 0)).unwrap();
+            // After 0.2 s a second teacher joins and keeps pressing "record".
+            if i >= 20 {
+                b.publish("TELEOP", &pad(Teleop::CMD_RECORD_START, 1))
+                    .unwrap();
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        drain(&status);
+        wait_for(&status, SEC, |_| true).expect("MUDS_STATUS")
+    });
+    assert_eq!(
+        last.phase,
+        MudsStatus::PHASE_IDLE,
+        "the second teacher's press was refused"
+    );
+    assert!(last.dropped_inputs >= 80, "{} dropped", last.dropped_inputs);
+}

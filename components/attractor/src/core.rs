@@ -87,6 +87,8 @@ pub enum DropReason {
     NoPolicy,
     /// A TELEOP no newer than the last one: a duplicate, or overtaken by a newer one.
     StaleTeleop,
+    /// A TELEOP from a second teacher while the first is still sending.
+    SecondTeacher,
 }
 
 struct Execution {
@@ -509,6 +511,11 @@ impl AttractorCore {
             self.hold_pose = None;
         }
         true
+    }
+
+    /// A TELEOP the node refused (a second teacher): counted in MUDS_STATUS.dropped_inputs.
+    pub fn refuse_teleop(&mut self) {
+        self.drop_input(DropReason::SecondTeacher);
     }
 
     /// Whether the robot's state has gone stale (MUDS_STATUS reports it as `arrested`).

@@ -7,6 +7,7 @@ use crate::store::{load_policies, save_policies};
 use crate::training::{TrainingJob, TrainingOutcome};
 use fluentpick_lcm::{Lcm, LcmError, Schedule, TypedSubscription, literal_channel};
 use fluentpick_msgs::fluentpick::{ActiveFrame, FrankaState, Teleop};
+use fluentpick_node::commander::{Admission, Commander};
 use fluentpick_node::{Node, NodeError, Ports};
 use std::sync::mpsc;
 
@@ -26,6 +27,9 @@ const FIT_GRACE: std::time::Duration = std::time::Duration::from_secs(60);
 /// At most this many TELEOP messages are taken per tick; the rest wait for the next tick.
 const TELEOP_PER_TICK: usize = 64;
 
+/// A teacher silent this long may be replaced by another: the pad's dead-man timeout is 0.25 s.
+const TEACHER_HANDOVER_MS: f64 = 1000.0;
+
 pub struct AttractorNode {
     core: AttractorCore,
     lcm: Lcm,
@@ -34,6 +38,9 @@ pub struct AttractorNode {
     frame: TypedSubscription<ActiveFrame>,
     teleop: TypedSubscription<Teleop>,
     teleop_buf: Vec<Teleop>,
+    /// One teacher at a time: a second pad on TELEOP is refused and reported (docs/SECURITY.md).
+    teacher: Commander,
+    second_teacher_warn: fluentpick_lcm::RateLimit,
     /// Where a fit running on its own thread (live) sends its outcome.
     running_fit: Option<mpsc::Receiver<TrainingOutcome>>,
 }
@@ -61,6 +68,8 @@ impl AttractorNode {
             lcm: lcm.clone(),
             fits,
             teleop_buf: Vec::with_capacity(TELEOP_PER_TICK),
+            teacher: Commander::new(Vec::new(), TEACHER_HANDOVER_MS),
+            second_teacher_warn: fluentpick_lcm::RateLimit::new(std::time::Duration::from_secs(1)),
             running_fit: None,
         })
     }
@@ -99,9 +108,18 @@ impl AttractorNode {
         let frame = self.frame.latest().map(|(_, f)| f);
         self.teleop_buf.clear();
         while self.teleop_buf.len() < TELEOP_PER_TICK {
-            match self.teleop.try_recv() {
-                Some((_, t)) => self.teleop_buf.push(t),
-                None => break,
+            let Some((t, sender)) = self.teleop.try_recv_from() else {
+                break;
+            };
+            match self.teacher.admit(now_us, sender) {
+                Admission::Admitted => self.teleop_buf.push(t),
+                Admission::SecondCommander { sender, commander } => {
+                    self.core.refuse_teleop();
+                    if let Some(suppressed) = self.second_teacher_warn.check() {
+                        tracing::warn!(%sender, %commander, suppressed, "attractor: a second teacher on TELEOP refused; following the first until it falls silent");
+                    }
+                }
+                Admission::NotAllowed(_) => self.core.refuse_teleop(),
             }
         }
         let training = self.collect_fit();

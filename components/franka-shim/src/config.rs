@@ -50,10 +50,10 @@ impl Default for Access {
 
 impl Access {
     /// The configured sources as networks (validated, so each parses).
-    pub fn sources(&self) -> Vec<crate::commander::Ipv4Net> {
+    pub fn sources(&self) -> Vec<fluentpick_node::commander::Ipv4Net> {
         self.command_sources
             .iter()
-            .filter_map(|s| crate::commander::Ipv4Net::parse(s))
+            .filter_map(|s| fluentpick_node::commander::Ipv4Net::parse(s))
             .collect()
     }
 }
@@ -327,7 +327,7 @@ impl ShimConfig {
             }
         }
         for s in &self.access.command_sources {
-            if crate::commander::Ipv4Net::parse(s).is_none() {
+            if fluentpick_node::commander::Ipv4Net::parse(s).is_none() {
                 return Err(ConfigError::invalid(
                     file,
                     "access.command_sources",

@@ -5,7 +5,6 @@
 //! - [`RobotBackend`]: the robot contract (`fluentpick-robot`); the shim knows no simulator.
 //! - [`node::ShimNode`]: the LCM node, run by the node runners of `fluentpick-node`.
 
-pub mod commander;
 pub mod config;
 pub mod core;
 pub mod franka;

@@ -12,10 +12,10 @@ use fluentpick_robot::{BackendError, RobotBackend};
 use glam::DQuat;
 use thiserror::Error;
 
-use crate::commander::{Admission, Commander};
 use crate::config::ShimConfig;
 use crate::core::{Inputs, ShimCore};
 use crate::motion::DT;
+use fluentpick_node::commander::{Admission, Commander};
 
 /// The most time one step lets pass on the robot side, s: after a longer stall the simulated
 /// arm is not thrown forward in one integration step (the simulator caps it there too).

@@ -11,6 +11,7 @@
 //!
 //! The crate holds only the contract and the two runners, so every node can depend on it.
 
+pub mod commander;
 pub mod live;
 pub mod lockstep;
 

@@ -1,9 +1,10 @@
-//! Who the shim takes commands from. LCM multicast has no authentication: any process on the
-//! network may publish on FRANKA_COMMAND. Two commanders at once (a second attractor, `up` in
-//! one terminal and a node in another) would have the robot alternate between two streams. The
-//! shim follows one at a time: the first it hears, until that one has been silent for
-//! `handover_ms`; another meanwhile is refused and reported. Where `sources` is configured,
-//! only senders in it are heard at all.
+//! Whom a node takes commands from. LCM multicast has no authentication: any process on the
+//! network may publish on FRANKA_COMMAND or TELEOP. Two commanders at once (a second attractor,
+//! a second teacher, `up` in one terminal and a node in another) would have the robot alternate
+//! between two streams. A node follows one at a time: the first it hears, until that one has
+//! been silent for `handover_ms`; another meanwhile is refused and reported. Where `sources` is
+//! configured, only senders in it are heard at all. The shim arbitrates FRANKA_COMMAND and
+//! FRANKA_GRIPPER_COMMAND this way, the attractor TELEOP.
 //!
 //! A sender is the UDP source (address and port) of the datagram: each bus instance sends from
 //! its own socket. In-process buses (memq, file) have no sender; their commands are admitted.
