@@ -147,3 +147,25 @@ fn print_table(out: &mut impl Write, s: &Summary) -> std::io::Result<()> {
         s.success_rate * 100.0
     )
 }
+
+#[cfg(test)]
+mod tests {
+    use super::parse_faults;
+
+    #[test]
+    fn bus_faults_parse_as_the_url_options_and_refuse_the_rest() {
+        let f = parse_faults("drop=0.05, dup=0.02,reorder=0.01").unwrap();
+        assert_eq!((f.drop, f.duplicate, f.reorder), (0.05, 0.02, 0.01));
+        assert!(!parse_faults("").unwrap().any());
+        for bad in [
+            "drop=2",
+            "dup=-0.1",
+            "drop",
+            "loss=0.1",
+            "delay=0.1",
+            "drop=0.6,dup=0.6",
+        ] {
+            assert!(parse_faults(bad).is_err(), "{bad}");
+        }
+    }
+}
