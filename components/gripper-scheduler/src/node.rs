@@ -1,5 +1,6 @@
-//! The bus node: GRIPPER_TARGET, FRANKA_GRIPPER_STATE and FRANKA_STATE in,
-//! FRANKA_GRIPPER_COMMAND out. Single-threaded: a lockstep runner calls `step(now_us)`.
+//! The bus node: GRIPPER_TARGET, FRANKA_GRIPPER_STATE and (for the anticipation's speed only)
+//! FRANKA_STATE in, FRANKA_GRIPPER_COMMAND out. Single-threaded: a lockstep runner calls
+//! `step(now_us)`.
 
 use crate::config::Config;
 use crate::core::{Action, Command, DelayEstimate, GripperScheduler, HandState, Inputs, Target};
@@ -14,7 +15,8 @@ pub struct GripperSchedulerNode {
     lcm: Lcm,
     target: TypedSubscription<GripperTarget>,
     hand: TypedSubscription<GripperState>,
-    state: TypedSubscription<FrankaState>,
+    /// Only the anticipation uses the robot's speed: without it the 1 kHz state is not read.
+    state: Option<TypedSubscription<FrankaState>>,
     commands_sent: u64,
 }
 
@@ -24,7 +26,11 @@ impl GripperSchedulerNode {
         Ok(Self {
             target: lcm.subscribe_typed(&literal_channel(&ch.target))?,
             hand: lcm.subscribe_typed(&literal_channel(&ch.gripper_state))?,
-            state: lcm.subscribe_typed(&literal_channel(&ch.franka_state))?,
+            state: if cfg.anticipation.enabled {
+                Some(lcm.subscribe_typed(&literal_channel(&ch.franka_state))?)
+            } else {
+                None
+            },
             lcm: lcm.clone(),
             core: GripperScheduler::new(cfg),
             commands_sent: 0,
@@ -64,7 +70,7 @@ impl GripperSchedulerNode {
                 last_command_utime: h.last_command_utime,
                 motion_start_utime: h.motion_start_utime,
             }),
-            ee_speed: latest(&self.state).map(|s| {
+            ee_speed: self.state.as_ref().and_then(latest).map(|s| {
                 let v = s.linear_velocity;
                 (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()
             }),
@@ -117,10 +123,11 @@ impl Node for GripperSchedulerNode {
 
     fn ports(&self) -> Ports {
         let ch = &self.core.config().channels;
-        Ports::new(
-            [&ch.target, &ch.gripper_state, &ch.franka_state],
-            [&ch.command],
-        )
+        let mut inputs = vec![&ch.target, &ch.gripper_state];
+        if self.state.is_some() {
+            inputs.push(&ch.franka_state);
+        }
+        Ports::new(inputs, [&ch.command])
     }
 
     /// Every millisecond, so a close is sent within 1 ms of its moment.
