@@ -522,6 +522,20 @@ fn joystick_teacher_plays_a_script_and_shows_the_bus_status() {
     );
 }
 
+/// An impedance command toward `p`, hand down, 600 N/m, stamped now.
+fn impedance_at(p: [f64; 3]) -> FrankaCommand {
+    FrankaCommand {
+        utime: now_utime(),
+        kind: FrankaCommand::KIND_IMPEDANCE,
+        deadman: true,
+        attractor_position: p,
+        attractor_orientation: [0.0, 1.0, 0.0, 0.0],
+        stiffness_translational: [600.0; 3],
+        stiffness_rotational: [30.0; 3],
+        ..FrankaCommand::default()
+    }
+}
+
 /// Two publishers on FRANKA_COMMAND (a second attractor, `up` in one terminal and a node in
 /// another): the shim follows the first, refuses and reports the second, and hands over only
 /// once the first has fallen silent.
@@ -538,16 +552,7 @@ fn franka_shim_over_udpm_follows_one_commander_at_a_time() {
         let start = wait_for(&state, SEC, |_| true)
             .expect("the shim runs")
             .position;
-        let command = |dx: f64| FrankaCommand {
-            utime: now_utime(),
-            kind: FrankaCommand::KIND_IMPEDANCE,
-            deadman: true,
-            attractor_position: [start[0] + dx, start[1], start[2]],
-            attractor_orientation: [0.0, 1.0, 0.0, 0.0],
-            stiffness_translational: [600.0; 3],
-            stiffness_rotational: [30.0; 3],
-            ..FrankaCommand::default()
-        };
+        let command = |dx: f64| impedance_at([start[0] + dx, start[1], start[2]]);
         for _ in 0..60 {
             a.publish("FRANKA_COMMAND", &command(0.05)).unwrap();
             b.publish("FRANKA_COMMAND", &command(-0.05)).unwrap();
@@ -606,16 +611,7 @@ fn franka_shim_over_udpm_holds_within_100_ms_when_its_commander_dies() {
         // A stream moving the attractor along +x at 0.2 m/s, as an execution does.
         let t0 = Instant::now();
         for i in 0..50 {
-            let c = FrankaCommand {
-                utime: now_utime(),
-                kind: FrankaCommand::KIND_IMPEDANCE,
-                deadman: true,
-                attractor_position: [start[0] + 0.002 * i as f64 + 0.02, start[1], start[2]],
-                attractor_orientation: [0.0, 1.0, 0.0, 0.0],
-                stiffness_translational: [600.0; 3],
-                stiffness_rotational: [30.0; 3],
-                ..FrankaCommand::default()
-            };
+            let c = impedance_at([start[0] + 0.002 * i as f64 + 0.02, start[1], start[2]]);
             a.publish("FRANKA_COMMAND", &c).unwrap();
             std::thread::sleep(Duration::from_millis(10));
         }
