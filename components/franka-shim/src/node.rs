@@ -29,6 +29,25 @@ pub enum NodeError {
     Backend(#[from] BackendError),
 }
 
+/// Takes what arrived on `sub` into `buf` (cleared first), the commands `commander` admits;
+/// the others are refused through the core (counted, named in last_rejection).
+fn admitted<M: fluentpick_lcm::Message>(
+    now_us: i64,
+    sub: &TypedSubscription<M>,
+    commander: &mut Commander,
+    buf: &mut Vec<M>,
+    core: &mut ShimCore,
+    channel: &str,
+) {
+    buf.clear();
+    while let Some((m, sender)) = sub.try_recv_from() {
+        match commander.admit(now_us, sender) {
+            Admission::Admitted => buf.push(m),
+            refused => core.refuse_command(now_us, &refusal(&refused, channel)),
+        }
+    }
+}
+
 /// Why a command was not taken, for last_rejection and the log.
 fn refusal(a: &Admission, channel: &str) -> String {
     match a {
@@ -116,24 +135,22 @@ impl ShimNode {
     /// publish, let one millisecond pass on the backend.
     pub fn step(&mut self, now_us: i64) -> Result<(), NodeError> {
         let measured = self.backend.read_state(now_us)?;
-        self.command_buf.clear();
-        while let Some((c, sender)) = self.commands.try_recv_from() {
-            match self.commander.admit(now_us, sender) {
-                Admission::Admitted => self.command_buf.push(c),
-                refused => self
-                    .core
-                    .refuse_command(now_us, &refusal(&refused, "FRANKA_COMMAND")),
-            }
-        }
-        self.gripper_buf.clear();
-        while let Some((g, sender)) = self.gripper_commands.try_recv_from() {
-            match self.gripper_commander.admit(now_us, sender) {
-                Admission::Admitted => self.gripper_buf.push(g),
-                refused => self
-                    .core
-                    .refuse_command(now_us, &refusal(&refused, "FRANKA_GRIPPER_COMMAND")),
-            }
-        }
+        admitted(
+            now_us,
+            &self.commands,
+            &mut self.commander,
+            &mut self.command_buf,
+            &mut self.core,
+            "FRANKA_COMMAND",
+        );
+        admitted(
+            now_us,
+            &self.gripper_commands,
+            &mut self.gripper_commander,
+            &mut self.gripper_buf,
+            &mut self.core,
+            "FRANKA_GRIPPER_COMMAND",
+        );
         let out = self.core.step(
             now_us,
             Inputs {
