@@ -7,8 +7,10 @@ root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
 
 # libudev-dev + pkg-config: the `gamepad` feature (gilrs); iproute2: network namespaces for the
-# multicast tests; python3-venv: the reference tools; a JDK: lcm-spy type jars; g++: ruckig.
-packages=(pkg-config libudev-dev iproute2 python3-venv default-jdk-headless g++)
+# multicast tests; python3-venv: the reference tools; a JDK: lcm-spy type jars; g++: ruckig;
+# docker.io + debootstrap: the lab deployment brought up on a private engine (docker/); xvfb:
+# lcm-spy's window in the spy test.
+packages=(pkg-config libudev-dev iproute2 python3-venv default-jdk-headless g++ docker.io debootstrap xvfb)
 missing=()
 for p in "${packages[@]}"; do
     dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

@@ -7,6 +7,7 @@
 
 use std::path::{Path, PathBuf};
 
+pub mod docker;
 pub mod fuzz;
 
 pub use fluentpick_lcm::netns::NetNs;
@@ -154,6 +155,11 @@ impl ChildGuard {
 
     pub fn id(&self) -> u32 {
         self.0.as_ref().map(|c| c.id()).unwrap_or(0)
+    }
+
+    /// The child's piped stdout, to read from while it runs ([`ChildGuard::wait`] gets the rest).
+    pub fn stdout(&mut self) -> Option<&mut std::process::ChildStdout> {
+        self.0.as_mut()?.stdout.as_mut()
     }
 
     /// Sends SIGINT (tools flush and exit on it) and waits.

@@ -96,6 +96,51 @@ pub fn load<T: NodeConfig>(path: &Path) -> Result<T, T::Error> {
     from_toml_str(&text, &origin)
 }
 
+/// Applies `key=value` overrides (`--set franka.address="10.0.0.2"`) to the TOML `text`: `key` is
+/// dotted through tables, `value` is a TOML value (`0.5`, `true`, `"text"`, `[1, 2]`), or taken
+/// as a string when it is not one (`--set backend=franka`). The result goes through the node's
+/// own parsing and checks, so an unknown key or a bad value is refused there by name.
+pub fn apply_overrides(
+    text: &str,
+    origin: &str,
+    overrides: &[String],
+) -> Result<String, ConfigError> {
+    let mut table: toml::Table = toml::from_str(text).map_err(|e| ConfigError::Parse {
+        path: origin.to_string(),
+        message: e.to_string(),
+    })?;
+    for o in overrides {
+        let bad = |message: &str| ConfigError::Parse {
+            path: format!("--set {o}"),
+            message: message.to_string(),
+        };
+        let (key, raw) = o.split_once('=').ok_or_else(|| bad("expected KEY=VALUE"))?;
+        let path: Vec<&str> = key.trim().split('.').collect();
+        if path.iter().any(|p| p.is_empty()) {
+            return Err(bad("empty key"));
+        }
+        let value = toml::from_str::<toml::Table>(&format!("v = {raw}"))
+            .ok()
+            .and_then(|mut t| t.remove("v"))
+            .unwrap_or_else(|| toml::Value::String(raw.to_string()));
+        let (last, tables) = path.split_last().expect("split gives one part at least");
+        let mut at = &mut table;
+        for (i, part) in tables.iter().enumerate() {
+            let entry = at
+                .entry(part.to_string())
+                .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+            at = entry.as_table_mut().ok_or_else(|| {
+                bad(&format!(
+                    "`{}` is a value, not a table",
+                    path[..=i].join(".")
+                ))
+            })?;
+        }
+        at.insert(last.to_string(), value);
+    }
+    Ok(toml::to_string(&table).expect("a TOML table serialises"))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -178,5 +223,53 @@ mod tests {
         );
         let built = ConfigError::invalid("a.toml", format!("rates[{}].hz", 2), "must be positive");
         assert_eq!(built.to_string(), "a.toml: `rates[2].hz`: must be positive");
+    }
+
+    #[test]
+    fn overrides_set_nested_keys_with_toml_values_or_strings() {
+        let text = "backend = \"sim\"\n[franka]\naddress = \"172.16.0.2\"\n[rates]\nhz = 1.0\n";
+        let set = |o: &[&str]| {
+            let o: Vec<String> = o.iter().map(|s| s.to_string()).collect();
+            apply_overrides(text, "shim.toml", &o)
+        };
+        let out: toml::Table = toml::from_str(
+            &set(&[
+                "backend=franka",
+                "franka.address=\"10.0.0.2\"",
+                "rates.hz=2.5",
+                "new.flag=true",
+            ])
+            .unwrap(),
+        )
+        .unwrap();
+        assert_eq!(out["backend"].as_str(), Some("franka"));
+        assert_eq!(out["franka"]["address"].as_str(), Some("10.0.0.2"));
+        assert_eq!(out["rates"]["hz"].as_float(), Some(2.5));
+        assert_eq!(out["new"]["flag"].as_bool(), Some(true));
+        let not_table = set(&["backend.x=1"]).unwrap_err().to_string();
+        assert_eq!(
+            not_table,
+            "--set backend.x=1: `backend` is a value, not a table"
+        );
+        assert!(
+            set(&["backend"])
+                .unwrap_err()
+                .to_string()
+                .contains("KEY=VALUE")
+        );
+        assert!(
+            set(&["a..b=1"])
+                .unwrap_err()
+                .to_string()
+                .contains("empty key")
+        );
+        // The node's own parsing still refuses what it does not know, by name.
+        let unknown = from_toml_str::<Rate>(
+            &apply_overrides("hz = 1.0", "a.toml", &["hertz=2".into()]).unwrap(),
+            "a.toml --set",
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(unknown.contains("hertz"), "{unknown}");
     }
 }

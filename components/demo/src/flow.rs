@@ -312,6 +312,9 @@ pub fn demo_configs(opts: &DemoOptions) -> anyhow::Result<Configs> {
     c.attractor.seed = scenario.seed;
     c.frame_switcher.object.position = scene.object.to_array();
     c.frame_switcher.goal.position = scene.goal.to_array();
+    // The goal pose is set here already: no marker on GOAL_FRAME, so the demo's traffic (and the
+    // fault draws of a lossy demo) is what it was before the simulator had one.
+    c.shim.rates.goal_frame_hz = 0.0;
     c.gripper_scheduler.anticipation.enabled = opts.anticipation;
     c.scenario = Some(scenario);
     Ok(c)

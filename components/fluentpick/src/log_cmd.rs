@@ -47,9 +47,13 @@ pub enum LogCommand {
         #[arg(long, default_value = ".*")]
         channel: String,
         /// Add to FILE if it exists (numbering continues) instead of refusing to overwrite it.
-        #[arg(long)]
+        #[arg(long, conflicts_with = "session_dir")]
         append: bool,
-        file: PathBuf,
+        /// Instead of FILE: a new file in DIR for this session, `session-<UTC time>.lcm`.
+        #[arg(long, value_name = "DIR", conflicts_with = "file")]
+        session_dir: Option<PathBuf>,
+        #[arg(required_unless_present = "session_dir")]
+        file: Option<PathBuf>,
     },
     /// Replay a log onto the bus with its original timing (scaled by --speed).
     Play {
@@ -95,12 +99,20 @@ pub fn run(cmd: LogCommand) -> anyhow::Result<()> {
             lcm_url,
             channel,
             append,
+            session_dir,
             file,
         } => {
             let stop = stop_on_signals()?;
             let lcm = Lcm::new(&lcm_url).with_context(|| format!("opening bus `{lcm_url}`"))?;
             let sub = lcm.subscribe_with_capacity(&channel, RECORD_QUEUE)?;
-            let mut w = open_record_file(&file, append)?;
+            let (file, mut w) = match (file, session_dir) {
+                (Some(file), _) => {
+                    let w = open_record_file(&file, append)?;
+                    (file, w)
+                }
+                (None, Some(dir)) => open_session_file(&dir, fluentpick_lcm::now_utime())?,
+                (None, None) => unreachable!("clap requires FILE or --session-dir"),
+            };
             eprintln!(
                 "recording channels `{channel}` from {} to {} (receive buffer {} bytes); \
                  SIGINT or SIGTERM stops",
@@ -358,6 +370,50 @@ pub fn event_json(e: &LogEvent) -> String {
 
 /// The log `log record` writes: a new file, or with `append` the end of an existing one. An
 /// existing file is never truncated: a session's log is the lab's data.
+/// A new log in `dir` named by the UTC time `utime` falls in, `session-20261217T064500Z.lcm`
+/// (`-2`, `-3`, ... when a session started in the same second); `dir` is made if missing.
+fn open_session_file(
+    dir: &Path,
+    utime: i64,
+) -> anyhow::Result<(PathBuf, LogWriter<std::io::BufWriter<std::fs::File>>)> {
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    let stamp = utc_stamp(utime);
+    for n in 1..1000 {
+        let name = match n {
+            1 => format!("session-{stamp}.lcm"),
+            n => format!("session-{stamp}-{n}.lcm"),
+        };
+        let path = dir.join(name);
+        if !path.exists() {
+            let w = open_record_file(&path, false)?;
+            return Ok((path, w));
+        }
+    }
+    bail!("{}: 999 sessions started in {stamp}", dir.display())
+}
+
+/// `YYYYMMDDTHHMMSSZ` of a Unix time in µs (the civil calendar from days since 1970, as in
+/// H. Hinnant's `civil_from_days`; no date crate is needed for one file name).
+fn utc_stamp(utime: i64) -> String {
+    let secs = utime.div_euclid(1_000_000);
+    let (days, rem) = (secs.div_euclid(86_400), secs.rem_euclid(86_400));
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z.rem_euclid(146_097);
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let day = doy - (153 * mp + 2) / 5 + 1;
+    let month = if mp < 10 { mp + 3 } else { mp - 9 };
+    let year = yoe + era * 400 + i64::from(month <= 2);
+    format!(
+        "{year:04}{month:02}{day:02}T{:02}{:02}{:02}Z",
+        rem / 3600,
+        rem % 3600 / 60,
+        rem % 60
+    )
+}
+
 fn open_record_file(
     file: &Path,
     append: bool,
@@ -826,5 +882,27 @@ mod tests {
         let read = format!("file://{}?mode=r", path.display());
         assert!(refuse_writing_over(&read, &path).is_ok());
         assert!(refuse_writing_over("memq://", &path).is_ok());
+    }
+
+    #[test]
+    fn utc_stamps_match_the_calendar() {
+        assert_eq!(utc_stamp(0), "19700101T000000Z");
+        // 2026-12-17 06:45:00 UTC and the leap day of 2024
+        assert_eq!(utc_stamp(1_797_489_900_000_000), "20261217T064500Z");
+        assert_eq!(utc_stamp(1_709_164_799_000_000), "20240228T235959Z");
+        assert_eq!(utc_stamp(1_709_164_800_000_000), "20240229T000000Z");
+        assert_eq!(utc_stamp(-1), "19691231T235959Z");
+    }
+
+    #[test]
+    fn session_files_are_new_each_time_in_the_same_second() {
+        let dir = tempfile::tempdir().unwrap();
+        let logs = dir.path().join("logs");
+        let t = 1_797_489_900_000_000;
+        let (a, wa) = open_session_file(&logs, t).unwrap();
+        let (b, wb) = open_session_file(&logs, t + 500_000).unwrap();
+        drop((wa, wb));
+        assert_eq!(a, logs.join("session-20261217T064500Z.lcm"));
+        assert_eq!(b, logs.join("session-20261217T064500Z-2.lcm"));
     }
 }

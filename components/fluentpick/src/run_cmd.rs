@@ -42,6 +42,10 @@ pub struct RunArgs {
     /// LCM URL (default: $LCM_DEFAULT_URL or udpm://239.255.76.67:7667?ttl=0).
     #[arg(long, default_value = "")]
     pub lcm_url: String,
+    /// Override one key of the configuration, `KEY=VALUE` with a dotted key and a TOML value
+    /// (a bare word is a string): `--set backend=franka --set franka.address="10.0.0.2"`.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub overrides: Vec<String>,
     /// Print the default configuration and exit.
     #[arg(long)]
     pub print_default_config: bool,
@@ -95,8 +99,21 @@ pub fn run(args: RunArgs) -> Result<()> {
     }
     // The configuration first, so its errors come before any I/O.
     let mut configs = Configs::default();
-    if let Some(path) = &args.config {
-        configs.set_from_file(kind, path)?;
+    match (&args.config, args.overrides.is_empty()) {
+        (Some(path), true) => configs.set_from_file(kind, path)?,
+        (None, true) => {}
+        (path, false) => {
+            let (text, origin) = match path {
+                Some(p) => (
+                    fluentpick_config::read_text_limited(p, fluentpick_config::MAX_CONFIG_BYTES)
+                        .with_context(|| format!("reading {}", p.display()))?,
+                    p.display().to_string(),
+                ),
+                None => (kind.default_config().to_string(), "<default>".to_string()),
+            };
+            let text = fluentpick_config::apply_overrides(&text, &origin, &args.overrides)?;
+            configs.set_from_toml(kind, &text, &format!("{origin} with --set"))?;
+        }
     }
     let lcm = Lcm::new(&args.lcm_url).with_context(|| format!("opening LCM {:?}", args.lcm_url))?;
     run_live(&[kind], &configs, &lcm)

@@ -76,6 +76,8 @@ pub struct Channels {
     pub sim_reset: String,
     /// The simulator's perception: the pose of the object to pick.
     pub object_frame: String,
+    /// ... and of the goal region (where the scenario puts it).
+    pub goal_frame: String,
 }
 
 #[derive(Debug, Clone, PartialEq, Deserialize)]
@@ -85,6 +87,8 @@ pub struct Rates {
     pub sim_world_hz: f64,
     /// The simulator's object tracking (OBJECT_FRAME), a camera's rate; 0 switches it off.
     pub object_frame_hz: f64,
+    /// The simulator's goal marker (GOAL_FRAME); 0 switches it off.
+    pub goal_frame_hz: f64,
 }
 
 /// The safety envelope: what no bus input can get past.
@@ -185,6 +189,7 @@ impl Default for Channels {
             sim_hand: ch::SIM_HAND.default_name(),
             sim_reset: ch::SIM_RESET.default_name(),
             object_frame: ch::OBJECT_FRAME.default_name(),
+            goal_frame: ch::GOAL_FRAME.default_name(),
         }
     }
 }
@@ -195,6 +200,7 @@ impl Default for Rates {
             gripper_state_hz: 50.0,
             sim_world_hz: 100.0,
             object_frame_hz: 30.0,
+            goal_frame_hz: 1.0,
         }
     }
 }
@@ -339,12 +345,13 @@ impl ShimConfig {
         if !(h.is_finite() && (10.0..=60_000.0).contains(&h)) {
             return bad("access.handover_ms", "must be in [10, 60000] ms");
         }
-        let hz = self.rates.object_frame_hz;
-        if !(hz.is_finite() && (0.0..=1000.0).contains(&hz)) {
-            return bad(
-                "rates.object_frame_hz",
-                "must be 0 (off) or a rate up to 1000 Hz",
-            );
+        for (key, hz) in [
+            ("rates.object_frame_hz", self.rates.object_frame_hz),
+            ("rates.goal_frame_hz", self.rates.goal_frame_hz),
+        ] {
+            if !(hz.is_finite() && (0.0..=1000.0).contains(&hz)) {
+                return bad(key, "must be 0 (off) or a rate up to 1000 Hz");
+            }
         }
         if !(e.hold_stiffness_translational >= 0.0
             && e.hold_stiffness_translational <= e.max_stiffness_translational)

@@ -165,6 +165,30 @@ fn tracks_the_object_to_pick_until_it_is_held() {
     assert!(!msgs.iter().any(|(c, _)| c == "OBJECT_FRAME"), "0 Hz: off");
 }
 
+/// The goal region's marker: where the scenario puts the goal (the goal policy's frame), so a
+/// live system on any scenario carries the object to that goal, not to a config's fallback.
+#[test]
+fn marks_the_scenarios_goal_on_goal_frame() {
+    let mut s = random_delay();
+    s.goal.position = [0.45, 0.25, 0.12];
+    let msgs = scripted_run(&s, 2500);
+    let marks: Vec<msg::NamedPose> = msgs
+        .iter()
+        .filter(|(c, _)| c == "GOAL_FRAME")
+        .map(|(_, d)| msg::NamedPose::decode(d).unwrap())
+        .collect();
+    assert_eq!(marks.len(), 3, "1 Hz over 2.5 s");
+    for m in &marks {
+        assert!(m.valid && m.name == "goal", "{m:?}");
+        assert_eq!(m.position, [0.45, 0.25, 0.12]);
+        assert_eq!(m.orientation, [1.0, 0.0, 0.0, 0.0]);
+    }
+    let mut off = ShimConfig::default();
+    off.rates.goal_frame_hz = 0.0;
+    let msgs = scripted_run_with(&off, &s, 1500);
+    assert!(!msgs.iter().any(|(c, _)| c == "GOAL_FRAME"), "0 Hz: off");
+}
+
 #[test]
 fn sim_hand_guides_and_sim_reset_restores() {
     let lcm = Lcm::new("memq://").unwrap();

@@ -1,6 +1,7 @@
 //! The simulator as a robot: the [`RobotBackend`] the shim drives, and what only the simulator
 //! has on the bus, which it owns itself: it publishes the world (SIM_WORLD) and, standing in for
-//! a camera on the table, the tracked pose of the object to pick (OBJECT_FRAME), and it takes
+//! a camera on the table, the tracked pose of the object to pick (OBJECT_FRAME) and the goal
+//! region's marker (GOAL_FRAME, where the scenario puts the goal), and it takes
 //! the simulated person's hand (SIM_HAND) and the putting back of objects (SIM_RESET).
 
 use crate::object::ObjectState;
@@ -21,9 +22,12 @@ pub struct SimChannels {
     pub hand: String,
     pub reset: String,
     pub object_frame: String,
+    pub goal_frame: String,
     pub world_hz: f64,
     /// 0: no object tracking.
     pub object_frame_hz: f64,
+    /// 0: no goal marker.
+    pub goal_frame_hz: f64,
 }
 
 /// The simulator as a robot, with its own traffic on the bus.
@@ -43,6 +47,7 @@ struct SimBus {
     last_reset: Option<i32>,
     world_schedule: Schedule,
     object_frame_schedule: Option<Schedule>,
+    goal_frame_schedule: Option<Schedule>,
 }
 
 impl SimBackend {
@@ -68,6 +73,8 @@ impl SimBackend {
             world_schedule: Schedule::new(channels.world_hz),
             object_frame_schedule: (channels.object_frame_hz > 0.0)
                 .then(|| Schedule::new(channels.object_frame_hz)),
+            goal_frame_schedule: (channels.goal_frame_hz > 0.0)
+                .then(|| Schedule::new(channels.goal_frame_hz)),
             channels,
         });
         Ok(backend)
@@ -101,7 +108,7 @@ impl SimBackend {
         }
     }
 
-    /// SIM_WORLD and OBJECT_FRAME when due, from one snapshot of the world.
+    /// SIM_WORLD, OBJECT_FRAME and GOAL_FRAME when due, from one snapshot of the world.
     fn publish_world(&mut self, now_us: i64) -> Result<(), LcmError> {
         let Some(bus) = self.bus.as_mut() else {
             return Ok(());
@@ -111,11 +118,26 @@ impl SimBackend {
             .object_frame_schedule
             .as_mut()
             .is_some_and(|s| s.due(now_us));
-        if !(world_due || tracking_due) {
+        let goal_due = bus
+            .goal_frame_schedule
+            .as_mut()
+            .is_some_and(|s| s.due(now_us));
+        if !(world_due || tracking_due || goal_due) {
             return Ok(());
         }
         let w = self.world.snapshot();
         let tracked = tracking_due.then(|| tracked_object(now_us, &w));
+        if goal_due {
+            // A marker on the goal region: the frame the goal policy is taught in.
+            let m = msg::NamedPose {
+                utime: now_us,
+                name: "goal".into(),
+                valid: true,
+                position: w.goal_position,
+                orientation: [1.0, 0.0, 0.0, 0.0],
+            };
+            bus.lcm.publish(&bus.channels.goal_frame, &m)?;
+        }
         if world_due {
             let m = msg::SimWorld {
                 utime: now_us,
@@ -184,6 +206,9 @@ impl RobotBackend for SimBackend {
                 let mut outputs = vec![c.world.clone()];
                 if b.object_frame_schedule.is_some() {
                     outputs.push(c.object_frame.clone());
+                }
+                if b.goal_frame_schedule.is_some() {
+                    outputs.push(c.goal_frame.clone());
                 }
                 Ports::new([&c.hand, &c.reset], outputs)
             }

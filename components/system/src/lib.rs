@@ -262,8 +262,10 @@ pub fn robot_backend(configs: &Configs, lcm: &Lcm) -> Result<Box<dyn RobotBacken
                 hand: ch.sim_hand.clone(),
                 reset: ch.sim_reset.clone(),
                 object_frame: ch.object_frame.clone(),
+                goal_frame: ch.goal_frame.clone(),
                 world_hz: cfg.rates.sim_world_hz,
                 object_frame_hz: cfg.rates.object_frame_hz,
+                goal_frame_hz: cfg.rates.goal_frame_hz,
             };
             Ok(Box::new(SimBackend::on_bus(&scenario, lcm, channels)?))
         }

@@ -15,8 +15,10 @@ pub fn sim_channels(cfg: &ShimConfig) -> SimChannels {
         hand: cfg.channels.sim_hand.clone(),
         reset: cfg.channels.sim_reset.clone(),
         object_frame: cfg.channels.object_frame.clone(),
+        goal_frame: cfg.channels.goal_frame.clone(),
         world_hz: cfg.rates.sim_world_hz,
         object_frame_hz: cfg.rates.object_frame_hz,
+        goal_frame_hz: cfg.rates.goal_frame_hz,
     }
 }
 
