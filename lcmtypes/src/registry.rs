@@ -14,6 +14,11 @@ pub struct TypeInfo {
     /// name, nested structs as objects, arrays as arrays, floats in shortest round-trip form,
     /// NaN and infinities as the strings `"NaN"`, `"inf"`, `"-inf"`.
     pub decode_json: fn(&[u8]) -> Result<serde_json::Value, DecodeError>,
+    /// JSON Schema (draft 2020-12) of that JSON with finite floats only: the form Foxglove
+    /// reads (`lcm_codegen::emit::jsonschema`).
+    pub json_schema: &'static str,
+    /// The same schema, also allowing `"NaN"`, `"inf"` and `"-inf"` for floats.
+    pub json_schema_relaxed: &'static str,
 }
 
 include!(concat!(env!("OUT_DIR"), "/registry.rs"));

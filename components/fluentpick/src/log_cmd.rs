@@ -55,6 +55,9 @@ pub enum LogCommand {
         #[arg(required_unless_present = "session_dir")]
         file: Option<PathBuf>,
     },
+    /// Convert a log to MCAP for Foxglove: every event as JSON with its type's JSON Schema,
+    /// plus the derived 3D scene (frames, gripper, objects, goal, attractor, paths, fields).
+    Mcap(crate::foxglove_cmd::McapArgs),
     /// Replay a log onto the bus with its original timing (scaled by --speed).
     Play {
         #[arg(long, default_value = "")]
@@ -88,6 +91,7 @@ pub fn run(cmd: LogCommand) -> anyhow::Result<()> {
                 Err(e) => Err(e),
             }
         }
+        LogCommand::Mcap(args) => crate::foxglove_cmd::run_mcap(args),
         LogCommand::Picks { file, json } => {
             let mut out = std::io::stdout().lock();
             match picks(&file, json, &mut out) {
@@ -179,7 +183,7 @@ fn is_broken_pipe(e: &anyhow::Error) -> bool {
 }
 
 /// A flag set by SIGINT/SIGTERM; a second signal while it is set exits at once.
-fn stop_on_signals() -> anyhow::Result<Arc<AtomicBool>> {
+pub(crate) fn stop_on_signals() -> anyhow::Result<Arc<AtomicBool>> {
     use signal_hook::consts::{SIGINT, SIGTERM};
     let stop = Arc::new(AtomicBool::new(false));
     for sig in [SIGINT, SIGTERM] {

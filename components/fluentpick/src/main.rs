@@ -6,6 +6,7 @@ use clap::{Parser, Subcommand};
 mod bench_bus;
 mod bench_policy;
 mod demo_cmd;
+mod foxglove_cmd;
 mod gp_cmd;
 mod log_cmd;
 mod replay_cmd;
@@ -33,6 +34,9 @@ enum Command {
     /// Read, record and replay LCM log files.
     #[command(subcommand)]
     Log(log_cmd::LogCommand),
+    /// Bridges from the bus to other tools.
+    #[command(subcommand)]
+    Bridge(foxglove_cmd::BridgeCommand),
     /// Replay nodes against an LCM log and compare what they publish with what it recorded.
     Replay(replay_cmd::ReplayArgs),
     /// Gaussian-process tools (for inspecting data and checking against other GP libraries).
@@ -66,6 +70,7 @@ fn main() -> std::process::ExitCode {
         Command::Up(args) => run_cmd::up(args),
         Command::Log(cmd) => log_cmd::run(cmd),
         Command::Replay(args) => replay_cmd::run(args),
+        Command::Bridge(cmd) => foxglove_cmd::run_bridge(cmd),
         Command::Gp(cmd) => gp_cmd::run(cmd),
         Command::Bench(BenchCommand::Bus(args)) => bench_bus::run(args),
         Command::Bench(BenchCommand::Policy(args)) => bench_policy::run(args),

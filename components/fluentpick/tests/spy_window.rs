@@ -12,16 +12,18 @@
 //! reference venv (scripts/venv.sh), a JDK or Xvfb, unless FLUENTPICK_REQUIRE_REFERENCE=1.
 //! `FLUENTPICK_SPY_SCREENSHOT=docs/images/lcm-spy.png` keeps the screenshot there.
 
+use fluentpick_lcm::Lcm;
 use fluentpick_lcm::netns::NetNs;
-use fluentpick_lcm::{Lcm, Message};
-use fluentpick_msgs::channels::{self as ch, ALL};
-use fluentpick_msgs::fluentpick as msg;
+use fluentpick_msgs::channels::ALL;
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
+
+mod support;
+use support::{published_rates, silent_channels};
 
 const URL: &str = "udpm://239.255.76.97:7697?ttl=0";
 /// Rate of the channels the test publishes itself.
@@ -122,40 +124,6 @@ fn run(cmd: &mut Command) {
         String::from_utf8_lossy(&out.stdout),
         String::from_utf8_lossy(&out.stderr)
     );
-}
-
-/// The rate `fluentpick up` publishes each channel at while no one teaches: the shipped node
-/// configurations' rates (the shim's 1 kHz cycle is fixed).
-fn published_rates() -> BTreeMap<&'static str, f64> {
-    let c = fluentpick_system::Configs::default();
-    BTreeMap::from([
-        (ch::FRANKA_STATE.name, 1.0 / fluentpick_shim::motion::DT),
-        (ch::FRANKA_COMMAND.name, c.attractor.command_rate_hz),
-        (ch::GRIPPER_TARGET.name, c.attractor.command_rate_hz),
-        (ch::MUDS_STATUS.name, c.attractor.status_rate_hz),
-        (ch::FRANKA_GRIPPER_STATE.name, c.shim.rates.gripper_state_hz),
-        (ch::SIM_WORLD.name, c.shim.rates.sim_world_hz),
-        (ch::OBJECT_FRAME.name, c.shim.rates.object_frame_hz),
-        (ch::GOAL_FRAME.name, c.shim.rates.goal_frame_hz),
-        (ch::ACTIVE_FRAME.name, c.frame_switcher.publish_rate_hz),
-        (ch::TELEOP.name, c.teacher.publish_rate_hz),
-    ])
-}
-
-/// The channels that stay silent without a teacher, with a message fluentpick encodes for each.
-fn silent_channels() -> Vec<(&'static str, Vec<u8>)> {
-    fn enc(m: impl Message) -> Vec<u8> {
-        m.encode().unwrap()
-    }
-    vec![
-        (
-            ch::FRANKA_GRIPPER_COMMAND.name,
-            enc(msg::GripperCommand::default()),
-        ),
-        (ch::EPISODE.name, enc(msg::Episode::default())),
-        (ch::SIM_HAND.name, enc(msg::SimHand::default())),
-        (ch::SIM_RESET.name, enc(msg::SimReset::default())),
-    ]
 }
 
 /// SpyTable's output: the column names and every reading's rows (cells by column name).

@@ -5,10 +5,12 @@
 #![allow(dead_code)]
 
 use fluentpick_lcm::Lcm;
+use fluentpick_lcm::Message;
 use fluentpick_lcm::netns::NetNs;
 use fluentpick_msgs::channels as ch;
-use fluentpick_msgs::fluentpick::{Episode, SimReset, SimWorld};
+use fluentpick_msgs::fluentpick::{self as msg, Episode, SimReset, SimWorld};
 use fluentpick_tests::{ChildGuard, Venv};
+use std::collections::BTreeMap;
 use std::path::Path;
 use std::process::Stdio;
 use std::time::{Duration, Instant};
@@ -139,4 +141,38 @@ pub fn python_watcher(
     );
     wait_for_ready(&mut w);
     w
+}
+
+/// The rate `fluentpick up` publishes each channel at while no one teaches: the shipped node
+/// configurations' rates (the shim's 1 kHz cycle is fixed).
+pub fn published_rates() -> BTreeMap<&'static str, f64> {
+    let c = fluentpick_system::Configs::default();
+    BTreeMap::from([
+        (ch::FRANKA_STATE.name, 1.0 / fluentpick_shim::motion::DT),
+        (ch::FRANKA_COMMAND.name, c.attractor.command_rate_hz),
+        (ch::GRIPPER_TARGET.name, c.attractor.command_rate_hz),
+        (ch::MUDS_STATUS.name, c.attractor.status_rate_hz),
+        (ch::FRANKA_GRIPPER_STATE.name, c.shim.rates.gripper_state_hz),
+        (ch::SIM_WORLD.name, c.shim.rates.sim_world_hz),
+        (ch::OBJECT_FRAME.name, c.shim.rates.object_frame_hz),
+        (ch::GOAL_FRAME.name, c.shim.rates.goal_frame_hz),
+        (ch::ACTIVE_FRAME.name, c.frame_switcher.publish_rate_hz),
+        (ch::TELEOP.name, c.teacher.publish_rate_hz),
+    ])
+}
+
+/// The channels that stay silent without a teacher, with a message fluentpick encodes for each.
+pub fn silent_channels() -> Vec<(&'static str, Vec<u8>)> {
+    fn enc(m: impl Message) -> Vec<u8> {
+        m.encode().unwrap()
+    }
+    vec![
+        (
+            ch::FRANKA_GRIPPER_COMMAND.name,
+            enc(msg::GripperCommand::default()),
+        ),
+        (ch::EPISODE.name, enc(msg::Episode::default())),
+        (ch::SIM_HAND.name, enc(msg::SimHand::default())),
+        (ch::SIM_RESET.name, enc(msg::SimReset::default())),
+    ]
 }

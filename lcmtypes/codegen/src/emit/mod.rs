@@ -2,6 +2,7 @@
 //! struct per LCM type, implementing `fluentpick_lcm::Message`.
 
 mod body;
+pub mod jsonschema;
 pub mod names;
 
 use crate::ast::{ConstValue, Primitive, Struct, TypeName, TypeRef};
@@ -28,6 +29,10 @@ pub struct GeneratedType {
     pub lcm_name: String,
     pub rust_path: String,
     pub fingerprint: u64,
+    /// The JSON Schema of its `to_json` form, finite floats only (see [`jsonschema`]).
+    pub json_schema: String,
+    /// The same, allowing the string forms of non-finite floats.
+    pub json_schema_relaxed: String,
 }
 
 /// Generated source and the list of types in it.
@@ -150,6 +155,8 @@ fn emit_module<'a>(
             lcm_name: s.name.full(),
             rust_path,
             fingerprint: schema.fingerprint(s),
+            json_schema: jsonschema::json_schema(schema, s, jsonschema::Floats::Strict),
+            json_schema_relaxed: jsonschema::json_schema(schema, s, jsonschema::Floats::Relaxed),
         });
     }
     for (name, child) in &node.children {

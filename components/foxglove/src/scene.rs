@@ -1,0 +1,710 @@
+//! The 3D scene a person teaching the robot wants to see, derived from the LCM stream in
+//! Foxglove's well-known schemas: the frames, the gripper, the objects and the goal region, where
+//! the attractor pulls, the demonstrated and executed paths, and each policy's field on a grid
+//! coloured by the GP's uncertainty. Pure: messages in, scene messages out, on the log's clock.
+//!
+//! Frames: `world` (the robot base) is the root; `ee` (the fingertip frame), `object` and
+//! `goal` hang from it. Each policy's field is drawn in its own frame's coordinates, so it moves
+//! with the object as the frame switcher's policies do.
+
+use fluentpick_attractor::CorrectionStyle;
+use fluentpick_attractor::glue::FramePolicy;
+use fluentpick_lcm::Message;
+use fluentpick_msgs::channels;
+use fluentpick_msgs::fluentpick::{
+    FrankaCommand, FrankaState, GripperState, MudsStatus, NamedPose, SimWorld,
+};
+use glam::{DQuat, DVec3};
+use serde_json::{Value, json};
+use std::collections::BTreeMap;
+
+/// The Foxglove schemas the scene uses, with their JSON Schemas (from foxglove-sdk, MIT).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum SceneSchema {
+    FrameTransform,
+    SceneUpdate,
+    PosesInFrame,
+}
+
+impl SceneSchema {
+    pub const ALL: [SceneSchema; 3] = [Self::FrameTransform, Self::SceneUpdate, Self::PosesInFrame];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::FrameTransform => "foxglove.FrameTransform",
+            Self::SceneUpdate => "foxglove.SceneUpdate",
+            Self::PosesInFrame => "foxglove.PosesInFrame",
+        }
+    }
+
+    pub fn json_schema(self) -> &'static str {
+        match self {
+            Self::FrameTransform => include_str!("../schemas/foxglove.FrameTransform.json"),
+            Self::SceneUpdate => include_str!("../schemas/foxglove.SceneUpdate.json"),
+            Self::PosesInFrame => include_str!("../schemas/foxglove.PosesInFrame.json"),
+        }
+    }
+}
+
+/// The scene's topics and their schemas.
+pub const TOPICS: [(&str, SceneSchema); 8] = [
+    (TF, SceneSchema::FrameTransform),
+    (ROBOT, SceneSchema::SceneUpdate),
+    (ATTRACTOR, SceneSchema::SceneUpdate),
+    (WORLD, SceneSchema::SceneUpdate),
+    (GOAL, SceneSchema::SceneUpdate),
+    (FIELD, SceneSchema::SceneUpdate),
+    (DEMONSTRATION, SceneSchema::PosesInFrame),
+    (EXECUTION, SceneSchema::PosesInFrame),
+];
+pub const TF: &str = "/tf";
+pub const ROBOT: &str = "/scene/robot";
+pub const ATTRACTOR: &str = "/scene/attractor";
+pub const WORLD: &str = "/scene/world";
+pub const GOAL: &str = "/scene/goal";
+pub const FIELD: &str = "/scene/field";
+pub const DEMONSTRATION: &str = "/paths/demonstration";
+pub const EXECUTION: &str = "/paths/execution";
+
+/// One derived message.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SceneMessage {
+    pub topic: &'static str,
+    pub schema: SceneSchema,
+    pub time_us: i64,
+    pub value: Value,
+}
+
+/// Which LCM channels the scene reads (the channel table's names unless a lab renamed them).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct SceneChannels {
+    pub franka_state: String,
+    pub franka_command: String,
+    pub gripper_state: String,
+    pub object_frame: String,
+    pub goal_frame: String,
+    pub muds_status: String,
+    pub sim_world: String,
+}
+
+impl Default for SceneChannels {
+    fn default() -> Self {
+        Self {
+            franka_state: channels::FRANKA_STATE.default_name(),
+            franka_command: channels::FRANKA_COMMAND.default_name(),
+            gripper_state: channels::FRANKA_GRIPPER_STATE.default_name(),
+            object_frame: channels::OBJECT_FRAME.default_name(),
+            goal_frame: channels::GOAL_FRAME.default_name(),
+            muds_status: channels::MUDS_STATUS.default_name(),
+            sim_world: channels::SIM_WORLD.default_name(),
+        }
+    }
+}
+
+/// Rate caps, µs between messages: the 1 kHz state stream would swamp a viewer.
+const TF_PERIOD_US: i64 = 10_000;
+const ROBOT_PERIOD_US: i64 = 50_000;
+const WORLD_PERIOD_US: i64 = 100_000;
+/// Path samples while a demonstration or an execution runs, and how often the path is sent.
+const PATH_SAMPLE_US: i64 = 100_000;
+const PATH_SEND_US: i64 = 500_000;
+/// The objects' marker: SIM_WORLD carries poses, not sizes (m).
+const OBJECT_MARKER: [f64; 3] = [0.06, 0.06, 0.12];
+/// Grid spacing of the field (m) and the margin around the taught path.
+const FIELD_SPACING: f64 = 0.03;
+const FIELD_MARGIN: f64 = 0.05;
+const FIELD_MAX_PER_AXIS: usize = 12;
+
+#[derive(Debug, Default)]
+struct Path {
+    poses: Vec<(DVec3, DQuat)>,
+    last_sample_us: Option<i64>,
+    last_send_us: Option<i64>,
+}
+
+/// The scene's state between messages.
+#[derive(Debug)]
+pub struct Scene {
+    channels: SceneChannels,
+    style: CorrectionStyle,
+    policies: BTreeMap<String, FramePolicy>,
+    field_due: bool,
+    /// Frames whose pose has come on the bus (the others are placed where their policy was
+    /// taught, so a field shows even where no perception publishes the frame).
+    seen_frames: Vec<&'static str>,
+    ee: Option<(DVec3, DQuat)>,
+    gripper_width: f64,
+    phase: i8,
+    demonstration: Path,
+    execution: Path,
+    last_tf_us: Option<i64>,
+    last_robot_us: Option<i64>,
+    last_attractor_us: Option<i64>,
+    last_world_us: Option<i64>,
+}
+
+impl Scene {
+    pub fn new(channels: SceneChannels) -> Self {
+        Scene {
+            channels,
+            style: CorrectionStyle::GammaBounded,
+            policies: BTreeMap::new(),
+            field_due: false,
+            seen_frames: Vec::new(),
+            ee: None,
+            gripper_width: 0.08,
+            phase: MudsStatus::PHASE_IDLE,
+            demonstration: Path::default(),
+            execution: Path::default(),
+            last_tf_us: None,
+            last_robot_us: None,
+            last_attractor_us: None,
+            last_world_us: None,
+        }
+    }
+
+    /// The policies whose fields to draw (replacing any before); sent with the next message.
+    pub fn set_policies(
+        &mut self,
+        policies: BTreeMap<String, FramePolicy>,
+        style: CorrectionStyle,
+    ) {
+        self.policies = policies;
+        self.style = style;
+        self.field_due = true;
+    }
+
+    /// The scene messages one LCM message gives rise to (often none: rate caps).
+    pub fn handle(&mut self, channel: &str, time_us: i64, bytes: &[u8]) -> Vec<SceneMessage> {
+        let mut out = Vec::new();
+        if self.field_due {
+            self.field_due = false;
+            self.taught_frames(time_us, &mut out);
+            out.push(self.field(time_us));
+        }
+        let c = &self.channels;
+        if channel == c.franka_state {
+            if let Ok(s) = FrankaState::decode(bytes) {
+                self.on_state(&s, time_us, &mut out);
+            }
+        } else if channel == c.franka_command {
+            if let Ok(cmd) = FrankaCommand::decode(bytes) {
+                self.on_command(&cmd, time_us, &mut out);
+            }
+        } else if channel == c.gripper_state {
+            if let Ok(g) = GripperState::decode(bytes) {
+                if g.width.is_finite() {
+                    self.gripper_width = g.width;
+                }
+            }
+        } else if channel == c.object_frame || channel == c.goal_frame {
+            if let Ok(p) = NamedPose::decode(bytes) {
+                let frame = if channel == c.object_frame {
+                    "object"
+                } else {
+                    "goal"
+                };
+                self.on_frame(frame, &p, time_us, &mut out);
+            }
+        } else if channel == c.muds_status {
+            if let Ok(m) = MudsStatus::decode(bytes) {
+                self.on_status(&m, time_us, &mut out);
+            }
+        } else if channel == c.sim_world {
+            if let Ok(w) = SimWorld::decode(bytes) {
+                self.on_world(&w, time_us, &mut out);
+            }
+        }
+        out
+    }
+
+    fn on_state(&mut self, s: &FrankaState, t: i64, out: &mut Vec<SceneMessage>) {
+        let Some(q) = quat(s.orientation) else {
+            return;
+        };
+        let p = DVec3::from_array(s.position);
+        if !p.is_finite() {
+            return;
+        }
+        self.ee = Some((p, q));
+        if due(&mut self.last_tf_us, t, TF_PERIOD_US) {
+            out.push(msg(
+                TF,
+                SceneSchema::FrameTransform,
+                t,
+                transform("ee", p, q, t),
+            ));
+        }
+        if due(&mut self.last_robot_us, t, ROBOT_PERIOD_US) {
+            out.push(msg(ROBOT, SceneSchema::SceneUpdate, t, self.robot(s, t)));
+        }
+        let phase = self.phase;
+        for (path, topic, active) in [
+            (
+                &mut self.demonstration,
+                DEMONSTRATION,
+                MudsStatus::PHASE_RECORDING,
+            ),
+            (&mut self.execution, EXECUTION, MudsStatus::PHASE_EXECUTING),
+        ] {
+            if phase != active {
+                continue;
+            }
+            if due(&mut path.last_sample_us, t, PATH_SAMPLE_US) {
+                path.poses.push((p, q));
+            }
+            if due(&mut path.last_send_us, t, PATH_SEND_US) {
+                out.push(msg(topic, SceneSchema::PosesInFrame, t, poses(path, t)));
+            }
+        }
+    }
+
+    fn robot(&self, s: &FrankaState, t: i64) -> Value {
+        // The Franka Hand's fingers open along the fingertip frame's y axis.
+        let half = (self.gripper_width / 2.0).clamp(0.0, 0.05);
+        let finger = |y: f64| {
+            json!({"pose": pose(DVec3::new(0.0, y, -0.01), DQuat::IDENTITY),
+                   "size": vec3(DVec3::new(0.015, 0.01, 0.04)), "color": color(0.2, 0.2, 0.2, 1.0)})
+        };
+        let palm = json!({"pose": pose(DVec3::new(0.0, 0.0, -0.045), DQuat::IDENTITY),
+                          "size": vec3(DVec3::new(0.04, 0.2, 0.03)), "color": color(0.85, 0.85, 0.85, 1.0)});
+        let mut gripper = entity("gripper", "ee", t);
+        gripper["cubes"] = json!([finger(half + 0.005), finger(-half - 0.005), palm]);
+        let mut equilibrium = entity("equilibrium", "world", t);
+        if let Some(q) = quat(s.attractor_orientation) {
+            let e = DVec3::from_array(s.attractor_position);
+            if e.is_finite() {
+                equilibrium["spheres"] = json!([{"pose": pose(e, q),
+                    "size": vec3(DVec3::splat(0.012)), "color": color(0.1, 0.4, 1.0, 0.8)}]);
+            }
+        }
+        json!({"deletions": [], "entities": [gripper, equilibrium]})
+    }
+
+    fn on_command(&mut self, c: &FrankaCommand, t: i64, out: &mut Vec<SceneMessage>) {
+        let (Some((x, _)), target) = (self.ee, DVec3::from_array(c.attractor_position)) else {
+            return;
+        };
+        if !target.is_finite() || !due(&mut self.last_attractor_us, t, ROBOT_PERIOD_US) {
+            return;
+        }
+        let mut e = entity("attractor", "world", t);
+        e["arrows"] = json!(
+            arrow(x, target - x, color(1.0, 0.55, 0.0, 1.0), 0.004)
+                .into_iter()
+                .collect::<Vec<_>>()
+        );
+        e["metadata"] = json!([{"key": "kind", "value": c.kind.to_string()},
+                               {"key": "deadman", "value": c.deadman.to_string()}]);
+        out.push(msg(
+            ATTRACTOR,
+            SceneSchema::SceneUpdate,
+            t,
+            json!({"deletions": [], "entities": [e]}),
+        ));
+    }
+
+    /// Transforms for the policies' frames not seen on the bus, at their taught poses.
+    fn taught_frames(&self, t: i64, out: &mut Vec<SceneMessage>) {
+        for policy in self.policies.values() {
+            let frame = policy.frame();
+            if frame == "world" || self.seen_frames.contains(&frame) {
+                continue;
+            }
+            let pose = policy.frame_pose();
+            let (p, q) = (pose.position, pose.orientation);
+            out.push(msg(
+                TF,
+                SceneSchema::FrameTransform,
+                t,
+                transform(frame, p, q, t),
+            ));
+        }
+    }
+
+    fn on_frame(
+        &mut self,
+        frame: &'static str,
+        p: &NamedPose,
+        t: i64,
+        out: &mut Vec<SceneMessage>,
+    ) {
+        let Some(q) = quat(p.orientation) else {
+            return;
+        };
+        let pos = DVec3::from_array(p.position);
+        if !p.valid || !pos.is_finite() {
+            return;
+        }
+        if !self.seen_frames.contains(&frame) {
+            self.seen_frames.push(frame);
+        }
+        out.push(msg(
+            TF,
+            SceneSchema::FrameTransform,
+            t,
+            transform(frame, pos, q, t),
+        ));
+        if frame == "goal" {
+            let mut e = entity("goal_marker", "goal", t);
+            e["cubes"] = json!([{"pose": pose(DVec3::ZERO, DQuat::IDENTITY),
+                "size": vec3(DVec3::new(0.1, 0.1, 0.005)), "color": color(0.1, 0.8, 0.3, 0.35)}]);
+            out.push(msg(
+                GOAL,
+                SceneSchema::SceneUpdate,
+                t,
+                json!({"deletions": [], "entities": [e]}),
+            ));
+        }
+    }
+
+    fn on_status(&mut self, m: &MudsStatus, t: i64, out: &mut Vec<SceneMessage>) {
+        let previous = self.phase;
+        self.phase = m.phase;
+        if previous == m.phase {
+            return;
+        }
+        // A path starts afresh when its phase begins and is sent whole when it ends.
+        for (path, topic, active) in [
+            (
+                &mut self.demonstration,
+                DEMONSTRATION,
+                MudsStatus::PHASE_RECORDING,
+            ),
+            (&mut self.execution, EXECUTION, MudsStatus::PHASE_EXECUTING),
+        ] {
+            if m.phase == active {
+                *path = Path::default();
+            } else if previous == active {
+                out.push(msg(topic, SceneSchema::PosesInFrame, t, poses(path, t)));
+            }
+        }
+    }
+
+    fn on_world(&mut self, w: &SimWorld, t: i64, out: &mut Vec<SceneMessage>) {
+        if !due(&mut self.last_world_us, t, WORLD_PERIOD_US) {
+            return;
+        }
+        let mut objects = entity("objects", "world", t);
+        let cylinders: Vec<Value> = (0..w.positions.len().min(w.orientations.len()))
+            .filter_map(|i| {
+                let q = quat(w.orientations[i])?;
+                let base = DVec3::from_array(w.positions[i]);
+                // The marker's centre: SIM_WORLD gives the centre of the base.
+                let centre = base + q * DVec3::new(0.0, 0.0, OBJECT_MARKER[2] / 2.0);
+                centre.is_finite().then(|| {
+                    let (r, g, b) = state_colour(w.states.get(i).copied().unwrap_or(0));
+                    json!({"pose": pose(centre, q), "size": vec3(DVec3::from_array(OBJECT_MARKER)),
+                           "bottom_scale": 1.0, "top_scale": 1.0, "color": color(r, g, b, 0.9)})
+                })
+            })
+            .collect();
+        objects["cylinders"] = json!(cylinders);
+        let texts: Vec<Value> = w
+            .names
+            .iter()
+            .zip(&w.positions)
+            .filter(|(_, p)| p.iter().all(|x| x.is_finite()))
+            .map(|(n, p)| {
+                let at = DVec3::from_array(*p) + DVec3::new(0.0, 0.0, OBJECT_MARKER[2] + 0.03);
+                json!({"pose": pose(at, DQuat::IDENTITY), "billboard": true, "font_size": 14.0,
+                       "scale_invariant": true, "color": color(1.0, 1.0, 1.0, 1.0), "text": n})
+            })
+            .collect();
+        objects["texts"] = json!(texts);
+        let mut region = entity("goal_region", "world", t);
+        let (g, h) = (
+            DVec3::from_array(w.goal_position),
+            DVec3::from_array(w.goal_half_extent),
+        );
+        if g.is_finite() && h.is_finite() {
+            region["cubes"] = json!([{"pose": pose(g, DQuat::IDENTITY), "size": vec3(h * 2.0),
+                                      "color": color(0.1, 0.8, 0.3, 0.25)}]);
+        }
+        out.push(msg(
+            WORLD,
+            SceneSchema::SceneUpdate,
+            t,
+            json!({"deletions": [], "entities": [objects, region]}),
+        ));
+    }
+
+    /// Each policy's field: x_des − x on a grid around its training points, in the policy's
+    /// frame, coloured from green (certain) to red (normalised variance 1), and its training
+    /// points as a line.
+    fn field(&mut self, t: i64) -> SceneMessage {
+        let style = self.style;
+        let entities: Vec<Value> = self
+            .policies
+            .iter_mut()
+            .map(|(name, policy)| field_entity(name, policy, style, t))
+            .collect();
+        msg(
+            FIELD,
+            SceneSchema::SceneUpdate,
+            t,
+            json!({
+                "deletions": [{"timestamp": stamp(t), "type": 1, "id": ""}],
+                "entities": entities
+            }),
+        )
+    }
+}
+
+fn field_entity(name: &str, policy: &mut FramePolicy, style: CorrectionStyle, t: i64) -> Value {
+    let points: Vec<DVec3> = (0..policy.points())
+        .map(|i| {
+            let x = policy.policy().gp().input(i);
+            DVec3::new(x[0], x[1], x[2])
+        })
+        .filter(|p| p.is_finite())
+        .collect();
+    let mut e = entity(&format!("field/{name}"), policy.frame(), t);
+    e["metadata"] = json!([{"key": "points", "value": points.len().to_string()}]);
+    let Some(first) = points.first() else {
+        return e;
+    };
+    let (lo, hi) = points
+        .iter()
+        .fold((*first, *first), |(lo, hi), p| (lo.min(*p), hi.max(*p)));
+    let (lo, hi) = (
+        lo - DVec3::splat(FIELD_MARGIN),
+        hi + DVec3::splat(FIELD_MARGIN),
+    );
+    let n = |a: f64, b: f64| {
+        (((b - a) / FIELD_SPACING).ceil() as usize + 1).clamp(2, FIELD_MAX_PER_AXIS)
+    };
+    let (nx, ny, nz) = (n(lo.x, hi.x), n(lo.y, hi.y), n(lo.z, hi.z));
+    let at = |i: usize, k: usize, a: f64, b: f64| a + (b - a) * i as f64 / (k - 1) as f64;
+    let mut arrows = Vec::new();
+    for i in 0..nx {
+        for j in 0..ny {
+            for k in 0..nz {
+                let x = DVec3::new(
+                    at(i, nx, lo.x, hi.x),
+                    at(j, ny, lo.y, hi.y),
+                    at(k, nz, lo.z, hi.z),
+                );
+                let q = policy.query(x, DQuat::IDENTITY, style);
+                let v = q.normalised_variance.clamp(0.0, 1.0);
+                let c = color(v, 1.0 - v, 0.1, 0.9);
+                arrows.extend(arrow(x, q.position - x, c, 0.002));
+            }
+        }
+    }
+    e["arrows"] = json!(arrows);
+    e["lines"] = json!([{"type": 0, "pose": pose(DVec3::ZERO, DQuat::IDENTITY), "thickness": 3.0,
+        "scale_invariant": true, "points": points.iter().map(|p| vec3(*p)).collect::<Vec<_>>(),
+        "color": color(0.2, 0.6, 1.0, 1.0), "colors": [], "indices": []}]);
+    e
+}
+
+fn due(last: &mut Option<i64>, t: i64, period: i64) -> bool {
+    if last.is_some_and(|l| t >= l && t - l < period) {
+        return false;
+    }
+    *last = Some(t);
+    true
+}
+
+fn msg(topic: &'static str, schema: SceneSchema, time_us: i64, value: Value) -> SceneMessage {
+    SceneMessage {
+        topic,
+        schema,
+        time_us,
+        value,
+    }
+}
+
+/// LCM's (w, x, y, z), normalised; `None` if not a rotation.
+fn quat(wxyz: [f64; 4]) -> Option<DQuat> {
+    let q = DQuat::from_xyzw(wxyz[1], wxyz[2], wxyz[3], wxyz[0]);
+    let n = q.length();
+    (n.is_finite() && n > 1e-9).then(|| q / n)
+}
+
+/// Log time (µs) as Foxglove's `time`; negative times (never in a log) clamp to 0.
+pub fn stamp(t_us: i64) -> Value {
+    let t = t_us.max(0);
+    json!({"sec": t / 1_000_000, "nsec": (t % 1_000_000) * 1000})
+}
+
+fn vec3(v: DVec3) -> Value {
+    json!({"x": v.x, "y": v.y, "z": v.z})
+}
+
+fn pose(p: DVec3, q: DQuat) -> Value {
+    json!({"position": vec3(p), "orientation": {"x": q.x, "y": q.y, "z": q.z, "w": q.w}})
+}
+
+fn color(r: f64, g: f64, b: f64, a: f64) -> Value {
+    json!({"r": r, "g": g, "b": b, "a": a})
+}
+
+fn transform(child: &str, p: DVec3, q: DQuat, t: i64) -> Value {
+    json!({"timestamp": stamp(t), "parent_frame_id": "world", "child_frame_id": child,
+           "translation": vec3(p), "rotation": {"x": q.x, "y": q.y, "z": q.z, "w": q.w}})
+}
+
+/// An entity with every primitive list empty, as the schema requires.
+fn entity(id: &str, frame: &str, t: i64) -> Value {
+    json!({"timestamp": stamp(t), "frame_id": frame, "id": id,
+           "lifetime": {"sec": 0, "nsec": 0}, "frame_locked": true, "metadata": [],
+           "arrows": [], "cubes": [], "spheres": [], "cylinders": [], "lines": [],
+           "triangles": [], "texts": [], "models": []})
+}
+
+/// An arrow from `from` along `v` (Foxglove's arrows point along their pose's +x); none for a
+/// vector too short to draw.
+fn arrow(from: DVec3, v: DVec3, color: Value, diameter: f64) -> Option<Value> {
+    let length = v.length();
+    if !(length.is_finite() && length > 1e-4) {
+        return None;
+    }
+    let q = DQuat::from_rotation_arc(DVec3::X, v / length);
+    let head = (length * 0.3).min(0.02);
+    Some(
+        json!({"pose": pose(from, q), "shaft_length": length - head, "shaft_diameter": diameter,
+                "head_length": head, "head_diameter": diameter * 2.5, "color": color}),
+    )
+}
+
+fn poses(path: &Path, t: i64) -> Value {
+    json!({"timestamp": stamp(t), "frame_id": "world",
+           "poses": path.poses.iter().map(|(p, q)| pose(*p, *q)).collect::<Vec<_>>()})
+}
+
+fn state_colour(state: i8) -> (f64, f64, f64) {
+    match state {
+        SimWorld::STATE_GRASPED => (0.2, 0.5, 1.0),
+        SimWorld::STATE_PLACED => (0.1, 0.8, 0.3),
+        SimWorld::STATE_TOPPLED | SimWorld::STATE_DROPPED => (0.9, 0.2, 0.2),
+        SimWorld::STATE_PUSHED => (1.0, 0.7, 0.1),
+        _ => (0.9, 0.9, 0.9),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn state(t: i64, x: f64) -> Vec<u8> {
+        FrankaState {
+            utime: t,
+            position: [x, 0.0, 0.3],
+            orientation: [0.0, 1.0, 0.0, 0.0],
+            attractor_position: [x, 0.0, 0.3],
+            attractor_orientation: [0.0, 1.0, 0.0, 0.0],
+            ..Default::default()
+        }
+        .encode()
+        .unwrap()
+    }
+
+    fn status(phase: i8) -> Vec<u8> {
+        MudsStatus {
+            phase,
+            ..Default::default()
+        }
+        .encode()
+        .unwrap()
+    }
+
+    #[test]
+    fn caps_the_state_stream_and_tracks_the_end_effector() {
+        let mut s = Scene::new(SceneChannels::default());
+        let mut tf = 0;
+        for i in 0..1000 {
+            let t = i * 1000;
+            for m in s.handle("FRANKA_STATE", t, &state(t, 0.4)) {
+                if m.topic == TF {
+                    tf += 1;
+                    assert_eq!(m.value["child_frame_id"], "ee");
+                    assert_eq!(m.value["translation"]["x"], 0.4);
+                    // LCM (w, x, y, z) = (0, 1, 0, 0) is Foxglove's x = 1, w = 0.
+                    assert_eq!(m.value["rotation"]["x"], 1.0);
+                }
+            }
+        }
+        assert_eq!(tf, 100, "1 s of 1 kHz state at the 100 Hz cap");
+    }
+
+    #[test]
+    fn records_the_demonstrated_path_while_recording_and_sends_it_whole_at_the_end() {
+        let mut s = Scene::new(SceneChannels::default());
+        s.handle("MUDS_STATUS", 0, &status(MudsStatus::PHASE_RECORDING));
+        for i in 0..2000 {
+            s.handle("FRANKA_STATE", i * 1000, &state(i * 1000, i as f64 * 1e-4));
+        }
+        let out = s.handle(
+            "MUDS_STATUS",
+            2_000_000,
+            &status(MudsStatus::PHASE_TRAINING),
+        );
+        let path = out.iter().find(|m| m.topic == DEMONSTRATION).unwrap();
+        assert_eq!(
+            path.value["poses"].as_array().unwrap().len(),
+            20,
+            "10 Hz for 2 s"
+        );
+        assert_eq!(path.value["frame_id"], "world");
+        // Nothing is added outside the phase.
+        let later = s.handle("FRANKA_STATE", 2_500_000, &state(2_500_000, 0.0));
+        assert!(later.iter().all(|m| m.topic != DEMONSTRATION));
+    }
+
+    #[test]
+    fn draws_the_goal_region_and_objects_from_the_simulated_world() {
+        let mut s = Scene::new(SceneChannels::default());
+        let w = SimWorld {
+            num_objects: 1,
+            names: vec!["bottle".into()],
+            positions: vec![[0.5, 0.1, 0.0]],
+            orientations: vec![[1.0, 0.0, 0.0, 0.0]],
+            states: vec![SimWorld::STATE_PLACED],
+            goal_position: [0.4, -0.3, 0.16],
+            goal_half_extent: [0.1, 0.05, 0.02],
+            ..Default::default()
+        };
+        let out = s.handle("SIM_WORLD", 0, &w.encode().unwrap());
+        let entities = out[0].value["entities"].as_array().unwrap();
+        assert_eq!(entities[0]["cylinders"].as_array().unwrap().len(), 1);
+        assert_eq!(entities[0]["texts"][0]["text"], "bottle");
+        let cube = &entities[1]["cubes"][0];
+        assert_eq!(cube["size"]["x"], 0.2);
+        assert_eq!(cube["pose"]["position"]["z"], 0.16);
+    }
+
+    #[test]
+    fn points_the_attractor_arrow_from_the_end_effector_to_the_target() {
+        let mut s = Scene::new(SceneChannels::default());
+        s.handle("FRANKA_STATE", 0, &state(0, 0.4));
+        let c = FrankaCommand {
+            attractor_position: [0.4, 0.03, 0.3],
+            attractor_orientation: [1.0, 0.0, 0.0, 0.0],
+            ..Default::default()
+        };
+        let out = s.handle("FRANKA_COMMAND", 1000, &c.encode().unwrap());
+        let a = &out[0].value["entities"][0]["arrows"][0];
+        let total = a["shaft_length"].as_f64().unwrap() + a["head_length"].as_f64().unwrap();
+        assert!((total - 0.03).abs() < 1e-12);
+        // +x turned onto +y: a quarter turn about z.
+        assert!((a["pose"]["orientation"]["z"].as_f64().unwrap() - 0.5f64.sqrt()).abs() < 1e-9);
+    }
+
+    #[test]
+    fn ignores_messages_it_cannot_use() {
+        let mut s = Scene::new(SceneChannels::default());
+        assert!(s.handle("FRANKA_STATE", 0, &[1, 2, 3]).is_empty());
+        let nan = FrankaState {
+            position: [f64::NAN, 0.0, 0.0],
+            orientation: [1.0, 0.0, 0.0, 0.0],
+            ..Default::default()
+        };
+        assert!(
+            s.handle("FRANKA_STATE", 0, &nan.encode().unwrap())
+                .is_empty()
+        );
+        assert!(s.handle("SOMETHING_ELSE", 0, &[]).is_empty());
+    }
+}
