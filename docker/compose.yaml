@@ -7,6 +7,7 @@
 #   sim     the shim on the built-in simulator      robot   the shim on the Panda (franka backend)
 #   teach   the joystick teacher with the pad       script  the joystick teacher on a script
 #   record  every session into $FLUENTPICK_LOGS      spy     lcm-spy on the host's X display
+#   view    the Foxglove bridge on port 8765 (docs/FOXGLOVE.md)
 # Run one shim (sim or robot) and one teacher (teach or script) at a time.
 #
 # Every service uses the host's network: LCM multicast does not cross Docker's bridges, and the
@@ -104,6 +105,16 @@ services:
     command: [log, record, --session-dir, logs]
     volumes:
       - ${FLUENTPICK_LOGS:-./logs}:/fluentpick/logs
+
+  foxglove:
+    <<: *node
+    profiles: [view]
+    # Foxglove or Lichtblick on any machine of the lab network opens ws://<this host>:8765;
+    # the fields are redrawn from the attractor's policies after every save.
+    command: [bridge, foxglove, --host, 0.0.0.0, --port, "${FLUENTPICK_FOXGLOVE_PORT:-8765}", --policies, out/policies]
+    volumes:
+      - ${FLUENTPICK_CONFIG_DIR:-../config}:/fluentpick/config:ro
+      - ${FLUENTPICK_POLICIES:-./policies}:/fluentpick/out/policies:ro
 
   spy:
     image: ${FLUENTPICK_SPY_IMAGE:-fluentpick-spy:latest}

@@ -133,22 +133,38 @@ pub fn run_bridge(cmd: BridgeCommand) -> anyhow::Result<()> {
             hz,
         ));
     }
+    let stop = crate::log_cmd::stop_on_signals()?;
+    let lcm = fluentpick_lcm::Lcm::new(&a.lcm_url)
+        .with_context(|| format!("opening bus `{}`", a.lcm_url))?;
+    let opts = bridge_options(&a.host, a.port, caps, !a.no_scene, a.policies);
+    serve(&lcm, opts, stop, announce)?;
+    Ok(())
+}
+
+/// The bridge's options, with the state stream's default cap after `caps`.
+pub fn bridge_options(
+    host: &str,
+    port: u16,
+    mut caps: Vec<(regex_lite::Regex, f64)>,
+    scene: bool,
+    policies: Option<PathBuf>,
+) -> BridgeOptions {
     caps.push((
         regex_lite::Regex::new("FRANKA_STATE").expect("literal"),
         STATE_CAP_HZ,
     ));
-    let stop = crate::log_cmd::stop_on_signals()?;
-    let opts = BridgeOptions {
-        lcm_url: a.lcm_url,
-        listen: format!("{}:{}", a.host, a.port),
+    BridgeOptions {
+        listen: format!("{host}:{port}"),
         caps,
-        scene: (!a.no_scene).then(|| Scene::new(SceneChannels::default())),
-        policies: a.policies,
-    };
-    serve(opts, stop, |addr| {
-        eprintln!(
-            "Foxglove bridge on ws://{addr} (open connection > Foxglove WebSocket); SIGINT or SIGTERM stops"
-        );
-    })?;
-    Ok(())
+        scene: scene.then(|| Scene::new(SceneChannels::default())),
+        policies,
+    }
+}
+
+/// Says where the bridge listens, once it does.
+pub fn announce(addr: std::net::SocketAddr) {
+    eprintln!(
+        "Foxglove bridge on ws://{addr} (in Foxglove: Open connection > Foxglove WebSocket); \
+         SIGINT or SIGTERM stops"
+    );
 }

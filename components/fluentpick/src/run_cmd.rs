@@ -60,6 +60,40 @@ pub struct UpArgs {
     /// shipped configs.
     #[arg(long)]
     pub config_dir: Option<PathBuf>,
+    /// Run only these nodes (comma-separated).
+    #[arg(long, value_enum, value_delimiter = ',', conflicts_with = "without")]
+    pub only: Vec<NodeArg>,
+    /// Leave these nodes out (comma-separated): e.g. the joystick teacher, to run it with the
+    /// pad in a terminal of its own (`fluentpick run joystick-teacher`) on a udpm bus.
+    #[arg(long, value_enum, value_delimiter = ',')]
+    pub without: Vec<NodeArg>,
+    /// The teacher's input, instead of its config's: `keyboard` takes this terminal's keys.
+    #[arg(long, value_enum)]
+    pub teacher: Option<TeacherArg>,
+    /// Also serve the bus to Foxglove, on ws://127.0.0.1:PORT (8765 if no port is given).
+    #[arg(long, value_name = "PORT", num_args = 0..=1, default_missing_value = "8765")]
+    pub foxglove: Option<u16>,
+}
+
+/// The teacher's sources, as named on the command line.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum TeacherArg {
+    Gamepad,
+    Keyboard,
+    Script,
+    None,
+}
+
+impl From<TeacherArg> for fluentpick_teacher::SourceKind {
+    fn from(t: TeacherArg) -> Self {
+        use fluentpick_teacher::SourceKind as S;
+        match t {
+            TeacherArg::Gamepad => S::Gamepad,
+            TeacherArg::Keyboard => S::Keyboard,
+            TeacherArg::Script => S::Script,
+            TeacherArg::None => S::None,
+        }
+    }
 }
 
 /// SIGINT/SIGTERM set the flag; every node loop checks it.
@@ -71,12 +105,16 @@ fn stop_flag() -> Result<Arc<AtomicBool>> {
     Ok(stop)
 }
 
-/// Runs the nodes of `kinds` live on `lcm` until a signal, in one thread.
-fn run_live(kinds: &[NodeKind], configs: &Configs, lcm: &Lcm) -> Result<()> {
-    let stop = stop_flag()?;
+/// Runs the nodes of `kinds` live on `lcm` until `stop`, in one thread.
+fn run_live(
+    kinds: &[NodeKind],
+    configs: &Configs,
+    lcm: &Lcm,
+    stop: &Arc<AtomicBool>,
+) -> Result<()> {
     let mut sys = System::wire(kinds, configs, lcm, Timing::Live)?;
     tracing::info!(url = lcm.url(), nodes = ?kinds, "running; Ctrl-C stops");
-    let stats = run_live_nodes(&mut sys.nodes(), &stop, None)?;
+    let stats = run_live_nodes(&mut sys.nodes(), stop, None)?;
     for s in stats {
         tracing::info!(
             node = s.node,
@@ -116,7 +154,7 @@ pub fn run(args: RunArgs) -> Result<()> {
         }
     }
     let lcm = Lcm::new(&args.lcm_url).with_context(|| format!("opening LCM {:?}", args.lcm_url))?;
-    run_live(&[kind], &configs, &lcm)
+    run_live(&[kind], &configs, &lcm, &stop_flag()?)
 }
 
 pub fn up(args: UpArgs) -> Result<()> {
@@ -124,6 +162,15 @@ pub fn up(args: UpArgs) -> Result<()> {
         Some(dir) => Configs::from_dir(dir, &NodeKind::ALL)?,
         None => Configs::default(),
     };
+    let kinds: Vec<NodeKind> = NodeKind::ALL
+        .into_iter()
+        .filter(|k| args.only.is_empty() || args.only.iter().any(|o| NodeKind::from(*o) == *k))
+        .filter(|k| !args.without.iter().any(|w| NodeKind::from(*w) == *k))
+        .collect();
+    anyhow::ensure!(!kinds.is_empty(), "--only/--without leave no node to run");
+    if let Some(t) = args.teacher {
+        configs.teacher.source = t.into();
+    }
     if args.config_dir.is_none()
         && configs.teacher.source == fluentpick_teacher::SourceKind::Gamepad
         && !cfg!(feature = "gamepad")
@@ -135,7 +182,38 @@ pub fn up(args: UpArgs) -> Result<()> {
         );
         configs.teacher.source = fluentpick_teacher::SourceKind::None;
     }
+    if args.config_dir.is_none()
+        && configs.shim.backend == fluentpick_shim::config::BackendKind::Sim
+    {
+        // On the simulator the pad (or keyboard) also guides the demonstrating hand.
+        configs.teacher.sim_hand.enabled = true;
+    }
     let lcm = Lcm::new(&args.lcm_url).with_context(|| format!("opening LCM {:?}", args.lcm_url))?;
-    tracing::info!(url = lcm.url(), "all nodes up; Ctrl-C stops them");
-    run_live(&NodeKind::ALL, &configs, &lcm)
+    let stop = stop_flag()?;
+    let bridge = match args.foxglove {
+        Some(port) => {
+            let opts = crate::foxglove_cmd::bridge_options(
+                "127.0.0.1",
+                port,
+                Vec::new(),
+                true,
+                Some(configs.attractor.policy_dir.clone()),
+            );
+            let (lcm, stop) = (lcm.clone(), stop.clone());
+            Some(std::thread::spawn(move || {
+                fluentpick_foxglove::bridge::serve(&lcm, opts, stop, crate::foxglove_cmd::announce)
+            }))
+        }
+        None => None,
+    };
+    tracing::info!(url = lcm.url(), nodes = ?kinds, "nodes up; Ctrl-C stops them");
+    let nodes = run_live(&kinds, &configs, &lcm, &stop);
+    if let Some(b) = bridge {
+        stop.store(true, std::sync::atomic::Ordering::Relaxed);
+        match b.join() {
+            Ok(r) => r.context("the Foxglove bridge")?,
+            Err(_) => anyhow::bail!("the Foxglove bridge thread panicked"),
+        }
+    }
+    nodes
 }

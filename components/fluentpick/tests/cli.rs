@@ -76,7 +76,13 @@ fn up_runs_every_node_until_sigterm() {
     let out = child.wait_with_output().unwrap();
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(out.status.success(), "{err}");
-    assert!(err.contains("all nodes up"), "{err}");
+    assert!(
+        err.contains(
+            "nodes up; Ctrl-C stops them url=\"memq://\" nodes=[FrankaShim, FrameSwitcher, \
+             Attractor, GripperScheduler, JoystickTeacher]"
+        ),
+        "{err}"
+    );
     assert!(!err.contains("node stopped"), "{err}");
 }
 

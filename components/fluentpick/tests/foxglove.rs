@@ -269,6 +269,38 @@ fn a_hostile_log_loses_nothing_and_every_message_validates() {
     );
 }
 
+/// Waits until `log` holds the line the bridge prints once it listens, then a second more.
+fn wait_for_bridge(log: &Path, what: &str) {
+    let deadline = std::time::Instant::now() + Duration::from_secs(20);
+    while !std::fs::read_to_string(log)
+        .unwrap_or_default()
+        .contains("Foxglove bridge on ws://")
+    {
+        assert!(
+            std::time::Instant::now() < deadline,
+            "{what} did not start the bridge"
+        );
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    std::thread::sleep(Duration::from_secs(1));
+}
+
+/// A viewer in `ns` on the bridge at `PORT` for `seconds`: its summary (foxglove_client.py).
+fn view(venv: &Venv, ns: &fluentpick_tests::NetNs, protocol: &str, seconds: f64) -> Value {
+    let out = ns
+        .command(venv.python())
+        .args(["-c", CLIENT, &format!("ws://127.0.0.1:{PORT}"), protocol])
+        .args([seconds.to_string(), "200".to_string()])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "client: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
 const URL: &str = "udpm://239.255.76.98:7698?ttl=0";
 const PORT: &str = "8765";
 const WATCH_S: f64 = 6.0;
@@ -312,36 +344,10 @@ fn the_live_bridge_serves_every_channel_typed_with_the_state_capped() {
             }
         })
     };
-    // Wait for the bridge to listen (it prints its address once bound).
-    let deadline = std::time::Instant::now() + Duration::from_secs(20);
-    while !std::fs::read_to_string(tmp.path().join("bridge.log"))
-        .unwrap_or_default()
-        .contains("Foxglove bridge on ws://")
-    {
-        assert!(
-            std::time::Instant::now() < deadline,
-            "the bridge did not start"
-        );
-        std::thread::sleep(Duration::from_millis(100));
-    }
-    std::thread::sleep(Duration::from_secs(1));
-    let run_client = |protocol: &str, seconds: f64| -> Value {
-        let out = ns
-            .command(venv.python())
-            .args(["-c", CLIENT, &format!("ws://127.0.0.1:{PORT}"), protocol])
-            .args([seconds.to_string(), "200".to_string()])
-            .output()
-            .unwrap();
-        assert!(
-            out.status.success(),
-            "client: {}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-        serde_json::from_slice(&out.stdout).unwrap()
-    };
-    let seen = run_client("foxglove.sdk.v1", WATCH_S);
+    wait_for_bridge(&tmp.path().join("bridge.log"), "bridge foxglove");
+    let seen = view(&venv, &ns, "foxglove.sdk.v1", WATCH_S);
     // The older subprotocol name is served too.
-    let old = run_client("foxglove.websocket.v1", 1.5);
+    let old = view(&venv, &ns, "foxglove.websocket.v1", 1.5);
     stop.store(true, Ordering::Relaxed);
     injector.join().unwrap();
 
@@ -382,4 +388,56 @@ fn the_live_bridge_serves_every_channel_typed_with_the_state_capped() {
         assert_eq!(topics[topic]["schemas"][0], schema, "{topic}: {topics}");
         assert!(topics[topic]["count"].as_u64().unwrap() >= 3, "{topic}");
     }
+}
+
+#[test]
+fn up_serves_foxglove_itself_on_memq_and_leaves_out_the_nodes_it_is_told() {
+    let Some(venv) = Venv::find("up --foxglove") else {
+        return;
+    };
+    let Some(ns) = netns("up --foxglove", "fxu") else {
+        return;
+    };
+    let tmp = tempfile::tempdir().unwrap();
+    let log = tmp.path().join("up.log");
+    let _up = ChildGuard::new(
+        ns.command(env!("CARGO_BIN_EXE_fluentpick"))
+            .args(["up", "--foxglove", PORT, "--without", "joystick-teacher"])
+            .current_dir(workspace_root())
+            .stdout(Stdio::null())
+            .stderr(std::fs::File::create(&log).unwrap())
+            .spawn()
+            .unwrap(),
+    );
+    wait_for_bridge(&log, "up --foxglove");
+    let seen = view(&venv, &ns, "foxglove.sdk.v1", 3.0);
+    assert_eq!(seen["invalid"], 0, "{}", seen["first_invalid"]);
+    let topics = seen["topics"].as_object().unwrap();
+    for name in [
+        ch::FRANKA_STATE.name,
+        ch::MUDS_STATUS.name,
+        ch::SIM_WORLD.name,
+    ] {
+        assert!(topics[name]["count"].as_u64().unwrap() > 0, "{name}");
+    }
+    assert!(
+        !topics.contains_key(ch::TELEOP.name),
+        "the teacher was left out: {topics:?}"
+    );
+    assert!(topics["/tf"]["count"].as_u64().unwrap() > 0);
+}
+
+#[test]
+fn the_keyboard_teacher_needs_a_terminal_and_says_so() {
+    let out = Command::new(env!("CARGO_BIN_EXE_fluentpick"))
+        .args(["up", "--teacher", "keyboard", "--only", "joystick-teacher"])
+        .stdin(Stdio::null())
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("reads keys from a terminal, and stdin is not one"),
+        "{err}"
+    );
 }

@@ -15,7 +15,7 @@ mod support;
 use fluentpick_lcm::Lcm;
 use fluentpick_msgs::channels::{self as ch, ALL};
 use fluentpick_tests::docker::{Engine, checked, compose_binary};
-use fluentpick_tests::{Venv, netns, workspace_root};
+use fluentpick_tests::{ChildGuard, Venv, netns, workspace_root};
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::process::{Command, Stdio};
@@ -23,12 +23,13 @@ use std::time::{Duration, Instant};
 use support::{chown_tree, placed_in_goal, python_watcher, watch_executions};
 
 /// The services every profile adds to the three that always run.
-const PROFILES: [(&str, &str); 6] = [
+const PROFILES: [(&str, &str); 7] = [
     ("sim", "franka-shim"),
     ("robot", "franka-shim-robot"),
     ("teach", "joystick-teacher"),
     ("script", "scripted-teacher"),
     ("record", "recorder"),
+    ("view", "foxglove"),
     ("spy", "spy"),
 ];
 const ALWAYS: [&str; 3] = ["attractor", "frame-switcher", "gripper-scheduler"];
@@ -150,6 +151,7 @@ const RATE_WINDOW_S: (f64, f64) = (5.0, 33.0);
 
 /// Reads a log with the reference LCM and decodes every event with the types lcm-gen made
 /// from the .lcm files; prints {channel: count}, failing on any event it cannot decode.
+const FOXGLOVE_CLIENT: &str = include_str!("support/foxglove_client.py");
 const LOG_DECODER: &str = r#"
 import importlib, json, sys, lcm
 sys.path.insert(0, sys.argv[2])
@@ -247,6 +249,8 @@ fn the_sim_record_and_script_profiles_come_up_and_put_the_object_in_the_goal() {
         "record",
         "--profile",
         "script",
+        "--profile",
+        "view",
     ];
     let compose_cmd = |args: &[&str]| {
         let mut c = engine.docker();
@@ -264,6 +268,21 @@ fn the_sim_record_and_script_profiles_come_up_and_put_the_object_in_the_goal() {
     let watcher = python_watcher(&venv, &ns, URL, WATCH_S, RATE_WINDOW_S);
     let started = Instant::now();
     checked(&mut compose_cmd(&["up", "-d"]), "docker compose up");
+    // A Foxglove viewer on the bridge container (it retries while the container starts).
+    let viewer = ChildGuard::new(
+        ns.command(venv.python())
+            .args([
+                "-c",
+                FOXGLOVE_CLIENT,
+                "ws://127.0.0.1:8765",
+                "foxglove.sdk.v1",
+            ])
+            .args(["3", "20"])
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap(),
+    );
     let seen = ns
         .run(|| {
             let lcm = Lcm::new(URL).map_err(|e| e.to_string())?;
@@ -271,6 +290,7 @@ fn the_sim_record_and_script_profiles_come_up_and_put_the_object_in_the_goal() {
         })
         .unwrap();
     let rates_out = watcher.wait();
+    let viewed = viewer.wait();
     let logs_out = compose_cmd(&["logs", "--no-color"]).output().unwrap();
     let down = compose_cmd(&["down", "--timeout", "10"]).output().unwrap();
     let left = engine.run(&["ps", "-aq"]);
@@ -306,6 +326,25 @@ fn the_sim_record_and_script_profiles_come_up_and_put_the_object_in_the_goal() {
         assert!(
             measured > 0.9 * hz && measured < (1.0 + over) * hz,
             "{channel}: {measured:.1} Hz, want {hz}"
+        );
+    }
+    // The bridge served the bus typed, and drew the policies it was given.
+    assert!(
+        viewed.status.success(),
+        "viewer: {}",
+        String::from_utf8_lossy(&viewed.stderr)
+    );
+    let viewed: serde_json::Value = serde_json::from_slice(&viewed.stdout).unwrap();
+    assert_eq!(viewed["invalid"], 0, "{}", viewed["first_invalid"]);
+    for topic in [
+        ch::FRANKA_STATE.name,
+        ch::MUDS_STATUS.name,
+        "/tf",
+        "/scene/field",
+    ] {
+        assert!(
+            viewed["topics"][topic]["count"].as_u64().unwrap_or(0) >= 1,
+            "the Foxglove bridge sent nothing on {topic}: {viewed}"
         );
     }
     assert!(

@@ -201,10 +201,18 @@ pub fn message_frame(subscription: u32, time_ns: u64, payload: &[u8]) -> Vec<u8>
     b
 }
 
-/// The server's shared state: what has been advertised, and each viewer's queue.
+/// A message's payload with its time (ns).
+pub type Stamped = (u64, Arc<[u8]>);
+
+/// The server's shared state: what has been advertised, each channel's last message, and each
+/// viewer's queue.
 #[derive(Debug, Default)]
 pub struct Hub {
     adverts: Mutex<Vec<Advert>>,
+    /// A viewer that subscribes gets the channel's last message at once, as from a latched
+    /// topic: the field, the goal and the last episode change rarely, and a viewer that
+    /// connects late would otherwise see none of them until the next change.
+    latest: Mutex<HashMap<u32, Stamped>>,
     viewers: Mutex<Vec<mpsc::SyncSender<Outgoing>>>,
     pub dropped: AtomicU64,
     pub viewers_connected: AtomicU64,
@@ -215,11 +223,22 @@ impl Hub {
     pub fn broadcast(&self, frames: Vec<Outgoing>) {
         let mut viewers = self.viewers.lock().unwrap_or_else(|e| e.into_inner());
         for f in frames {
-            if let Outgoing::Advertise(a) = &f {
-                self.adverts
+            match &f {
+                Outgoing::Advertise(a) => self
+                    .adverts
                     .lock()
                     .unwrap_or_else(|e| e.into_inner())
-                    .push(a.clone());
+                    .push(a.clone()),
+                Outgoing::Data {
+                    channel,
+                    time_ns,
+                    payload,
+                } => {
+                    self.latest
+                        .lock()
+                        .unwrap_or_else(|e| e.into_inner())
+                        .insert(*channel, (*time_ns, payload.clone()));
+                }
             }
             viewers.retain(|v| match v.try_send(f.clone()) {
                 Ok(()) => true,
@@ -230,6 +249,15 @@ impl Hub {
                 Err(mpsc::TrySendError::Disconnected(_)) => false,
             });
         }
+    }
+
+    /// The last message sent on `channel`: (time in ns, payload).
+    pub fn latest(&self, channel: u32) -> Option<Stamped> {
+        self.latest
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .get(&channel)
+            .cloned()
     }
 }
 
@@ -347,7 +375,13 @@ fn serve_viewer(
         }
         ws.flush()?;
         match ws.read() {
-            Ok(WsMessage::Text(t)) => on_request(&t, &mut subscriptions),
+            Ok(WsMessage::Text(t)) => {
+                for (sub, channel) in on_request(&t, &mut subscriptions) {
+                    if let Some((time_ns, payload)) = hub.latest(channel) {
+                        ws.write(WsMessage::binary(message_frame(sub, time_ns, &payload)))?;
+                    }
+                }
+            }
             Ok(WsMessage::Close(_)) => return Ok(()),
             Ok(_) => {}
             Err(tungstenite::Error::Io(e))
@@ -363,11 +397,13 @@ fn serve_viewer(
     Ok(())
 }
 
-/// A viewer's `subscribe` / `unsubscribe`; anything else is ignored (logged).
-fn on_request(text: &str, subscriptions: &mut HashMap<u32, Vec<u32>>) {
+/// A viewer's `subscribe` / `unsubscribe`; anything else is ignored (logged). Returns the new
+/// subscriptions: (subscription id, channel id).
+fn on_request(text: &str, subscriptions: &mut HashMap<u32, Vec<u32>>) -> Vec<(u32, u32)> {
+    let mut added = Vec::new();
     let Ok(v) = serde_json::from_str::<Value>(text) else {
         tracing::debug!("viewer sent text that is not JSON");
-        return;
+        return added;
     };
     let ids = |key: &str| -> Vec<Value> {
         v.get(key)
@@ -388,6 +424,7 @@ fn on_request(text: &str, subscriptions: &mut HashMap<u32, Vec<u32>>) {
                     continue;
                 };
                 subscriptions.entry(ch).or_default().push(id);
+                added.push((id, ch));
             }
         }
         Some("unsubscribe") => {
@@ -401,6 +438,7 @@ fn on_request(text: &str, subscriptions: &mut HashMap<u32, Vec<u32>>) {
         }
         op => tracing::debug!(?op, "viewer request not handled"),
     }
+    added
 }
 
 fn session_id() -> String {
@@ -413,7 +451,6 @@ fn session_id() -> String {
 /// What the bridge serves.
 #[derive(Debug)]
 pub struct BridgeOptions {
-    pub lcm_url: String,
     /// Address to listen on, e.g. `127.0.0.1:8765`.
     pub listen: String,
     /// (channel regex, most messages per second), first match applies.
@@ -428,13 +465,13 @@ pub struct BridgeOptions {
 /// How often the policy files are checked for a new save.
 const POLICY_POLL: Duration = Duration::from_secs(1);
 
-/// Runs the bridge until `stop`; returns the address it listened on once bound via `bound`.
+/// Runs the bridge on `lcm` until `stop`; tells `bound` the address once it listens.
 pub fn serve(
+    lcm: &fluentpick_lcm::Lcm,
     opts: BridgeOptions,
     stop: Arc<AtomicBool>,
     bound: impl FnOnce(std::net::SocketAddr),
 ) -> Result<(), BridgeError> {
-    let lcm = fluentpick_lcm::Lcm::new(&opts.lcm_url)?;
     let sub = lcm.subscribe_with_capacity(".*", 100_000)?;
     let listener = TcpListener::bind(&opts.listen).map_err(|source| BridgeError::Listen {
         address: opts.listen.clone(),
@@ -592,18 +629,81 @@ mod tests {
     #[test]
     fn subscribes_and_unsubscribes() {
         let mut subs = HashMap::new();
-        on_request(
+        let added = on_request(
             r#"{"op":"subscribe","subscriptions":[{"id":5,"channelId":2},{"id":6,"channelId":2}]}"#,
             &mut subs,
         );
         assert_eq!(subs[&2], vec![5, 6]);
-        on_request(r#"{"op":"unsubscribe","subscriptionIds":[5]}"#, &mut subs);
+        assert_eq!(added, [(5, 2), (6, 2)]);
+        let gone = on_request(r#"{"op":"unsubscribe","subscriptionIds":[5]}"#, &mut subs);
         assert_eq!(subs[&2], vec![6]);
-        on_request("not json", &mut subs);
-        on_request(
+        assert!(gone.is_empty());
+        assert!(on_request("not json", &mut subs).is_empty());
+        let bad = on_request(
             r#"{"op":"subscribe","subscriptions":[{"id":-1,"channelId":"x"}]}"#,
             &mut subs,
         );
+        assert!(bad.is_empty());
         assert_eq!(subs.len(), 1);
+    }
+
+    /// A viewer that connects after a message went out still gets it when it subscribes.
+    #[test]
+    fn a_late_viewer_gets_each_channel_s_last_message_on_subscribing() {
+        let hub = Arc::new(Hub::default());
+        let advert = Advert {
+            id: 1,
+            topic: "/scene/field".into(),
+            schema_name: "foxglove.SceneUpdate".into(),
+            schema: "{}".into(),
+        };
+        let data = |n: u8| Outgoing::Data {
+            channel: 1,
+            time_ns: u64::from(n),
+            payload: Arc::from(vec![b'0' + n]),
+        };
+        hub.broadcast(vec![Outgoing::Advertise(advert), data(1), data(2)]);
+        assert_eq!(hub.latest(1).map(|(t, _)| t), Some(2));
+        assert_eq!(hub.latest(9), None);
+
+        let listener = TcpListener::bind("127.0.0.1:0").unwrap();
+        let addr = listener.local_addr().unwrap();
+        let stop = Arc::new(AtomicBool::new(false));
+        let acceptor = {
+            let (hub, stop) = (hub.clone(), stop.clone());
+            std::thread::spawn(move || accept_viewers(listener, hub, "test".into(), stop))
+        };
+        let mut request =
+            tungstenite::client::IntoClientRequest::into_client_request(format!("ws://{addr}"))
+                .unwrap();
+        request
+            .headers_mut()
+            .insert("sec-websocket-protocol", SUBPROTOCOLS[0].parse().unwrap());
+        let stream = TcpStream::connect(addr).unwrap();
+        // Fails rather than hangs when no frame comes.
+        stream
+            .set_read_timeout(Some(Duration::from_secs(5)))
+            .unwrap();
+        let (mut ws, _) = tungstenite::client(request, stream).unwrap();
+        let mut ops = Vec::new();
+        while ops.len() < 2 {
+            if let WsMessage::Text(t) = ws.read().unwrap() {
+                let v: Value = serde_json::from_str(&t).unwrap();
+                ops.push(v["op"].as_str().unwrap().to_string());
+            }
+        }
+        assert_eq!(ops, ["serverInfo", "advertise"]);
+        ws.send(WsMessage::text(
+            r#"{"op":"subscribe","subscriptions":[{"id":7,"channelId":1}]}"#,
+        ))
+        .unwrap();
+        let frame = loop {
+            if let WsMessage::Binary(b) = ws.read().unwrap() {
+                break b;
+            }
+        };
+        assert_eq!(&frame[..], &message_frame(7, 2, b"2")[..]);
+        stop.store(true, Ordering::Relaxed);
+        acceptor.join().unwrap();
     }
 }

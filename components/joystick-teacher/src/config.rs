@@ -1,6 +1,7 @@
 //! The teacher's TOML configuration. `Config::default()` equals `config/joystick-teacher.toml`.
 
 use crate::core::TeleopTiming;
+use crate::hand::HandConfig;
 use crate::mapping::{F710_MAPPING_TOML, Mapping, MappingError};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -22,6 +23,8 @@ pub enum ConfigError {
 #[serde(rename_all = "kebab-case")]
 pub enum SourceKind {
     Gamepad,
+    /// The terminal's keyboard as a pad (`crate::keyboard`).
+    Keyboard,
     Script,
     None,
 }
@@ -38,6 +41,7 @@ pub struct Config {
     pub status_line: bool,
     pub status_rate_hz: f64,
     pub channels: Channels,
+    pub sim_hand: HandConfig,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -60,6 +64,7 @@ impl Default for Config {
             status_line: true,
             status_rate_hz: 5.0,
             channels: Channels::default(),
+            sim_hand: HandConfig::default(),
         }
     }
 }
@@ -103,6 +108,9 @@ impl Config {
                 "command_hold_s",
                 format!("{} must be in [0, 1]", self.command_hold_s),
             ));
+        }
+        if let Some((key, why)) = self.sim_hand.invalid() {
+            return Err(bad(key, why));
         }
         if self.source == SourceKind::Script && self.script.as_os_str().is_empty() {
             return Err(bad(
@@ -161,7 +169,7 @@ mod tests {
 
     #[test]
     fn errors_name_the_key() {
-        let e = Config::from_toml_str("source = \"keyboard\"\n", "j.toml").unwrap_err();
+        let e = Config::from_toml_str("source = \"keys\"\n", "j.toml").unwrap_err();
         assert!(
             e.to_string().contains("source") && e.to_string().starts_with("j.toml"),
             "{e}"

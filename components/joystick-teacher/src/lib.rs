@@ -12,6 +12,8 @@ mod core;
 pub mod events;
 #[cfg(feature = "gamepad")]
 pub mod gilrs_source;
+pub mod hand;
+pub mod keyboard;
 pub mod mapping;
 pub mod node;
 pub mod script;

@@ -4,11 +4,12 @@
 use crate::config::{Config, ConfigError, SourceKind};
 use crate::core::{TeacherCore, Teleop};
 use crate::events::PadEvent;
+use crate::hand::HandDriver;
 use crate::script::{ScriptError, ScriptSource};
 use crate::source::{GamepadSource, NoSource};
 use crate::status::{EpisodeView, StatusView, status_line, tty_frame};
 use fluentpick_lcm::{Lcm, LcmError, TypedSubscription, literal_channel};
-use fluentpick_msgs::fluentpick::{Episode, MudsStatus, Teleop as TeleopMsg};
+use fluentpick_msgs::fluentpick::{Episode, FrankaState, MudsStatus, SimHand, Teleop as TeleopMsg};
 use fluentpick_node::{Node, Ports};
 use std::io::{IsTerminal, Write};
 
@@ -22,11 +23,14 @@ pub enum NodeError {
     Script(#[from] ScriptError),
     #[error(
         "source = \"gamepad\" needs a build with the `gamepad` feature \
-         (cargo build --features gamepad; it needs libudev-dev); or set source = \"script\""
+         (cargo build --features gamepad; it needs libudev-dev); or set source = \"keyboard\" \
+         or \"script\""
     )]
     NoGamepadSupport,
     #[error("starting the gamepad thread: {0}")]
     Gamepad(std::io::Error),
+    #[error("the keyboard pad: {0}")]
+    Keyboard(std::io::Error),
 }
 
 /// The source the config names.
@@ -34,6 +38,9 @@ pub fn make_source(cfg: &Config) -> Result<Box<dyn GamepadSource>, NodeError> {
     match cfg.source {
         SourceKind::None => Ok(Box::new(NoSource)),
         SourceKind::Script => Ok(Box::new(ScriptSource::load(&cfg.script)?)),
+        SourceKind::Keyboard => Ok(Box::new(
+            crate::keyboard::KeyboardSource::start().map_err(NodeError::Keyboard)?,
+        )),
         #[cfg(feature = "gamepad")]
         SourceKind::Gamepad => Ok(Box::new(
             crate::gilrs_source::GilrsSource::start().map_err(NodeError::Gamepad)?,
@@ -58,6 +65,16 @@ pub struct TeacherNode {
     ports: Ports,
     /// When the status line is shown on the terminal (stdout), its pace.
     terminal_status: Option<fluentpick_lcm::Schedule>,
+    /// The simulator's demonstrating hand, when `[sim_hand]` is enabled.
+    hand: Option<Hand>,
+}
+
+/// The hand's driver and its bus ends.
+struct Hand {
+    driver: HandDriver,
+    channel: String,
+    state_sub: TypedSubscription<FrankaState>,
+    ee: Option<[f64; 3]>,
 }
 
 impl std::fmt::Debug for TeacherNode {
@@ -89,9 +106,28 @@ impl TeacherNode {
             "joystick teacher"
         );
         let ch = &cfg.channels;
-        let ports = Ports::new([&ch.muds_status, &ch.episode], [&ch.teleop]);
+        let h = &cfg.sim_hand;
+        let ports = if h.enabled {
+            Ports::new(
+                [&ch.muds_status, &ch.episode, &h.franka_state],
+                [&ch.teleop, &h.channel],
+            )
+        } else {
+            Ports::new([&ch.muds_status, &ch.episode], [&ch.teleop])
+        };
         let show = cfg.status_line && std::io::stdout().is_terminal();
+        let hand = if h.enabled {
+            Some(Hand {
+                driver: HandDriver::new(h.clone()),
+                channel: h.channel.clone(),
+                state_sub: lcm.subscribe_typed(&literal_channel(&h.franka_state))?,
+                ee: None,
+            })
+        } else {
+            None
+        };
         Ok(Self {
+            hand,
             ports,
             terminal_status: show.then(|| fluentpick_lcm::Schedule::new(cfg.status_rate_hz)),
             core: TeacherCore::new(mapping, cfg.timing()),
@@ -153,6 +189,28 @@ impl TeacherNode {
         };
         self.lcm.publish(&self.channel_out, &to_msg(&t))?;
         self.published += 1;
+        let recording = self
+            .status
+            .as_ref()
+            .is_some_and(|s| s.phase == MudsStatus::PHASE_RECORDING);
+        if let Some(hand) = self.hand.as_mut() {
+            if let Some((_, s)) = hand.state_sub.latest() {
+                hand.ee = Some(s.position);
+            }
+            if let Some(c) = hand
+                .driver
+                .step(now_us, recording, hand.ee, t.attractor_correction)
+            {
+                let msg = SimHand {
+                    utime: now_us,
+                    active: c.active,
+                    target_position: c.target,
+                    stiffness: c.stiffness,
+                    max_force: c.max_force,
+                };
+                self.lcm.publish(&hand.channel, &msg)?;
+            }
+        }
         Ok(Some(t))
     }
 }

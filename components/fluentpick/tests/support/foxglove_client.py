@@ -13,7 +13,16 @@ async def main():
     out = {"protocol": None, "server": None, "topics": {}, "invalid": 0, "first_invalid": None,
            "unknown_subscription": 0}
     channels, subs = {}, {}
-    async with websockets.connect(url, subprotocols=[protocol], max_size=None) as ws:
+    # A server that is still starting (a container) refuses for a while: retry for 30 s.
+    for attempt in range(300):
+        try:
+            ws = await websockets.connect(url, subprotocols=[protocol], max_size=None)
+            break
+        except OSError:
+            await asyncio.sleep(0.1)
+    else:
+        sys.exit(f"no server at {url}")
+    async with ws:
         out["protocol"] = ws.subprotocol
         t0 = time.monotonic()
         while time.monotonic() - t0 < seconds:
