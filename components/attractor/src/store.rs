@@ -39,6 +39,12 @@ fn paths(dir: &Path, frame: &str, g: Generation) -> (PathBuf, PathBuf) {
     )
 }
 
+/// The file naming the frames of the last save in `dir`: it changes with every save, so a
+/// viewer watching the policies watches it.
+pub fn set_file(dir: &Path) -> PathBuf {
+    set_path(dir, Generation::Last)
+}
+
 fn set_path(dir: &Path, g: Generation) -> PathBuf {
     g.file(dir, "policies.set")
 }

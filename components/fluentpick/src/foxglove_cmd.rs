@@ -1,11 +1,13 @@
 //! fluentpick in Foxglove (`fluentpick_foxglove`): `fluentpick log mcap` (a log as an MCAP
 //! file) and `fluentpick bridge foxglove` (the live bus over Foxglove's WebSocket protocol).
 
+use crate::replay_cmd::NodeConfigArgs;
 use anyhow::Context;
-use fluentpick_attractor::CorrectionStyle;
 use fluentpick_foxglove::bridge::{BridgeOptions, serve};
-use fluentpick_foxglove::{ExportOptions, Scene, SceneChannels, export};
-use std::path::{Path, PathBuf};
+use fluentpick_foxglove::{ExportOptions, PolicyUpdate, Scene, SceneChannels, export};
+use fluentpick_replay::playback::{ReplayOptions, policy_saves, read_log};
+use fluentpick_system::NodeKind;
+use std::path::PathBuf;
 
 #[derive(Debug, clap::Args)]
 pub struct McapArgs {
@@ -16,9 +18,14 @@ pub struct McapArgs {
     /// Only LCM channels matching this regex (whole names); the scene still sees every channel.
     #[arg(long)]
     pub channel: Option<String>,
-    /// Policy files whose fields the scene draws; default `policies/` beside the log, if there.
+    /// Policy files the attractor had at the start of the log (a session that loaded saved
+    /// policies); the field shows them until the log's first save.
     #[arg(long, value_name = "DIR")]
     pub policies: Option<PathBuf>,
+    /// How the recorded run's attractor was configured, for the refit (default: the shipped
+    /// configuration).
+    #[command(flatten)]
+    pub configs: NodeConfigArgs,
     /// Leave out the derived scene (/tf, /scene/*, /paths/*).
     #[arg(long)]
     pub no_scene: bool,
@@ -34,17 +41,27 @@ pub fn run_mcap(a: McapArgs) -> anyhow::Result<()> {
         .map(regex_lite::Regex::new)
         .transpose()
         .context("--channel")?;
-    let scene = if a.no_scene {
-        None
+    let (scene, policies) = if a.no_scene {
+        (None, Vec::new())
     } else {
-        Some(scene_with_policies(&a.input, a.policies.as_deref())?)
+        let policies = policy_history(&a)?;
+        (Some(Scene::new(SceneChannels::default())), policies)
     };
-    let summary = export(&a.input, &a.output, ExportOptions { channel, scene })?;
+    let fields = policies.len();
+    let summary = export(
+        &a.input,
+        &a.output,
+        ExportOptions {
+            channel,
+            scene,
+            policies,
+        },
+    )?;
     if a.json {
         println!(
             "{}",
             serde_json::json!({
-                "events": summary.events, "messages": summary.messages,
+                "events": summary.events, "messages": summary.messages, "fields": fields,
                 "non_finite": summary.non_finite, "raw": summary.raw,
                 "filtered": summary.filtered, "damaged": summary.damaged,
             })
@@ -52,8 +69,9 @@ pub fn run_mcap(a: McapArgs) -> anyhow::Result<()> {
     } else {
         let total: u64 = summary.messages.values().sum();
         eprintln!(
-            "{}: {} events -> {total} messages on {} topics ({} with a non-finite float, {} kept \
-             as raw LCM, {} filtered out, {} damaged stretches skipped)",
+            "{}: {} events -> {total} messages on {} topics, the field drawn {fields} times ({} \
+             with a non-finite float, {} kept as raw LCM, {} filtered out, {} damaged stretches \
+             skipped)",
             a.output.display(),
             summary.events,
             summary.messages.len(),
@@ -66,21 +84,38 @@ pub fn run_mcap(a: McapArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// The scene, with the policies of `dir` (or of `policies/` beside the log when it exists).
-pub fn scene_with_policies(log: &Path, dir: Option<&Path>) -> anyhow::Result<Scene> {
-    let mut scene = Scene::new(SceneChannels::default());
-    let beside = log.parent().map(|p| p.join("policies"));
-    let dir = match (dir, beside) {
-        (Some(d), _) => Some(d.to_path_buf()),
-        (None, Some(b)) if b.join("policies.set.json").exists() => Some(b),
-        _ => None,
-    };
-    if let Some(dir) = dir {
-        let policies = fluentpick_attractor::store::load_policies(&dir)
+/// The policies of the run as the log shows them: `--policies` from the start, then every
+/// save of the attractor replayed over the log (its demonstration's fit, each corrected round).
+fn policy_history(a: &McapArgs) -> anyhow::Result<Vec<PolicyUpdate>> {
+    let mut history = Vec::new();
+    if let Some(dir) = &a.policies {
+        let policies = fluentpick_attractor::store::load_policies(dir)
             .with_context(|| format!("loading policies from {}", dir.display()))?;
-        scene.set_policies(policies, CorrectionStyle::GammaBounded);
+        history.push(PolicyUpdate {
+            time_us: i64::MIN,
+            policies,
+        });
     }
-    Ok(scene)
+    let configs = a.configs.configs(&[NodeKind::Attractor])?;
+    let (events, _) = read_log(&a.input)?;
+    let opts = ReplayOptions {
+        policies: a.policies.clone(),
+        ..ReplayOptions::default()
+    };
+    // The replayed attractor's progress is not this command's: only its warnings are shown.
+    let quiet = tracing_subscriber::fmt()
+        .with_writer(std::io::stderr)
+        .with_max_level(tracing::Level::WARN)
+        .finish();
+    let saves =
+        tracing::subscriber::with_default(quiet, || policy_saves(&events, &configs, &opts))?;
+    for save in saves {
+        history.push(PolicyUpdate {
+            time_us: save.time_us,
+            policies: save.policies,
+        });
+    }
+    Ok(history)
 }
 
 #[derive(Debug, clap::Subcommand)]

@@ -21,20 +21,8 @@ pub struct ReplayArgs {
     /// Which node (`franka-shim`, `frame-switcher`, `attractor`, `gripper-scheduler`) or `all`.
     #[arg(long)]
     pub node: String,
-    /// The node's TOML configuration (one node only; default: the shipped one).
-    #[arg(long, conflicts_with_all = ["config_dir", "scenario"])]
-    pub config: Option<PathBuf>,
-    /// A directory with the run's `<node>.toml` files (every replayed node's must be there).
-    #[arg(long, conflicts_with = "scenario")]
-    pub config_dir: Option<PathBuf>,
-    /// A `fluentpick demo` log: the nodes configured as the demo configures them for this
-    /// scenario (with `--seed` and `--anticipate` as the demo was given them).
-    #[arg(long)]
-    pub scenario: Option<PathBuf>,
-    #[arg(long, requires = "scenario")]
-    pub seed: Option<u64>,
-    #[arg(long, requires = "scenario")]
-    pub anticipate: bool,
+    #[command(flatten)]
+    pub configs: NodeConfigArgs,
     /// Policy files the attractor starts from (copied; never written).
     #[arg(long)]
     pub policies: Option<PathBuf>,
@@ -61,25 +49,49 @@ pub struct ReplayArgs {
     pub bless: bool,
 }
 
-fn configs(args: &ReplayArgs, kinds: &[NodeKind]) -> Result<Configs> {
-    if let Some(path) = &args.scenario {
-        let scenario = fluentpick_sim::Scenario::from_file(path)?;
-        let mut opts = DemoOptions::new(scenario, "");
-        opts.seed = args.seed;
-        opts.anticipation = args.anticipate;
-        return demo_configs(&opts);
-    }
-    if let Some(dir) = &args.config_dir {
-        return Ok(Configs::from_dir(dir, kinds)?);
-    }
-    let mut configs = Configs::default();
-    if let Some(path) = &args.config {
-        if kinds.len() != 1 {
-            bail!("--config is one node's file: name the node, or give --config-dir");
+/// How the replayed nodes are configured: as the recorded run configured them.
+#[derive(Debug, clap::Args)]
+pub struct NodeConfigArgs {
+    /// The node's TOML configuration (one node only; default: the shipped one).
+    #[arg(long, conflicts_with_all = ["config_dir", "scenario"])]
+    pub config: Option<PathBuf>,
+    /// A directory with the run's `<node>.toml` files (every replayed node's must be there).
+    #[arg(long, conflicts_with = "scenario")]
+    pub config_dir: Option<PathBuf>,
+    /// A `fluentpick demo` log: the nodes configured as the demo configures them for this
+    /// scenario (with `--seed` and `--anticipate` as the demo was given them).
+    #[arg(long)]
+    pub scenario: Option<PathBuf>,
+    /// The demo's `--seed`.
+    #[arg(long, requires = "scenario")]
+    pub seed: Option<u64>,
+    /// The demo ran with `--anticipate`.
+    #[arg(long, requires = "scenario")]
+    pub anticipate: bool,
+}
+
+impl NodeConfigArgs {
+    /// The configurations of `kinds` (the others stay the shipped ones).
+    pub fn configs(&self, kinds: &[NodeKind]) -> Result<Configs> {
+        if let Some(path) = &self.scenario {
+            let scenario = fluentpick_sim::Scenario::from_file(path)?;
+            let mut opts = DemoOptions::new(scenario, "");
+            opts.seed = self.seed;
+            opts.anticipation = self.anticipate;
+            return demo_configs(&opts);
         }
-        configs.set_from_file(kinds[0], path)?;
+        if let Some(dir) = &self.config_dir {
+            return Ok(Configs::from_dir(dir, kinds)?);
+        }
+        let mut configs = Configs::default();
+        if let Some(path) = &self.config {
+            if kinds.len() != 1 {
+                bail!("--config is one node's file: name the node, or give --config-dir");
+            }
+            configs.set_from_file(kinds[0], path)?;
+        }
+        Ok(configs)
     }
-    Ok(configs)
 }
 
 fn seconds_to_us(s: Option<f64>, what: &str) -> Result<Option<i64>> {
@@ -105,7 +117,7 @@ pub fn run(args: ReplayArgs) -> Result<()> {
         }
         vec![kind]
     };
-    let configs = configs(&args, &kinds)?;
+    let configs = args.configs.configs(&kinds)?;
     let opts = ReplayOptions {
         from_us: seconds_to_us(args.from, "from")?,
         to_us: seconds_to_us(args.to, "to")?,

@@ -86,24 +86,22 @@ fn mcap_of_a_demo_log_reads_back_with_the_reference_reader_message_for_message()
         return;
     };
     let tmp = tempfile::tempdir().unwrap();
-    // The golden log of the grocery demo, and the policies a demo of the same scenario saves.
+    // The golden log of the grocery demo (a demonstration, a corrected round, an execution).
     let (events, _) = fluentpick_replay::playback::read_log(
         &workspace_root().join("tests/golden/grocery.lcmlog.gz"),
     )
     .unwrap();
     let log = tmp.path().join("grocery.lcmlog");
     fluentpick_replay::playback::write_log(&log, &events).unwrap();
-    let demo = tmp.path().join("demo");
-    fluentpick(&["demo", "--out", path(&demo)]);
-    let policies = demo.join("policies");
+    let scenario = workspace_root().join("config/scenarios/grocery.toml");
     let mcap = tmp.path().join("grocery.mcap");
     let out = fluentpick(&[
         "log",
         "mcap",
         path(&log),
         path(&mcap),
-        "--policies",
-        path(&policies),
+        "--scenario",
+        path(&scenario),
         "--json",
     ]);
     let export: Value = serde_json::from_slice(&out.stdout).unwrap();
@@ -175,11 +173,37 @@ fn mcap_of_a_demo_log_reads_back_with_the_reference_reader_message_for_message()
             .unwrap()
             .contains(&"ee".into())
     );
-    let saved = fluentpick_attractor::store::load_policies(&policies).unwrap();
-    for (frame, policy) in &saved {
+    // The field is the attractor's refitted from the log: drawn at each of its saves (the
+    // demonstration's fit, the corrected round) with that save's training points.
+    let configs = fluentpick_demo::flow::demo_configs(&fluentpick_demo::flow::DemoOptions::new(
+        fluentpick_sim::Scenario::from_file(&scenario).unwrap(),
+        "",
+    ))
+    .unwrap();
+    let saves =
+        fluentpick_replay::playback::policy_saves(&events, &configs, &Default::default()).unwrap();
+    assert!(saves.len() >= 2, "{} saves", saves.len());
+    assert_eq!(export["fields"], saves.len());
+    let fields = summary["fields"].as_array().unwrap();
+    assert_eq!(fields.len(), saves.len());
+    for (field, save) in fields.iter().zip(&saves) {
+        let at = field["log_time"].as_i64().unwrap() / 1000;
+        assert!(
+            (save.time_us..=save.time_us + 1000).contains(&at),
+            "field at {at} µs for the save at {}",
+            save.time_us
+        );
+        for (frame, policy) in &save.policies {
+            assert_eq!(
+                field["points"][frame],
+                policy.points(),
+                "{frame} at {at} µs"
+            );
+        }
+    }
+    for frame in saves[0].policies.keys() {
         let f = &summary["field_entities"][format!("field/{frame}")];
         assert_eq!(f["frame_id"], frame.as_str());
-        assert_eq!(f["points"], policy.points(), "{frame}: the training points");
         assert!(f["arrows"].as_u64().unwrap() >= 100, "{frame}: {f}");
     }
     for p in ["/paths/demonstration", "/paths/execution"] {

@@ -522,7 +522,8 @@ fn reload_if_saved(
     seen: &mut Option<std::time::SystemTime>,
     scene: &mut Scene,
 ) {
-    let Ok(modified) = std::fs::metadata(dir.join("policies.set.json")).and_then(|m| m.modified())
+    let Ok(modified) =
+        std::fs::metadata(fluentpick_attractor::store::set_file(dir)).and_then(|m| m.modified())
     else {
         return;
     };
@@ -533,7 +534,7 @@ fn reload_if_saved(
         Ok(p) => {
             tracing::info!(frames = p.len(), dir = %dir.display(), "policies (re)loaded for the field");
             *seen = Some(modified);
-            scene.set_policies(p, fluentpick_attractor::CorrectionStyle::GammaBounded);
+            scene.set_policies(p);
         }
         // A save in progress: the next poll sees it whole.
         Err(e) => tracing::debug!(dir = %dir.display(), "policies not loaded yet: {e}"),

@@ -13,5 +13,5 @@ pub mod mcap_export;
 pub mod scene;
 
 pub use json::{JsonConverter, JsonError, JsonMessage};
-pub use mcap_export::{ExportError, ExportOptions, ExportSummary, export};
+pub use mcap_export::{ExportError, ExportOptions, ExportSummary, PolicyUpdate, export};
 pub use scene::{Scene, SceneChannels, SceneMessage, SceneSchema};

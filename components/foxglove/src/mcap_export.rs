@@ -36,6 +36,16 @@ pub struct ExportOptions {
     pub channel: Option<regex_lite::Regex>,
     /// The derived scene; `None` leaves it out.
     pub scene: Option<Scene>,
+    /// The policies the scene draws the field of from a log time on (µs, in time order): each
+    /// save of the run, so the field changes as the teaching did.
+    pub policies: Vec<PolicyUpdate>,
+}
+
+/// Policies in force from `time_us` (log time) on.
+#[derive(Debug, Clone)]
+pub struct PolicyUpdate {
+    pub time_us: i64,
+    pub policies: BTreeMap<String, fluentpick_attractor::glue::FramePolicy>,
 }
 
 /// What an export wrote.
@@ -169,12 +179,16 @@ pub fn export(
     };
     let mut summary = ExportSummary::default();
     let mut converter = JsonConverter::new();
+    let mut updates = std::mem::take(&mut opts.policies).into_iter().peekable();
     while let Some(record) = reader.next_record().map_err(io(input))? {
         let LogRecord::Event(e) = record else {
             continue;
         };
         summary.events += 1;
         if let Some(scene) = opts.scene.as_mut() {
+            while let Some(u) = updates.next_if(|u| u.time_us <= e.timestamp) {
+                scene.set_policies(u.policies);
+            }
             for m in scene.handle(&e.channel, e.timestamp, &e.data) {
                 out.scene(&m, &mut summary).map_err(mcap_err)?;
             }

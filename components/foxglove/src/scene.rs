@@ -164,13 +164,10 @@ impl Scene {
     }
 
     /// The policies whose fields to draw (replacing any before); sent with the next message.
-    pub fn set_policies(
-        &mut self,
-        policies: BTreeMap<String, FramePolicy>,
-        style: CorrectionStyle,
-    ) {
+    /// The field is the attractor's under the correction style MUDS_STATUS reports (γ bounded
+    /// until one says otherwise), and is drawn again when the style changes.
+    pub fn set_policies(&mut self, policies: BTreeMap<String, FramePolicy>) {
         self.policies = policies;
-        self.style = style;
         self.field_due = true;
     }
 
@@ -359,6 +356,14 @@ impl Scene {
     }
 
     fn on_status(&mut self, m: &MudsStatus, t: i64, out: &mut Vec<SceneMessage>) {
+        let style = match m.correction_style {
+            MudsStatus::STYLE_ATTRACTOR_ONLY => CorrectionStyle::AttractorOnly,
+            _ => CorrectionStyle::GammaBounded,
+        };
+        if style != self.style {
+            self.style = style;
+            self.field_due = !self.policies.is_empty();
+        }
         let previous = self.phase;
         self.phase = m.phase;
         if previous == m.phase {
@@ -608,6 +613,76 @@ mod tests {
         }
         .encode()
         .unwrap()
+    }
+
+    /// A policy taught by a 2 s straight demonstration along x in the object frame.
+    fn straight_policy() -> FramePolicy {
+        use fluentpick_attractor::recorder::FrameSegment;
+        let samples = (0..=200)
+            .map(|i| {
+                let t = f64::from(i) * 0.01;
+                (t, DVec3::new(0.1 * t, 0.0, 0.2), DQuat::IDENTITY, 0.08)
+            })
+            .collect();
+        let seg = FrameSegment {
+            frame: "object".into(),
+            frame_pose: Default::default(),
+            samples,
+        };
+        let cfg = fluentpick_attractor::AttractorConfig::default();
+        FramePolicy::train(
+            &seg,
+            (DVec3::new(0.0, 0.0, 0.2), DQuat::IDENTITY),
+            &cfg,
+            CorrectionStyle::GammaBounded,
+            1,
+        )
+        .unwrap()
+    }
+
+    fn styled(style: i8) -> Vec<u8> {
+        MudsStatus {
+            correction_style: style,
+            ..Default::default()
+        }
+        .encode()
+        .unwrap()
+    }
+
+    fn fields(out: &[SceneMessage]) -> Vec<&Value> {
+        out.iter()
+            .filter(|m| m.topic == FIELD)
+            .map(|m| &m.value)
+            .collect()
+    }
+
+    #[test]
+    fn draws_the_field_when_given_policies_and_again_when_the_style_changes() {
+        let c = SceneChannels::default();
+        let mut s = Scene::new(c.clone());
+        s.set_policies(BTreeMap::from([("object".to_string(), straight_policy())]));
+        let first = s.handle(&c.franka_state, 0, &state(0, 0.0));
+        let bounded = fields(&first);
+        assert_eq!(bounded.len(), 1);
+        // Once: not with every message.
+        assert!(fields(&s.handle(&c.franka_state, 1000, &state(1000, 0.0))).is_empty());
+        // The same style again: nothing; the other style: the field again, and another one.
+        let same = s.handle(
+            &c.muds_status,
+            3000,
+            &styled(MudsStatus::STYLE_GAMMA_BOUNDED),
+        );
+        assert!(fields(&same).is_empty());
+        s.handle(
+            &c.muds_status,
+            4000,
+            &styled(MudsStatus::STYLE_ATTRACTOR_ONLY),
+        );
+        let next = s.handle(&c.franka_state, 5000, &state(5000, 0.0));
+        let unbounded = fields(&next);
+        assert_eq!(unbounded.len(), 1);
+        let arrows = |v: &Value| v["entities"][0]["arrows"].clone();
+        assert_ne!(arrows(bounded[0]), arrows(unbounded[0]));
     }
 
     #[test]

@@ -13,11 +13,12 @@
 //! from after every node). Replay of such a log reproduces it bit for bit.
 
 use crate::compare::Event;
+use fluentpick_attractor::glue::FramePolicy;
 use fluentpick_lcm::Lcm;
 use fluentpick_lcm::log::LogReader;
 use fluentpick_node::Node;
 use fluentpick_system::{Configs, NodeKind, System, TeacherSource, Timing, WireError};
-use std::collections::HashMap;
+use std::collections::{BTreeMap, HashMap};
 use std::io::Read;
 use std::path::{Path, PathBuf};
 use thiserror::Error;
@@ -40,6 +41,8 @@ pub enum ReplayError {
     Step(#[from] fluentpick_node::StepFailure),
     #[error("policies: {0}")]
     Policies(std::io::Error),
+    #[error("reading a policy save of the replayed attractor: {0}")]
+    PolicySave(#[from] fluentpick_attractor::glue::PolicyError),
 }
 
 /// The largest log replayed, bytes (inflated): replay holds every event in memory.
@@ -137,17 +140,81 @@ pub fn replay(
     configs: &Configs,
     opts: &ReplayOptions,
 ) -> Result<Vec<NodeReplay>, ReplayError> {
-    let window: Vec<&Event> = events
-        .iter()
-        .filter(|e| opts.from_us.is_none_or(|f| e.time_us >= f))
-        .filter(|e| opts.to_us.is_none_or(|t| e.time_us <= t))
-        .collect();
+    let window = window(events, opts);
     let publishers = publishers(configs)?;
     kinds
         .iter()
-        .map(|&kind| replay_one(&window, kind, configs, &publishers, opts))
+        .map(|&kind| {
+            replay_one(&window, kind, configs, &publishers, opts, &mut |_, _, _| {
+                Ok(())
+            })
+        })
         .collect()
 }
+
+/// The events of the options' time window.
+fn window<'a>(events: &'a [Event], opts: &ReplayOptions) -> Vec<&'a Event> {
+    events
+        .iter()
+        .filter(|e| opts.from_us.is_none_or(|f| e.time_us >= f))
+        .filter(|e| opts.to_us.is_none_or(|t| e.time_us <= t))
+        .collect()
+}
+
+/// Policies the replayed attractor saved, from `time_us` (the log time of the step) on.
+#[derive(Debug, Clone)]
+pub struct PolicySave {
+    pub time_us: i64,
+    pub policies: BTreeMap<String, FramePolicy>,
+}
+
+/// Every save of the attractor's policies when it is replayed over `events` (after the
+/// demonstration's fit and after each corrected round, as autosave makes them): the policies
+/// as the run had them, round by round, refitted from the log's demonstration and corrections.
+/// Exact for a lockstep log replayed with the run's attractor configuration.
+pub fn policy_saves(
+    events: &[Event],
+    configs: &Configs,
+    opts: &ReplayOptions,
+) -> Result<Vec<PolicySave>, ReplayError> {
+    let window = window(events, opts);
+    let mut configs = configs.clone();
+    configs.attractor.autosave = true;
+    let episode = configs.attractor.channels.episode.clone();
+    let publishers = publishers(&configs)?;
+    let mut saves = Vec::new();
+    let mut last_set: Option<Vec<u8>> = None;
+    // A save ends a demonstration or a round, so it comes in a step that published an episode.
+    let mut observe = |now: i64, dir: &Path, published: &[Event]| -> Result<(), ReplayError> {
+        if !published.iter().any(|e| e.channel == episode) {
+            return Ok(());
+        }
+        let Ok(set) = std::fs::read(fluentpick_attractor::store::set_file(dir)) else {
+            return Ok(());
+        };
+        if last_set.as_ref() != Some(&set) {
+            saves.push(PolicySave {
+                time_us: now,
+                policies: fluentpick_attractor::store::load_policies(dir)?,
+            });
+            last_set = Some(set);
+        }
+        Ok(())
+    };
+    replay_one(
+        &window,
+        NodeKind::Attractor,
+        &configs,
+        &publishers,
+        opts,
+        &mut observe,
+    )?;
+    Ok(saves)
+}
+
+/// Called after each step of a replayed node: the step's time, the node's policy directory and
+/// what it published in the step.
+type Observer<'a> = dyn FnMut(i64, &Path, &[Event]) -> Result<(), ReplayError> + 'a;
 
 /// Which node publishes each channel, as its place in the lockstep order.
 pub type Publishers = HashMap<String, usize>;
@@ -174,6 +241,7 @@ fn replay_one(
     configs: &Configs,
     publishers: &Publishers,
     opts: &ReplayOptions,
+    observe: &mut Observer<'_>,
 ) -> Result<NodeReplay, ReplayError> {
     let rank = NodeKind::ALL.iter().position(|&k| k == kind).unwrap_or(0);
     let mut configs = configs.clone();
@@ -235,6 +303,7 @@ fn replay_one(
                     now_us: now,
                     error,
                 })?;
+            let before = replayed.len();
             while let Some(m) = out_sub.try_recv() {
                 replayed.push(Event {
                     time_us: now,
@@ -242,6 +311,7 @@ fn replay_one(
                     data: m.data.to_vec(),
                 });
             }
+            observe(now, policy_dir.path(), &replayed[before..])?;
             now += TICK_US;
         }
     }

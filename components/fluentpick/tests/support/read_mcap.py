@@ -11,7 +11,7 @@ from mcap.reader import make_reader
 path, lines_path = sys.argv[1], sys.argv[2]
 validators = {}
 summary = {"topics": {}, "invalid": 0, "first_invalid": None, "tf_children": {},
-           "frame_ids": {}, "field_entities": {}, "longest_path": {}}
+           "frame_ids": {}, "field_entities": {}, "fields": [], "longest_path": {}}
 with open(path, "rb") as f, open(lines_path, "w") as out:
     reader = make_reader(f)
     header = reader.get_header()
@@ -45,6 +45,10 @@ with open(path, "rb") as f, open(lines_path, "w") as out:
             c = summary["tf_children"]
             c[value["child_frame_id"]] = c.get(value["child_frame_id"], 0) + 1
         elif schema.name == "foxglove.SceneUpdate":
+            if channel.topic == "/scene/field":
+                summary["fields"].append({"log_time": message.log_time, "points": {
+                    e["frame_id"]: len(e["lines"][0]["points"]) if e["lines"] else 0
+                    for e in value["entities"]}})
             for e in value["entities"]:
                 ids = summary["frame_ids"].setdefault(channel.topic, [])
                 if e["frame_id"] not in ids:
