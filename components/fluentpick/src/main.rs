@@ -6,6 +6,7 @@ use clap::{Parser, Subcommand};
 mod bench_bus;
 mod bench_policy;
 mod demo_cmd;
+mod experiments_cmd;
 mod foxglove_cmd;
 mod gp_cmd;
 mod log_cmd;
@@ -27,6 +28,8 @@ struct Cli {
 enum Command {
     /// The whole teaching flow in lockstep simulation: demonstration, corrections, executions.
     Demo(demo_cmd::DemoArgs),
+    /// The paper's experiments in simulation, beside its figures (REPORT.md).
+    Experiments(experiments_cmd::ExperimentsArgs),
     /// Run one node live (`fluentpick run attractor --lcm-url udpm://...`).
     Run(run_cmd::RunArgs),
     /// Run every node in one process (memq by default; a udpm URL lets lcm-spy watch).
@@ -57,15 +60,18 @@ enum BenchCommand {
 
 fn main() -> std::process::ExitCode {
     let cli = Cli::parse();
-    init_tracing(
-        if matches!(cli.command, Command::Demo(_) | Command::Replay(_)) {
-            "warn"
-        } else {
-            "info"
-        },
-    );
+    init_tracing(match cli.command {
+        Command::Demo(_) | Command::Replay(_) => "warn",
+        // Many teachings at once: their progress lines say what happened.
+        Command::Experiments(_) => "error",
+        _ => "info",
+    });
     let result = match cli.command {
         Command::Demo(args) => demo_cmd::run(args),
+        Command::Experiments(args) => {
+            let command: Vec<String> = std::env::args().skip(1).collect();
+            experiments_cmd::run_experiments(args, &format!("fluentpick {}", command.join(" ")))
+        }
         Command::Run(args) => run_cmd::run(args),
         Command::Up(args) => run_cmd::up(args),
         Command::Log(cmd) => log_cmd::run(cmd),

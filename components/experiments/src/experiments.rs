@@ -1,0 +1,373 @@
+//! Which teachings each experiment runs, and what it makes of them.
+
+use crate::runner::{Run, RunResult, run_all};
+use crate::scenarios::{self, HeldOutRange, TABLE2};
+use crate::stats::Spread;
+use crate::teachings::Teachings;
+use fluentpick_demo::flow::DemoOptions;
+use serde::Serialize;
+use std::path::PathBuf;
+
+/// An experiment of Sec. V (E1–E6) or the held-out set (H).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize)]
+pub enum ExperimentId {
+    E1,
+    E3,
+    E6,
+    H,
+}
+
+impl ExperimentId {
+    pub const BUILT: [ExperimentId; 4] = [
+        ExperimentId::E1,
+        ExperimentId::E3,
+        ExperimentId::E6,
+        ExperimentId::H,
+    ];
+
+    /// E1b, E2, E4, E5: named by the paper, not built yet.
+    pub const NOT_BUILT: [&'static str; 4] = ["E1b", "E2", "E4", "E5"];
+
+    pub fn parse(name: &str) -> Result<ExperimentId, String> {
+        match name.trim().to_ascii_uppercase().as_str() {
+            "E1" => Ok(ExperimentId::E1),
+            "E3" => Ok(ExperimentId::E3),
+            "E6" => Ok(ExperimentId::E6),
+            "H" => Ok(ExperimentId::H),
+            n if Self::NOT_BUILT.iter().any(|b| b.eq_ignore_ascii_case(n)) => {
+                Err(format!("{n}: not built yet (built: E1, E3, E6, H)"))
+            }
+            n => Err(format!("{n}: no such experiment (E1, E3, E6, H)")),
+        }
+    }
+}
+
+/// What to run.
+#[derive(Debug, Clone)]
+pub struct Options {
+    pub only: Vec<ExperimentId>,
+    /// Teachings per set-up (default 5, as Table I; quick 2).
+    pub reps: Option<usize>,
+    /// The first seed; teaching k of a set-up uses seed + k.
+    pub seed: u64,
+    /// A reduced version of every experiment (fewer teachings, executions and set-ups).
+    pub quick: bool,
+    pub out: PathBuf,
+    pub workers: usize,
+    pub keep_logs: bool,
+}
+
+impl Options {
+    pub fn new(out: impl Into<PathBuf>) -> Self {
+        Options {
+            only: ExperimentId::BUILT.to_vec(),
+            reps: None,
+            seed: 1,
+            quick: false,
+            out: out.into(),
+            workers: std::thread::available_parallelism().map_or(1, |n| n.get()),
+            keep_logs: false,
+        }
+    }
+
+    fn reps(&self) -> usize {
+        self.reps.unwrap_or(if self.quick { 2 } else { 5 })
+    }
+
+    fn executions(&self) -> usize {
+        if self.quick { 3 } else { 10 }
+    }
+
+    fn held_out(&self) -> usize {
+        if self.quick { 2 } else { 20 }
+    }
+
+    fn demo(&self, scenario: fluentpick_sim::Scenario, seed: u64) -> DemoOptions {
+        let mut d = DemoOptions::new(scenario, "");
+        d.seed = Some(seed);
+        d.autonomous_runs = self.executions();
+        d
+    }
+}
+
+/// Table I: teachings of the grocery set-up.
+#[derive(Debug, Clone, Serialize)]
+pub struct E1 {
+    pub teachings: Teachings,
+    /// Fig. 2: the mean correction time in teaching round k (over the teachings that had one).
+    pub feedback_per_round_s: Vec<f64>,
+    pub runs: Vec<RunResult>,
+}
+
+/// Table II: a new demonstration of each object.
+#[derive(Debug, Clone, Serialize)]
+pub struct E3 {
+    pub objects: Vec<(String, Teachings)>,
+    pub runs: Vec<RunResult>,
+}
+
+/// The anticipation off and on, under each delay distribution.
+#[derive(Debug, Clone, Serialize)]
+pub struct E6 {
+    /// (delay, anticipation, teachings)
+    pub cells: Vec<(String, bool, Teachings)>,
+    pub runs: Vec<RunResult>,
+}
+
+/// Scenarios the teacher was never tuned on.
+#[derive(Debug, Clone, Serialize)]
+pub struct HeldOut {
+    pub seed: u64,
+    pub scenarios: Vec<String>,
+    pub teachings: Teachings,
+    /// Scenarios with at least one teaching short of the success target.
+    pub off_target: Vec<String>,
+    pub runs: Vec<RunResult>,
+}
+
+/// Everything one `fluentpick experiments` run measured.
+#[derive(Debug, Clone, Serialize)]
+pub struct Report {
+    pub seed: u64,
+    pub quick: bool,
+    pub reps: usize,
+    pub executions: usize,
+    pub max_rounds: usize,
+    pub wall_s: f64,
+    #[serde(rename = "E1", skip_serializing_if = "Option::is_none")]
+    pub e1: Option<E1>,
+    #[serde(rename = "E3", skip_serializing_if = "Option::is_none")]
+    pub e3: Option<E3>,
+    #[serde(rename = "E6", skip_serializing_if = "Option::is_none")]
+    pub e6: Option<E6>,
+    #[serde(rename = "H", skip_serializing_if = "Option::is_none")]
+    pub held_out: Option<HeldOut>,
+}
+
+/// Each experiment's teachings, labelled `<experiment>/<set-up>/seed-<n>`.
+fn plan(opts: &Options) -> anyhow::Result<Vec<(ExperimentId, Run)>> {
+    let mut runs = Vec::new();
+    let seeds = || (0..opts.reps() as u64).map(|k| opts.seed + k);
+    let mut add = |id: ExperimentId, setup: &str, demo: DemoOptions| {
+        let seed = demo.seed.unwrap_or(0);
+        runs.push((
+            id,
+            Run {
+                label: format!("{id:?}/{setup}/seed-{seed}"),
+                opts: demo,
+            },
+        ));
+    };
+    for &id in &opts.only {
+        match id {
+            ExperimentId::E1 => {
+                for s in seeds() {
+                    add(id, "grocery", opts.demo(scenarios::grocery(), s));
+                }
+            }
+            ExperimentId::E3 => {
+                for (i, (label, _, _)) in TABLE2.iter().enumerate() {
+                    for s in seeds() {
+                        let setup = label.replace(' ', "-");
+                        add(id, &setup, opts.demo(scenarios::table2(i)?, s));
+                    }
+                }
+            }
+            ExperimentId::E6 => {
+                // Quick: the paper's delay and the slower one.
+                let chosen: &[usize] = if opts.quick { &[0, 2] } else { &[0, 1, 2] };
+                let delays = scenarios::delays();
+                for &d in chosen {
+                    let delay = &delays[d].1;
+                    for anticipation in [false, true] {
+                        for s in seeds() {
+                            let mut scenario = scenarios::grocery();
+                            scenario.gripper_delay = delay.clone();
+                            let mut demo = opts.demo(scenario, s);
+                            demo.anticipation = anticipation;
+                            let setup = format!("delay-{d}-anticipation-{anticipation}");
+                            add(id, &setup, demo);
+                        }
+                    }
+                }
+            }
+            ExperimentId::H => {
+                let set = scenarios::held_out(
+                    opts.held_out(),
+                    held_out_seed(opts),
+                    HeldOutRange::default(),
+                )?;
+                for (i, (_, scenario)) in set.into_iter().enumerate() {
+                    // One teaching per scenario: the set is the repetition.
+                    let seed = opts.seed + i as u64;
+                    add(id, &format!("scenario-{i}"), opts.demo(scenario, seed));
+                }
+            }
+        }
+    }
+    Ok(runs)
+}
+
+/// Whether two teachings are the same run (every option that reaches the flow).
+fn same_teaching(a: &DemoOptions, b: &DemoOptions) -> bool {
+    a.scenario == b.scenario
+        && a.seed == b.seed
+        && a.max_rounds == b.max_rounds
+        && a.autonomous_runs == b.autonomous_runs
+        && a.time_limit_s == b.time_limit_s
+        && a.anticipation == b.anticipation
+        && a.bus_faults == b.bus_faults
+        && a.temperament == b.temperament
+}
+
+/// The held-out set's seed: its own stream, apart from the seeds the shipped scenarios run on.
+fn held_out_seed(opts: &Options) -> u64 {
+    opts.seed.wrapping_add(1_000_000)
+}
+
+/// Runs the chosen experiments; `progress(done, total, result)` after each teaching.
+pub fn run(
+    opts: &Options,
+    progress: &(dyn Fn(usize, usize, &RunResult) + Sync),
+) -> anyhow::Result<Report> {
+    let started = std::time::Instant::now();
+    let planned = plan(opts)?;
+    // A teaching two experiments share (E1's grocery is E3's source object and E6's paper
+    // delay without anticipation) runs once: a run is a function of its options.
+    let mut runs: Vec<Run> = Vec::new();
+    let mut index = Vec::with_capacity(planned.len());
+    for (_, r) in &planned {
+        match runs.iter().position(|u| same_teaching(&u.opts, &r.opts)) {
+            Some(i) => index.push(i),
+            None => {
+                index.push(runs.len());
+                runs.push(r.clone());
+            }
+        }
+    }
+    let total = runs.len();
+    let done = std::sync::atomic::AtomicUsize::new(0);
+    let unique = run_all(
+        &runs,
+        &opts.out.join("runs"),
+        opts.workers,
+        opts.keep_logs,
+        &|r| {
+            let n = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+            progress(n, total, r);
+        },
+    );
+    let results: Vec<RunResult> = planned
+        .iter()
+        .zip(&index)
+        .map(|((_, run), &i)| RunResult {
+            label: run.label.clone(),
+            ..unique[i].clone()
+        })
+        .collect();
+    let max_rounds = runs.first().map_or(25, |r| r.opts.max_rounds);
+    let of = |id: ExperimentId| -> Vec<RunResult> {
+        planned
+            .iter()
+            .zip(&results)
+            .filter(|((e, _), _)| *e == id)
+            .map(|(_, r)| r.clone())
+            .collect()
+    };
+    let setup = |r: &RunResult| r.label.split('/').nth(1).unwrap_or("").to_string();
+    let groups = |rs: &[RunResult]| -> Vec<(String, Vec<RunResult>)> {
+        let mut g: Vec<(String, Vec<RunResult>)> = Vec::new();
+        for r in rs {
+            match g.iter_mut().find(|(s, _)| *s == setup(r)) {
+                Some((_, v)) => v.push(r.clone()),
+                None => g.push((setup(r), vec![r.clone()])),
+            }
+        }
+        g
+    };
+    let teachings = |rs: &[RunResult]| Teachings::of(&rs.iter().collect::<Vec<_>>(), max_rounds);
+    let wanted = |id| opts.only.contains(&id);
+
+    let e1 = wanted(ExperimentId::E1).then(|| {
+        let runs = of(ExperimentId::E1);
+        let longest = runs
+            .iter()
+            .map(|r| r.round_feedback_s.len())
+            .max()
+            .unwrap_or(0);
+        let feedback_per_round_s = (0..longest)
+            .map(|k| {
+                Spread::of(
+                    runs.iter()
+                        .filter_map(|r| r.round_feedback_s.get(k).copied()),
+                )
+                .mean
+            })
+            .collect();
+        E1 {
+            teachings: teachings(&runs),
+            feedback_per_round_s,
+            runs,
+        }
+    });
+    let e3 = wanted(ExperimentId::E3).then(|| {
+        let runs = of(ExperimentId::E3);
+        let objects = groups(&runs)
+            .into_iter()
+            .zip(TABLE2)
+            .map(|((_, rs), (label, _, _))| (label.to_string(), teachings(&rs)))
+            .collect();
+        E3 { objects, runs }
+    });
+    let e6 = wanted(ExperimentId::E6).then(|| {
+        let runs = of(ExperimentId::E6);
+        let names = scenarios::delays();
+        let cells = groups(&runs)
+            .into_iter()
+            .map(|(setup, rs)| {
+                // delay-<d>-anticipation-<bool>
+                let mut parts = setup.split('-');
+                let d: usize = parts.nth(1).and_then(|d| d.parse().ok()).unwrap_or(0);
+                let on = setup.ends_with("true");
+                (names[d].0.to_string(), on, teachings(&rs))
+            })
+            .collect();
+        E6 { cells, runs }
+    });
+    let held_out = if wanted(ExperimentId::H) {
+        let runs = of(ExperimentId::H);
+        let set = scenarios::held_out(
+            opts.held_out(),
+            held_out_seed(opts),
+            HeldOutRange::default(),
+        )?;
+        let scenarios: Vec<String> = set.into_iter().map(|(d, _)| d).collect();
+        let off_target = runs
+            .iter()
+            .zip(&scenarios)
+            .filter(|(r, _)| r.success < crate::teachings::SUCCESS_TARGET)
+            .map(|(_, d)| d.clone())
+            .collect();
+        Some(HeldOut {
+            seed: held_out_seed(opts),
+            teachings: teachings(&runs),
+            scenarios,
+            off_target,
+            runs,
+        })
+    } else {
+        None
+    };
+    Ok(Report {
+        seed: opts.seed,
+        quick: opts.quick,
+        reps: opts.reps(),
+        executions: opts.executions(),
+        max_rounds,
+        wall_s: started.elapsed().as_secs_f64(),
+        e1,
+        e3,
+        e6,
+        held_out,
+    })
+}

@@ -1,0 +1,19 @@
+//! The paper's experiments (Sec. V of Mészáros, Franzese and Kober, RA-L 2022) in lockstep
+//! simulation, side by side with its figures, and a held-out set of scenarios the scripted
+//! teacher was never tuned on. Each teaching is a whole `fluentpick demo` flow: the nodes
+//! through their one wiring, the teacher acting only through the bus.
+//!
+//! Built: E1 (Table I, Fig. 2's correction time per round), E3 (Table II, new demonstrations),
+//! E6 (the gripper scheduler's anticipation under the paper's and wider delays) and H (held
+//! out). Not built yet, and said so in the report: E1b (the ablation of the uncertainty term),
+//! E2 (the DMP baseline), E4 (new positions), E5 (the user study), and E3's adaptation of the
+//! source policy.
+
+pub mod experiments;
+pub mod report;
+pub mod runner;
+pub mod scenarios;
+pub mod stats;
+pub mod teachings;
+
+pub use experiments::{ExperimentId, Options, Report, run};

@@ -1,0 +1,215 @@
+//! REPORT.md: every table beside the paper's figures, with the seed, the command and the wall
+//! time, and what the simulation cannot say.
+
+use crate::experiments::{ExperimentId, Report};
+use crate::teachings::Teachings;
+use std::fmt::Write;
+
+/// The paper's Table I (5 teachings on the real robot): max, mean, min.
+const TABLE1: [(&str, [f64; 3]); 5] = [
+    ("demo [s]", [11.70, 10.94, 10.10]),
+    ("feedback [s]", [10.324, 6.796, 4.560]),
+    ("total time [s]", [165.44, 97.47, 66.61]),
+    ("rounds", [17.0, 10.4, 6.0]),
+    ("success [%]", [100.0, 82.0, 50.0]),
+];
+
+/// The paper's Table II, new demonstrations: correction time [s], rounds, success [%].
+const TABLE2_NEW: [(f64, f64, f64); 4] = [
+    (51.0, 5.0, 88.0),
+    (46.0, 5.0, 96.0),
+    (59.0, 7.0, 98.0),
+    (73.0, 8.0, 98.0),
+];
+
+fn row(t: &Teachings) -> [String; 6] {
+    [
+        t.demo_s.text(2),
+        t.feedback_s.text(2),
+        t.training_s.text(1),
+        t.rounds.text(1),
+        t.execution_s.text(2),
+        t.success_text(),
+    ]
+}
+
+fn limits(t: &Teachings) -> String {
+    match (t.round_limit, t.unfinished) {
+        (0, 0) => String::new(),
+        (r, 0) => format!(" ({r} at the round limit)"),
+        (0, u) => format!(" ({u} unfinished)"),
+        (r, u) => format!(" ({r} at the round limit, {u} unfinished)"),
+    }
+}
+
+/// The report in Markdown; `command` is how it was made.
+pub fn markdown(r: &Report, command: &str) -> String {
+    let mut m = String::new();
+    let _ = writeln!(m, "# The paper's experiments in simulation\n");
+    let _ = writeln!(
+        m,
+        "Command: `{command}` (seed {}, {} teachings per set-up, {} autonomous executions each, \
+         at most {} rounds{}). Wall time {:.0} s on this machine.\n",
+        r.seed,
+        r.reps,
+        r.executions,
+        r.max_rounds,
+        if r.quick { ", quick" } else { "" },
+        r.wall_s
+    );
+    let _ = writeln!(
+        m,
+        "Each teaching is a whole `fluentpick demo` flow in lockstep: the scripted teacher \
+         (`components/demo/src/person.rs`) demonstrates, corrects and judges through the bus \
+         only. The columns are the demo's (docs/RESULTS.md): *total time* runs from the start of \
+         the demonstration to the end of the last teaching round; *execution* is the mean of the \
+         autonomous executions; each cell is mean (min–max) over the teachings.\n"
+    );
+    let header = "| | demo [s] | feedback [s] | total time [s] | rounds | execution [s] | success |\n|---|---:|---:|---:|---:|---:|---:|";
+
+    if let Some(e1) = &r.e1 {
+        let _ = writeln!(m, "## E1: Table I, the grocery set-up\n\n{header}");
+        let c = row(&e1.teachings);
+        let _ = writeln!(
+            m,
+            "| fluentpick, {} teachings{} | {} |",
+            e1.teachings.teachings,
+            limits(&e1.teachings),
+            c.join(" | ")
+        );
+        let p: Vec<String> = TABLE1
+            .iter()
+            .map(|(_, [max, mean, min])| format!("{mean} ({min}–{max})"))
+            .collect();
+        let _ = writeln!(
+            m,
+            "| paper, 5 teachings (real robot) | {} | {} | {} | {} | ≤ 3 | {} % |\n",
+            p[0], p[1], p[2], p[3], p[4]
+        );
+        let per_round: Vec<String> = e1
+            .feedback_per_round_s
+            .iter()
+            .enumerate()
+            .map(|(k, s)| format!("{}: {s:.2}", k + 1))
+            .collect();
+        let _ = writeln!(
+            m,
+            "Fig. 2, correction time per round [s] (mean over the teachings that had the round): \
+             {}. The teacher's corrections are not split by aspect (attractor, γ, gripper) in \
+             what a run reports, so Fig. 2's split is not given here.\n",
+            per_round.join(", ")
+        );
+    }
+    if let Some(e3) = &r.e3 {
+        let _ = writeln!(
+            m,
+            "## E3: Table II, four objects, a new demonstration each\n\n| object | rounds | \
+             total time [s] | feedback [s] | execution [s] | success | paper (new): correction \
+             time [s], rounds, success |\n|---|---:|---:|---:|---:|---:|---|"
+        );
+        for ((name, t), (ct, rounds, success)) in e3.objects.iter().zip(TABLE2_NEW) {
+            let _ = writeln!(
+                m,
+                "| {name}{} | {} | {} | {} | {} | {} | {ct} s, {rounds}, {success} % |",
+                limits(t),
+                t.rounds.text(1),
+                t.training_s.text(1),
+                t.feedback_s.text(2),
+                t.execution_s.text(2),
+                t.success_text()
+            );
+        }
+        let _ = writeln!(
+            m,
+            "\nThe paper does not define its correction time beyond the table; it is given beside \
+             the total time. Adapting the source policy to each object (Table II, *adp*) is not \
+             run yet.\n"
+        );
+    }
+    if let Some(e6) = &r.e6 {
+        let _ = writeln!(
+            m,
+            "## E6: the gripper scheduler's anticipation, under the paper's delay and others\n\n\
+             | gripper delay | anticipation | rounds | execution [s] | success | on the move |\n\
+             |---|---|---:|---:|---:|---:|"
+        );
+        for (delay, on, t) in &e6.cells {
+            let _ = writeln!(
+                m,
+                "| {delay} | {}{} | {} | {} | {} | {} of {} |",
+                if *on { "on" } else { "off" },
+                limits(t),
+                t.rounds.text(1),
+                t.execution_s.text(2),
+                t.success_text(),
+                t.on_the_move,
+                t.executions
+            );
+        }
+        let _ = writeln!(m, "\nBeyond the paper: it has no anticipation.\n");
+    }
+    if let Some(h) = &r.held_out {
+        let _ = writeln!(
+            m,
+            "## H: held out, scenarios the teacher was never tuned on\n\n{} scenarios drawn from \
+             seed {} (`fluentpick_experiments::scenarios::held_out`): the object and its start \
+             moved up to 8 cm on the table, the goal up to 8 cm, an object of Table II's sizes \
+             and masses, one of three delay distributions. One teaching each.\n\n{header}",
+            h.scenarios.len(),
+            h.seed
+        );
+        let _ = writeln!(
+            m,
+            "| held out{} | {} |",
+            limits(&h.teachings),
+            row(&h.teachings).join(" | ")
+        );
+        if let Some(e1) = &r.e1 {
+            let _ = writeln!(
+                m,
+                "| shipped grocery (E1) | {} |",
+                row(&e1.teachings).join(" | ")
+            );
+        }
+        let _ = writeln!(
+            m,
+            "\n| scenario | rounds | execution [s] | success | note |\n|---|---:|---:|---:|---|"
+        );
+        for (d, run) in h.scenarios.iter().zip(&h.runs) {
+            let outcomes: Vec<String> = run
+                .outcomes
+                .iter()
+                .filter(|(k, _)| *k != "success")
+                .map(|(k, v)| format!("{v} {k}"))
+                .collect();
+            let note = run.error.clone().unwrap_or_else(|| outcomes.join(", "));
+            let _ = writeln!(
+                m,
+                "| {d} | {} | {:.2} | {:.0} % | {note} |",
+                run.rounds,
+                run.execution_s,
+                100.0 * run.success
+            );
+        }
+        let _ = writeln!(
+            m,
+            "\nGoal: every teaching ≥ 95 % successful: {} ({} of {} scenarios short of it).\n",
+            if h.off_target.is_empty() {
+                "met"
+            } else {
+                "not met"
+            },
+            h.off_target.len(),
+            h.scenarios.len()
+        );
+    }
+    let _ = writeln!(
+        m,
+        "## Not measured\n\nNot built yet: {} (the ablation of the uncertainty term, the DMP \
+         baseline, new object positions, the simulated user study). What the simulation cannot \
+         say is left out rather than invented: a person's comfort and workload, a real gripper's \
+         unreliability beyond its delay distribution.",
+        ExperimentId::NOT_BUILT.join(", ")
+    );
+    m
+}

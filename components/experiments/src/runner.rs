@@ -1,0 +1,145 @@
+//! Runs many teachings (each a whole `fluentpick demo` flow in lockstep) on every core: each
+//! run is deterministic for its options, so the order they run in changes nothing.
+
+use fluentpick_demo::flow::{DemoOptions, run_demo};
+use serde::Serialize;
+use std::collections::BTreeMap;
+use std::path::Path;
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+/// One teaching to run.
+#[derive(Debug, Clone)]
+pub struct Run {
+    /// Unique within an experiment; names the run's directory.
+    pub label: String,
+    pub opts: DemoOptions,
+}
+
+/// What one teaching gave: the paper's Table I columns and the autonomous executions.
+#[derive(Debug, Clone, Serialize)]
+pub struct RunResult {
+    pub label: String,
+    pub seed: u64,
+    pub demo_s: f64,
+    pub rounds: usize,
+    pub feedback_s: f64,
+    /// From the start of the demonstration to the end of the last teaching round.
+    pub training_s: f64,
+    /// Mean over the autonomous executions.
+    pub execution_s: f64,
+    pub speedup: f64,
+    /// Share of the autonomous executions that put the object upright in the goal.
+    pub success: f64,
+    pub executions: usize,
+    /// Autonomous executions by outcome (success, toppled, dropped, missed, stopped).
+    pub outcomes: BTreeMap<String, usize>,
+    /// Executions whose pick was made without the hand stopping (from the run's log).
+    pub on_the_move: usize,
+    /// The teacher's correction time in each teaching round (Fig. 2).
+    pub round_feedback_s: Vec<f64>,
+    /// Why the run did not finish, if it did not (counted as no success).
+    pub error: Option<String>,
+}
+
+impl RunResult {
+    fn failed(run: &Run, seed: u64, error: String) -> Self {
+        RunResult {
+            label: run.label.clone(),
+            seed,
+            demo_s: f64::NAN,
+            rounds: run.opts.max_rounds,
+            feedback_s: f64::NAN,
+            training_s: f64::NAN,
+            execution_s: f64::NAN,
+            speedup: f64::NAN,
+            success: 0.0,
+            executions: 0,
+            outcomes: BTreeMap::new(),
+            on_the_move: 0,
+            round_feedback_s: Vec::new(),
+            error: Some(error),
+        }
+    }
+
+    /// Whether teaching gave up at the round limit.
+    pub fn hit_round_limit(&self, max_rounds: usize) -> bool {
+        self.rounds >= max_rounds
+    }
+}
+
+/// Runs one teaching in `dir` (its log is removed afterwards unless `keep_log`: a demo log is
+/// tens of MB).
+pub fn run_one(run: &Run, dir: &Path, keep_log: bool) -> RunResult {
+    let mut opts = run.opts.clone();
+    opts.out_dir = dir.join(&run.label);
+    let seed = opts.seed.unwrap_or(opts.scenario.seed);
+    let report = match run_demo(&opts, |_| {}) {
+        Ok(r) => r,
+        Err(e) => return RunResult::failed(run, seed, format!("{e:#}")),
+    };
+    if !keep_log {
+        let _ = std::fs::remove_file(&report.log_path);
+    }
+    let s = &report.summary;
+    let mut outcomes = BTreeMap::new();
+    for r in report.records.iter().filter(|r| r.autonomous) {
+        *outcomes.entry(r.outcome.name().to_string()).or_insert(0) += 1;
+    }
+    RunResult {
+        label: run.label.clone(),
+        seed,
+        demo_s: s.demo_time_s,
+        rounds: s.rounds,
+        feedback_s: s.feedback_time_s,
+        training_s: s.training_time_s,
+        execution_s: s.exec_time_s,
+        speedup: s.speedup,
+        success: s.success_rate,
+        executions: report.picks.executions,
+        outcomes,
+        on_the_move: report.picks.on_the_move,
+        round_feedback_s: report
+            .records
+            .iter()
+            .filter(|r| !r.autonomous)
+            .map(|r| r.feedback_s)
+            .collect(),
+        error: None,
+    }
+}
+
+/// Runs every run on `workers` threads; `done` sees each result as it comes. The results are
+/// in the order of `runs`.
+pub fn run_all(
+    runs: &[Run],
+    dir: &Path,
+    workers: usize,
+    keep_logs: bool,
+    done: &(dyn Fn(&RunResult) + Sync),
+) -> Vec<RunResult> {
+    let next = AtomicUsize::new(0);
+    let results: Mutex<Vec<Option<RunResult>>> = Mutex::new(vec![None; runs.len()]);
+    std::thread::scope(|scope| {
+        for _ in 0..workers.clamp(1, runs.len().max(1)) {
+            scope.spawn(|| {
+                loop {
+                    let i = next.fetch_add(1, Ordering::Relaxed);
+                    let Some(run) = runs.get(i) else { break };
+                    let r = run_one(run, dir, keep_logs);
+                    done(&r);
+                    results.lock().unwrap_or_else(|e| e.into_inner())[i] = Some(r);
+                }
+            });
+        }
+    });
+    results
+        .into_inner()
+        .unwrap_or_else(|e| e.into_inner())
+        .into_iter()
+        .zip(runs)
+        .map(|(r, run)| {
+            r.unwrap_or_else(|| RunResult::failed(run, 0, "the run did not report".into()))
+        })
+        .collect()
+}

@@ -1,0 +1,113 @@
+//! A set of teachings summarised as the paper's tables do: max / mean / min per column.
+
+use crate::runner::RunResult;
+use crate::stats::Spread;
+use serde::Serialize;
+
+/// The success share every teaching of a set must reach (the targets of docs/RESULTS.md).
+pub const SUCCESS_TARGET: f64 = 0.95;
+
+/// Teachings of one set-up.
+#[derive(Debug, Clone, Serialize)]
+pub struct Teachings {
+    pub teachings: usize,
+    pub demo_s: Spread,
+    pub feedback_s: Spread,
+    pub training_s: Spread,
+    pub rounds: Spread,
+    pub execution_s: Spread,
+    /// Per teaching, over its autonomous executions.
+    pub success: Spread,
+    pub executions: usize,
+    pub successes: usize,
+    pub on_the_move: usize,
+    /// Teachings that gave up at the round limit.
+    pub round_limit: usize,
+    /// Teachings that did not finish in their simulated time (no executions).
+    pub unfinished: usize,
+    /// Every teaching's executions at least [`SUCCESS_TARGET`] successful.
+    pub every_teaching_on_target: bool,
+}
+
+impl Teachings {
+    pub fn of(results: &[&RunResult], max_rounds: usize) -> Teachings {
+        let f = |g: fn(&RunResult) -> f64| Spread::of(results.iter().map(|r| g(r)));
+        let successes = results
+            .iter()
+            .map(|r| r.outcomes.get("success").copied().unwrap_or(0))
+            .sum();
+        Teachings {
+            teachings: results.len(),
+            demo_s: f(|r| r.demo_s),
+            feedback_s: f(|r| r.feedback_s),
+            training_s: f(|r| r.training_s),
+            rounds: f(|r| r.rounds as f64),
+            execution_s: f(|r| r.execution_s),
+            success: f(|r| r.success),
+            executions: results.iter().map(|r| r.executions).sum(),
+            successes,
+            on_the_move: results.iter().map(|r| r.on_the_move).sum(),
+            round_limit: results
+                .iter()
+                .filter(|r| r.error.is_none() && r.hit_round_limit(max_rounds))
+                .count(),
+            unfinished: results.iter().filter(|r| r.error.is_some()).count(),
+            every_teaching_on_target: !results.is_empty()
+                && results.iter().all(|r| r.success >= SUCCESS_TARGET),
+        }
+    }
+
+    /// `successes of executions (share)`.
+    pub fn success_text(&self) -> String {
+        if self.executions == 0 {
+            return "–".into();
+        }
+        format!(
+            "{} of {} ({:.0} %)",
+            self.successes,
+            self.executions,
+            100.0 * self.successes as f64 / self.executions as f64
+        )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::collections::BTreeMap;
+
+    fn result(rounds: usize, success: f64, error: bool) -> RunResult {
+        RunResult {
+            label: "r".into(),
+            seed: 1,
+            demo_s: 10.0,
+            rounds,
+            feedback_s: 2.0,
+            training_s: 100.0,
+            execution_s: 2.5,
+            speedup: 4.0,
+            success,
+            executions: 10,
+            outcomes: BTreeMap::from([("success".to_string(), (success * 10.0) as usize)]),
+            on_the_move: 10,
+            round_feedback_s: vec![],
+            error: error.then(|| "did not finish".to_string()),
+        }
+    }
+
+    #[test]
+    fn counts_round_limits_unfinished_runs_and_the_target() {
+        let a = result(5, 1.0, false);
+        let b = result(25, 0.9, false);
+        let t = Teachings::of(&[&a, &b], 25);
+        assert_eq!((t.teachings, t.round_limit, t.unfinished), (2, 1, 0));
+        assert_eq!(t.successes, 19);
+        assert_eq!(t.success_text(), "19 of 20 (95 %)");
+        assert!(!t.every_teaching_on_target);
+        assert_eq!(t.rounds.mean, 15.0);
+        let c = result(25, 0.0, true);
+        let t = Teachings::of(&[&a, &c], 25);
+        assert_eq!((t.round_limit, t.unfinished), (0, 1));
+        assert!(Teachings::of(&[&a], 25).every_teaching_on_target);
+    }
+}

@@ -1,0 +1,83 @@
+//! `fluentpick experiments`: the paper's experiments in lockstep simulation, side by side with
+//! its figures (`fluentpick_experiments`); writes REPORT.md and report.json to `--out`.
+
+use anyhow::{Context, Result};
+use fluentpick_experiments::{ExperimentId, Options, report, run};
+use std::path::PathBuf;
+
+/// Runs the paper's experiments (Sec. V) in simulation: E1 (Table I), E3 (Table II), E6 (the
+/// gripper anticipation) and H (scenarios held out from tuning). Deterministic for a seed.
+#[derive(Debug, clap::Args)]
+pub struct ExperimentsArgs {
+    /// Comma-separated: E1, E3, E6, H (default all).
+    #[arg(long, value_delimiter = ',', value_parser = ExperimentId::parse)]
+    pub only: Option<Vec<ExperimentId>>,
+    /// Teachings per set-up (default 5, as Table I; 2 with --quick).
+    #[arg(long)]
+    pub reps: Option<usize>,
+    /// The first seed; teaching k of a set-up uses seed + k.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// A reduced version of every experiment (fewer teachings, executions and set-ups).
+    #[arg(long)]
+    pub quick: bool,
+    /// Where REPORT.md, report.json and the runs' pictures go.
+    #[arg(long, default_value = "out/experiments")]
+    pub out: PathBuf,
+    /// Print the report as one JSON object keyed E1, E3, E6, H.
+    #[arg(long)]
+    pub json: bool,
+    /// Teachings run at once (default: one per core).
+    #[arg(long)]
+    pub jobs: Option<usize>,
+    /// Keep every run's LCM log (tens of MB each) beside its pictures.
+    #[arg(long)]
+    pub keep_logs: bool,
+}
+
+pub fn run_experiments(args: ExperimentsArgs, command: &str) -> Result<()> {
+    let mut opts = Options::new(&args.out);
+    if let Some(only) = args.only {
+        opts.only = only;
+    }
+    opts.reps = args.reps;
+    opts.seed = args.seed;
+    opts.quick = args.quick;
+    opts.keep_logs = args.keep_logs;
+    if let Some(j) = args.jobs {
+        opts.workers = j.max(1);
+    }
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("creating {}", args.out.display()))?;
+    let report = run(&opts, &|done, total, r| {
+        let what = match &r.error {
+            Some(e) => format!("did not finish: {e}"),
+            None => format!(
+                "{} rounds, execution {:.2} s, {:.0} % success",
+                r.rounds,
+                r.execution_s,
+                100.0 * r.success
+            ),
+        };
+        eprintln!("experiments: [{done}/{total}] {}: {what}", r.label);
+    })?;
+    let md = report::markdown(&report, command);
+    let md_path = args.out.join("REPORT.md");
+    std::fs::write(&md_path, &md).with_context(|| format!("writing {}", md_path.display()))?;
+    let json = serde_json::to_string_pretty(&report)?;
+    let json_path = args.out.join("report.json");
+    std::fs::write(&json_path, &json)
+        .with_context(|| format!("writing {}", json_path.display()))?;
+    if args.json {
+        println!("{}", serde_json::to_string(&report)?);
+    } else {
+        println!("{md}");
+        eprintln!(
+            "experiments: {} and {} written ({:.0} s)",
+            md_path.display(),
+            json_path.display(),
+            report.wall_s
+        );
+    }
+    Ok(())
+}

@@ -1,0 +1,112 @@
+//! `fluentpick experiments --quick`: every built experiment runs, in the shape its report
+//! promises, and its teachings are the demo's own flow (same options, same numbers).
+
+use serde_json::Value;
+use std::process::Command;
+
+fn fluentpick(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_fluentpick"))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+#[test]
+fn the_quick_experiments_run_every_built_experiment_and_match_the_demo() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out_dir = tmp.path().join("experiments");
+    let out = fluentpick(&[
+        "experiments",
+        "--quick",
+        "--json",
+        "--out",
+        out_dir.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let r: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(r["reps"], 2);
+    assert_eq!(r["executions"], 3);
+    assert_eq!(r["E1"]["teachings"]["teachings"], 2);
+    assert_eq!(r["E1"]["runs"].as_array().unwrap().len(), 2);
+    let objects = r["E3"]["objects"].as_array().unwrap();
+    let names: Vec<&str> = objects.iter().map(|o| o[0].as_str().unwrap()).collect();
+    assert_eq!(
+        names,
+        [
+            "rigid 250 g",
+            "rigid 900 g",
+            "flexible 100 g",
+            "small deformable 250 g"
+        ]
+    );
+    // Two delays, anticipation off and on.
+    let cells = r["E6"]["cells"].as_array().unwrap();
+    assert_eq!(cells.len(), 4);
+    assert_eq!(
+        cells.iter().filter(|c| c[1] == true).count(),
+        2,
+        "{cells:?}"
+    );
+    assert_eq!(r["H"]["scenarios"].as_array().unwrap().len(), 2);
+    assert_eq!(r["H"]["runs"].as_array().unwrap().len(), 2);
+    for t in [&r["E1"]["teachings"], &r["H"]["teachings"]] {
+        assert_eq!(t["executions"], t["teachings"].as_u64().unwrap() * 3, "{t}");
+    }
+    // A teaching two experiments share ran once and reports the same.
+    let e1 = &r["E1"]["runs"][0];
+    let e3 = &r["E3"]["runs"][0];
+    for k in ["rounds", "training_s", "execution_s", "success"] {
+        assert_eq!(e1[k], e3[k], "{k}");
+    }
+
+    // E1's first teaching is `fluentpick demo` with the same seed and executions.
+    let demo_dir = tmp.path().join("demo");
+    let demo = fluentpick(&[
+        "demo",
+        "--seed",
+        "1",
+        "--executions",
+        "3",
+        "--json",
+        "--out",
+        demo_dir.to_str().unwrap(),
+    ]);
+    assert!(demo.status.success());
+    let d: Value = serde_json::from_slice(&demo.stdout).unwrap();
+    assert_eq!(e1["label"], "E1/grocery/seed-1");
+    assert_eq!(e1["rounds"], d["rounds"]);
+    assert_eq!(e1["training_s"], d["training_time_s"]);
+    assert_eq!(e1["execution_s"], d["exec_time_s"]);
+    assert_eq!(e1["success"], d["success_rate"]);
+
+    // The report beside the paper, and what is not built said so.
+    let md = std::fs::read_to_string(out_dir.join("REPORT.md")).unwrap();
+    for needle in [
+        "## E1: Table I",
+        "| paper, 5 teachings (real robot) | 10.94 (10.1–11.7)",
+        "## E3: Table II",
+        "## E6:",
+        "## H: held out",
+        "Not built yet: E1b, E2, E4, E5",
+    ] {
+        assert!(md.contains(needle), "REPORT.md lacks {needle:?}:\n{md}");
+    }
+    let json: Value =
+        serde_json::from_str(&std::fs::read_to_string(out_dir.join("report.json")).unwrap())
+            .unwrap();
+    assert_eq!(json["E1"]["runs"], r["E1"]["runs"]);
+    // The runs' logs are not kept by default.
+    assert!(!out_dir.join("runs/E1/grocery/seed-1/demo.lcmlog").exists());
+}
+
+#[test]
+fn an_experiment_not_built_is_refused_by_name() {
+    let out = fluentpick(&["experiments", "--only", "E1,E2"]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("E2: not built yet"), "{err}");
+}
