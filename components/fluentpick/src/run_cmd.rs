@@ -70,6 +70,10 @@ pub struct UpArgs {
     /// The teacher's input, instead of its config's: `keyboard` takes this terminal's keys.
     #[arg(long, value_enum)]
     pub teacher: Option<TeacherArg>,
+    /// A pad script for the teacher (config/scripts/README.md), e.g.
+    /// config/scripts/demonstrate-grocery.toml; implies `--teacher script`.
+    #[arg(long, value_name = "FILE", conflicts_with = "teacher")]
+    pub script: Option<PathBuf>,
     /// Also serve the bus to Foxglove, on ws://127.0.0.1:PORT (8765 if no port is given).
     #[arg(long, value_name = "PORT", num_args = 0..=1, default_missing_value = "8765")]
     pub foxglove: Option<u16>,
@@ -170,6 +174,10 @@ pub fn up(args: UpArgs) -> Result<()> {
     anyhow::ensure!(!kinds.is_empty(), "--only/--without leave no node to run");
     if let Some(t) = args.teacher {
         configs.teacher.source = t.into();
+    }
+    if let Some(script) = &args.script {
+        configs.teacher.source = fluentpick_teacher::SourceKind::Script;
+        configs.teacher.script = script.clone();
     }
     if args.config_dir.is_none()
         && configs.teacher.source == fluentpick_teacher::SourceKind::Gamepad
