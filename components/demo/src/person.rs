@@ -98,6 +98,16 @@ pub struct Temperament {
     /// Holding the object with its base this close above the shelf (m), the person presses
     /// "open" if the fingers have not opened by themselves.
     pub release_height: f64,
+    /// After a round that let the object go off the board (past its edge, or too low or too
+    /// high to land on it), the person steers it with the stick near that point, within this
+    /// distance (m, horizontally), in the next round ...
+    pub steer_radius: f64,
+    /// ... so that its base clears the board by this much (m) ...
+    pub board_clearance: f64,
+    /// ... and it ends at least this far (m) inside the region's edges ...
+    pub edge_margin: f64,
+    /// ... pushing the stick fully when it is this far (m) off, less when nearer.
+    pub steer_full_m: f64,
 }
 
 impl Default for Temperament {
@@ -128,6 +138,10 @@ impl Default for Temperament {
             trials: 3,
             sag_rest_s: 0.5,
             release_height: 0.01,
+            steer_radius: 0.12,
+            board_clearance: 0.015,
+            edge_margin: 0.02,
+            steer_full_m: 0.05,
         }
     }
 }
@@ -247,6 +261,9 @@ struct Plan {
     trial: bool,
     /// The execution times of the hands-off trials so far in a row.
     trial_times_s: Vec<f64>,
+    /// Where the last round let the object go where it could not stand: the person steers
+    /// it near there this round.
+    steer_near: Option<DVec3>,
 }
 
 pub struct Person {
@@ -282,6 +299,9 @@ pub struct Person {
     grasped_seen: bool,
     /// The object is in the hand now.
     holding: bool,
+    /// Where the object last was in the hand, and where the hand let it go this round.
+    held_at: Option<DVec3>,
+    released_at: Option<DVec3>,
     /// The object has been pushed from where it stood (and not yet held, fallen or put back).
     sliding: bool,
     /// γ as the status line shows it.
@@ -347,6 +367,7 @@ impl Person {
                 contact_speed,
                 trial: false,
                 trial_times_s: Vec::new(),
+                steer_near: None,
             },
             max_rounds,
             autonomous_runs: autonomous,
@@ -360,6 +381,8 @@ impl Person {
             round: 0,
             grasped_seen: false,
             holding: false,
+            held_at: None,
+            released_at: None,
             sliding: false,
             gamma_shown: 1.0,
             unstuck_pressed: false,
@@ -431,7 +454,14 @@ impl Person {
             .world
             .and_then(|w| w.positions.first())
             .map(|p| DVec3::from_array(*p));
+        let was_holding = self.holding;
         self.holding = object_state == Some(SimWorld::STATE_GRASPED);
+        if self.holding {
+            self.held_at = object_pos;
+        } else if was_holding && matches!(self.stage, Stage::Execute { .. }) {
+            // Where it was in the hand, not where it came to rest.
+            self.released_at = self.held_at;
+        }
         self.sliding = object_state == Some(SimWorld::STATE_PUSHED);
         if let Some(st) = sight.status {
             self.gamma_shown = st.gamma;
@@ -616,6 +646,7 @@ impl Person {
                     self.open_presses = 0;
                     self.unstuck_pressed = false;
                     self.grasped_seen = false;
+                    self.released_at = None;
                     self.toppled_seen = false;
                     self.stop_pressed = false;
                     self.still_since_us = None;
@@ -814,6 +845,18 @@ impl Person {
             let dir = (grasp_point - p).normalize_or_zero();
             teleop.attractor_correction = (dir * self.temper.push_strength).to_array();
         }
+        // Carrying it in where the last round let it go off the board: steer it over, by what
+        // is still missing (full strength from `steer_full_m` off).
+        if let Some(near) = self.plan.steer_near.filter(|_| self.holding) {
+            let miss = self.miss(object);
+            if (object - near).truncate().length() < self.temper.steer_radius
+                && miss.length() > 1e-3
+            {
+                let strength = (miss.length() / self.temper.steer_full_m).min(1.0);
+                teleop.attractor_correction =
+                    (miss.normalize() * strength * self.temper.push_strength).to_array();
+            }
+        }
         // Still holding the object when it is down at the shelf: let go there. (Heavy objects
         // need this: the arm springs up as the weight leaves the hand, so the demonstration's
         // open samples lie above the closed ones at the bottom of the descent.)
@@ -871,6 +914,31 @@ impl Person {
             && (object.y - g.y).abs() <= h.y
             && object.z >= board - 0.001
             && object.z <= board + self.temper.release_height
+    }
+
+    /// How far (m) and which way a carried object at `p` is from where it can be let down on
+    /// the board: toward the region shrunk by `edge_margin` horizontally; up while, still
+    /// outside the region, its base is lower than the board plus `board_clearance` (one already
+    /// under the board is not lifted into it); and, over the region, down while it is above
+    /// the region's top (less `edge_margin`). Zero there.
+    fn miss(&self, p: DVec3) -> DVec3 {
+        let (g, h) = (self.scene.goal, self.scene.goal_half_extent);
+        let t = &self.temper;
+        // How far outside the shrunk region, per axis (signed: + beyond the far edge).
+        let outside =
+            |d: f64, half: f64| d.signum() * (d.abs() - (half - t.edge_margin).max(0.0)).max(0.0);
+        let (ox, oy) = (outside(p.x - g.x, h.x), outside(p.y - g.y, h.y));
+        let board = self.scene.shelf_height();
+        let over = ox == 0.0 && oy == 0.0;
+        let floor = board + t.board_clearance;
+        let dz = if !over && p.z < floor - 0.001 {
+            floor - p.z
+        } else if over && p.z > g.z + h.z - t.edge_margin {
+            g.z + h.z - t.edge_margin - p.z
+        } else {
+            0.0
+        };
+        DVec3::new(-ox, -oy, dz)
     }
 
     fn approach_direction(&self) -> DVec3 {
@@ -967,6 +1035,13 @@ impl Person {
             return;
         }
         // Adjust the plan for the next round (the paper's order: speed, then gripper timing).
+        // Where the object was let go decides whether it is steered next round.
+        self.plan.steer_near = match (outcome, self.released_at) {
+            (Outcome::Dropped | Outcome::Success, Some(at)) => {
+                (self.miss(at).length() > 1e-3).then_some(at)
+            }
+            _ => self.plan.steer_near,
+        };
         self.plan.speed_up = !fast_enough;
         self.plan.slow_down_near_object = outcome == Outcome::Toppled;
         match outcome {

@@ -55,7 +55,13 @@ pub struct Options {
     pub out: PathBuf,
     pub workers: usize,
     pub keep_logs: bool,
+    /// The held-out set's seed (default [`HELD_OUT_SEED`]).
+    pub held_out_seed: Option<u64>,
 }
+
+/// The held-out set reported by default. The teacher's corrections were developed on other
+/// sets (seed 1 000 001 among them); this one was drawn after, and is kept out of tuning.
+pub const HELD_OUT_SEED: u64 = 2_000_001;
 
 impl Options {
     pub fn new(out: impl Into<PathBuf>) -> Self {
@@ -67,6 +73,7 @@ impl Options {
             out: out.into(),
             workers: std::thread::available_parallelism().map_or(1, |n| n.get()),
             keep_logs: false,
+            held_out_seed: None,
         }
     }
 
@@ -220,9 +227,8 @@ fn same_teaching(a: &DemoOptions, b: &DemoOptions) -> bool {
         && a.temperament == b.temperament
 }
 
-/// The held-out set's seed: its own stream, apart from the seeds the shipped scenarios run on.
 fn held_out_seed(opts: &Options) -> u64 {
-    opts.seed.wrapping_add(1_000_000)
+    opts.held_out_seed.unwrap_or(HELD_OUT_SEED)
 }
 
 /// Runs the chosen experiments; `progress(done, total, result)` after each teaching.

@@ -154,7 +154,9 @@ pub fn markdown(r: &Report, command: &str) -> String {
             "## H: held out, scenarios the teacher was never tuned on\n\n{} scenarios drawn from \
              seed {} (`fluentpick_experiments::scenarios::held_out`): the object and its start \
              moved up to 8 cm on the table, the goal up to 8 cm, an object of Table II's sizes \
-             and masses, one of three delay distributions. One teaching each.\n\n{header}",
+             and masses, one of three delay distributions. One teaching each. The teacher's corrections \
+             were developed on other sets (`--held-out-seed 1000001` among them); this one is \
+             kept out of that.\n\n{header}",
             h.scenarios.len(),
             h.seed
         );

@@ -33,6 +33,9 @@ pub struct ExperimentsArgs {
     /// Keep every run's LCM log (tens of MB each) beside its pictures.
     #[arg(long)]
     pub keep_logs: bool,
+    /// Draw the held-out scenarios from this seed instead of the reported set's.
+    #[arg(long)]
+    pub held_out_seed: Option<u64>,
 }
 
 pub fn run_experiments(args: ExperimentsArgs, command: &str) -> Result<()> {
@@ -44,6 +47,7 @@ pub fn run_experiments(args: ExperimentsArgs, command: &str) -> Result<()> {
     opts.seed = args.seed;
     opts.quick = args.quick;
     opts.keep_logs = args.keep_logs;
+    opts.held_out_seed = args.held_out_seed;
     if let Some(j) = args.jobs {
         opts.workers = j.max(1);
     }

@@ -525,3 +525,74 @@ fn standing_against_the_object_with_gamma_at_its_floor_earns_one_gamma_press() {
     p.fingers_seen_closing = true;
     assert_eq!(stand(&mut p, 4), 0);
 }
+
+#[test]
+fn the_miss_points_from_the_carried_object_to_where_it_can_be_let_down() {
+    let p = person();
+    let (g, h) = (scene().goal, scene().goal_half_extent);
+    let board = scene().shelf_height();
+    let over = g.with_z(board + 0.03);
+    assert_eq!(p.miss(over), DVec3::ZERO, "over the board, low enough");
+    // Past the far edge in y (the region shrunk by the 2 cm margin): back, and nothing else.
+    let past = over + DVec3::Y * (h.y + 0.01);
+    let m = p.miss(past);
+    assert!((m.y + 0.03).abs() < 1e-9 && m.x == 0.0 && m.z == 0.0, "{m}");
+    // Coming in from outside lower than the board plus the clearance: up too.
+    let low = DVec3::new(g.x, g.y - h.y - 0.05, board - 0.02);
+    let m = p.miss(low);
+    assert!(m.y > 0.0 && (m.z - 0.035).abs() < 1e-9, "{m}");
+    // Under the board already: not lifted into it.
+    assert_eq!(p.miss(g.with_z(board - 0.03)), DVec3::ZERO);
+    // Over the region but above its top: down to the top less the margin.
+    let high = g.with_z(g.z + h.z + 0.1);
+    assert!((p.miss(high).z + 0.12).abs() < 1e-9);
+}
+
+#[test]
+fn a_release_off_the_board_is_steered_near_there_next_round_and_only_then() {
+    let board = scene().shelf_height();
+    let (g, h) = (scene().goal, scene().goal_half_extent);
+    // 4 cm past the edge: 6 cm outside the region shrunk by the margin.
+    let released = g.with_z(board + 0.03) + DVec3::Y * (h.y + 0.04);
+    let correction_at = |p: &mut Person, object: DVec3| {
+        p.grasped_seen = true;
+        p.holding = true;
+        let mut teleop = p.teleop(1_000_000, true);
+        p.correct(
+            1_000_000,
+            object + DVec3::Z * 0.1,
+            DVec3::ZERO,
+            Some(object),
+            &mut teleop,
+        );
+        DVec3::from_array(teleop.attractor_correction)
+    };
+    // Let go past the edge: dropped. Next round, carried near there, it is pushed back over.
+    let mut p = person();
+    p.released_at = Some(released);
+    p.judge(Some(SimWorld::STATE_DROPPED), (3.5, 1.0), None);
+    assert_eq!(p.plan.steer_near, Some(released));
+    let push = correction_at(&mut p, released);
+    assert!(push.y < 0.0 && push.x == 0.0, "{push}");
+    assert!(
+        (push.length() - p.temper.push_strength).abs() < 1e-9,
+        "full push 4 cm off"
+    );
+    // Nearer the edge, a smaller push; far from that point, none.
+    let nearer = correction_at(&mut p, released - DVec3::Y * 0.04);
+    assert!(
+        nearer.y < 0.0 && nearer.length() < push.length(),
+        "{nearer}"
+    );
+    assert_eq!(
+        correction_at(&mut p, scene().object.with_z(0.05)),
+        DVec3::ZERO
+    );
+    // A round that let it go well over the board ends the steering.
+    p.released_at = Some(g.with_z(board + 0.03));
+    p.judge(Some(SimWorld::STATE_PLACED), (3.5, 1.0), None);
+    assert_eq!(p.plan.steer_near, None);
+    // Without a bad release, a carried object is never steered.
+    let mut fresh = person();
+    assert_eq!(correction_at(&mut fresh, released), DVec3::ZERO);
+}
