@@ -204,7 +204,8 @@ impl Summary {
         Summary {
             demo_time_s,
             rounds: teaching.len(),
-            feedback_time_s: teaching.iter().map(|r| r.feedback_s).sum(),
+            // (+ 0.0: an empty sum is −0.0)
+            feedback_time_s: teaching.iter().map(|r| r.feedback_s).sum::<f64>() + 0.0,
             training_time_s: teaching_end_s,
             exec_time_s,
             speedup: demo_time_s / exec_time_s,
@@ -237,6 +238,9 @@ pub struct DemoOptions {
     /// Delivery faults on the demo's bus (every receiver's copies, the recorder's too): to see
     /// the system under a lossy network. None by default.
     pub bus_faults: fluentpick_lcm::Faults,
+    /// Policies taught before (a policy directory): the attractor starts with them and the
+    /// person only runs the autonomous executions, with no demonstration and no teaching.
+    pub taught: Option<PathBuf>,
 }
 
 impl DemoOptions {
@@ -252,6 +256,7 @@ impl DemoOptions {
             anticipation: false,
             mirror_url: None,
             bus_faults: fluentpick_lcm::Faults::default(),
+            taught: None,
         }
     }
 }
@@ -307,8 +312,9 @@ pub fn demo_configs(opts: &DemoOptions) -> anyhow::Result<Configs> {
     let scene = scene_of(&scenario)?;
     let mut c = Configs::default();
     c.attractor.policy_dir = opts.out_dir.join("policies");
-    // Each demo teaches from nothing, whatever an earlier run left in its directory.
-    c.attractor.load_on_start = false;
+    // Each demo teaches from nothing, whatever an earlier run left in its directory; one that
+    // executes taught policies starts from them (copied into its directory).
+    c.attractor.load_on_start = opts.taught.is_some();
     c.attractor.seed = scenario.seed;
     c.frame_switcher.object.position = scene.object.to_array();
     c.frame_switcher.goal.position = scene.goal.to_array();
@@ -349,13 +355,19 @@ pub fn run_demo(
             .with_context(|| format!("creating {}", log_path.display()))?,
         events: 0,
     };
+    if let Some(from) = &opts.taught {
+        copy_policies(from, &policy_dir)?;
+    }
     let mut sys = System::wire(&DEMO_NODES, &configs, &lcm, Timing::Stepped)?;
-    let person = Person::new(
-        scene,
-        opts.temperament.clone(),
-        opts.max_rounds,
-        opts.autonomous_runs,
-    );
+    let person = match &opts.taught {
+        None => Person::new(
+            scene,
+            opts.temperament.clone(),
+            opts.max_rounds,
+            opts.autonomous_runs,
+        ),
+        Some(_) => Person::executing_taught(scene, opts.temperament.clone(), opts.autonomous_runs),
+    };
     let mut person = PersonNode::new(person, &lcm)?;
 
     let attractor = |sys: &System| {
@@ -403,7 +415,11 @@ pub fn run_demo(
     );
     let p = &person.person;
     // The paper's "total time": from the start of the demonstration to the end of teaching.
-    let teaching_end_s = teaching_end_us.unwrap_or(ls.now_us()) as f64 * 1e-6;
+    let teaching_end_s = match opts.taught {
+        // Nothing was taught here.
+        Some(_) => f64::NAN,
+        None => teaching_end_us.unwrap_or(ls.now_us()) as f64 * 1e-6,
+    };
     let summary = Summary::from_records(p.demo_time_s(), teaching_end_s, p.records());
     let after = attractor(&sys);
     let markers = [(scene.object, "object"), (scene.goal, "goal")];
@@ -439,6 +455,19 @@ pub fn run_demo(
         loop_wall_s,
         log_events: rec.events,
     })
+}
+
+/// The policy files of `from` into `to` (replacing what is there).
+fn copy_policies(from: &Path, to: &Path) -> anyhow::Result<()> {
+    std::fs::create_dir_all(to).with_context(|| format!("creating {}", to.display()))?;
+    for entry in std::fs::read_dir(from).with_context(|| format!("reading {}", from.display()))? {
+        let entry = entry?;
+        if entry.file_type()?.is_file() {
+            std::fs::copy(entry.path(), to.join(entry.file_name()))
+                .with_context(|| format!("copying {}", entry.path().display()))?;
+        }
+    }
+    Ok(())
 }
 
 /// Where the pictures go for a given output directory.

@@ -397,6 +397,16 @@ impl Person {
         }
     }
 
+    /// A person who runs `autonomous` executions of policies taught before: no demonstration,
+    /// no corrections (the robot goes to the taught start first).
+    pub fn executing_taught(scene: Scene, temper: Temperament, autonomous: usize) -> Self {
+        let mut p = Person::new(scene, temper, 0, autonomous);
+        p.demo_time_s = f64::NAN;
+        p.start_round(0);
+        p.begin_autonomous();
+        p
+    }
+
     pub fn finished(&self) -> bool {
         self.stage == Stage::Finished
     }

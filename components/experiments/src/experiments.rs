@@ -13,31 +13,34 @@ use std::path::PathBuf;
 pub enum ExperimentId {
     E1,
     E3,
+    E4,
     E6,
     H,
 }
 
 impl ExperimentId {
-    pub const BUILT: [ExperimentId; 4] = [
+    pub const BUILT: [ExperimentId; 5] = [
         ExperimentId::E1,
         ExperimentId::E3,
+        ExperimentId::E4,
         ExperimentId::E6,
         ExperimentId::H,
     ];
 
-    /// E1b, E2, E4, E5: named by the paper, not built yet.
-    pub const NOT_BUILT: [&'static str; 4] = ["E1b", "E2", "E4", "E5"];
+    /// E1b, E2, E5: named by the paper, not built yet.
+    pub const NOT_BUILT: [&'static str; 3] = ["E1b", "E2", "E5"];
 
     pub fn parse(name: &str) -> Result<ExperimentId, String> {
         match name.trim().to_ascii_uppercase().as_str() {
             "E1" => Ok(ExperimentId::E1),
             "E3" => Ok(ExperimentId::E3),
+            "E4" => Ok(ExperimentId::E4),
             "E6" => Ok(ExperimentId::E6),
             "H" => Ok(ExperimentId::H),
             n if Self::NOT_BUILT.iter().any(|b| b.eq_ignore_ascii_case(n)) => {
-                Err(format!("{n}: not built yet (built: E1, E3, E6, H)"))
+                Err(format!("{n}: not built yet (built: E1, E3, E4, E6, H)"))
             }
-            n => Err(format!("{n}: no such experiment (E1, E3, E6, H)")),
+            n => Err(format!("{n}: no such experiment (E1, E3, E4, E6, H)")),
         }
     }
 }
@@ -89,6 +92,10 @@ impl Options {
         if self.quick { 2 } else { 20 }
     }
 
+    fn positions(&self) -> usize {
+        if self.quick { 3 } else { 20 }
+    }
+
     fn demo(&self, scenario: fluentpick_sim::Scenario, seed: u64) -> DemoOptions {
         let mut d = DemoOptions::new(scenario, "");
         d.seed = Some(seed);
@@ -110,6 +117,19 @@ pub struct E1 {
 #[derive(Debug, Clone, Serialize)]
 pub struct E3 {
     pub objects: Vec<(String, Teachings)>,
+    pub runs: Vec<RunResult>,
+}
+
+/// New positions: the grocery policies taught once, the object elsewhere, one hands-off
+/// execution at each position.
+#[derive(Debug, Clone, Serialize)]
+pub struct E4 {
+    /// The teaching whose policies are executed.
+    pub taught: RunResult,
+    /// (offset of the object from where it was taught (m), outcome)
+    pub positions: Vec<([f64; 3], String)>,
+    pub successes: usize,
+    pub failures: usize,
     pub runs: Vec<RunResult>,
 }
 
@@ -145,6 +165,8 @@ pub struct Report {
     pub e1: Option<E1>,
     #[serde(rename = "E3", skip_serializing_if = "Option::is_none")]
     pub e3: Option<E3>,
+    #[serde(rename = "E4", skip_serializing_if = "Option::is_none")]
+    pub e4: Option<E4>,
     #[serde(rename = "E6", skip_serializing_if = "Option::is_none")]
     pub e6: Option<E6>,
     #[serde(rename = "H", skip_serializing_if = "Option::is_none")]
@@ -171,6 +193,10 @@ fn plan(opts: &Options) -> anyhow::Result<Vec<(ExperimentId, Run)>> {
                 for s in seeds() {
                     add(id, "grocery", opts.demo(scenarios::grocery(), s));
                 }
+            }
+            ExperimentId::E4 => {
+                // The teaching; its executions elsewhere come after it (`e4_executions`).
+                add(id, "grocery", opts.demo(scenarios::grocery(), opts.seed));
             }
             ExperimentId::E3 => {
                 for (i, (label, _, _)) in TABLE2.iter().enumerate() {
@@ -215,6 +241,73 @@ fn plan(opts: &Options) -> anyhow::Result<Vec<(ExperimentId, Run)>> {
     Ok(runs)
 }
 
+/// The paper's ranges of the object's new positions, from where it was taught (m): x, y, z.
+/// z is not varied here (0): the simulated table has nothing to stand the object on.
+pub const E4_RANGES: [(f64, f64); 3] = [(-0.26, 0.02), (-0.30, 0.28), (0.0, 0.0)];
+
+/// E4's positions, drawn from `seed` in [`E4_RANGES`], kept on the table.
+fn e4_offsets(n: usize, seed: u64) -> Vec<[f64; 3]> {
+    use rand::{Rng, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let taught = scenarios::grocery();
+    let (table, at) = (&taught.table, taught.objects[0].position);
+    let mut out = Vec::with_capacity(n);
+    while out.len() < n {
+        let d: [f64; 3] =
+            E4_RANGES.map(|(lo, hi)| if hi > lo { rng.gen_range(lo..=hi) } else { lo });
+        let (x, y) = (at[0] + d[0], at[1] + d[1]);
+        if (table.x[0] + 0.05..=table.x[1] - 0.05).contains(&x)
+            && (table.y[0] + 0.05..=table.y[1] - 0.05).contains(&y)
+        {
+            out.push(d);
+        }
+    }
+    out
+}
+
+/// One hands-off execution of the policies in `taught` with the object at each of E4's
+/// positions.
+fn e4_executions(opts: &Options, taught: &std::path::Path) -> Vec<(ExperimentId, Run)> {
+    e4_offsets(opts.positions(), opts.seed)
+        .into_iter()
+        .enumerate()
+        .map(|(i, d)| {
+            let mut scenario = scenarios::grocery();
+            for (p, d) in scenario.objects[0].position.iter_mut().zip(d) {
+                *p += d;
+            }
+            let mut demo = opts.demo(scenario, opts.seed);
+            demo.autonomous_runs = 1;
+            demo.taught = Some(taught.to_path_buf());
+            (
+                ExperimentId::E4,
+                Run {
+                    label: format!("E4/position-{i}/seed-{}", opts.seed),
+                    opts: demo,
+                },
+            )
+        })
+        .collect()
+}
+
+/// The distinct runs of `planned` (a teaching two experiments share, such as E1's grocery,
+/// E3's source object and E6's paper delay without anticipation, runs once: a run is a
+/// function of its options), and for each planned run the index of its distinct one.
+fn unique_runs(planned: &[(ExperimentId, Run)]) -> (Vec<Run>, Vec<usize>) {
+    let mut runs: Vec<Run> = Vec::new();
+    let mut index = Vec::with_capacity(planned.len());
+    for (_, r) in planned {
+        match runs.iter().position(|u| same_teaching(&u.opts, &r.opts)) {
+            Some(i) => index.push(i),
+            None => {
+                index.push(runs.len());
+                runs.push(r.clone());
+            }
+        }
+    }
+    (runs, index)
+}
+
 /// Whether two teachings are the same run (every option that reaches the flow).
 fn same_teaching(a: &DemoOptions, b: &DemoOptions) -> bool {
     a.scenario == b.scenario
@@ -225,6 +318,7 @@ fn same_teaching(a: &DemoOptions, b: &DemoOptions) -> bool {
         && a.anticipation == b.anticipation
         && a.bus_faults == b.bus_faults
         && a.temperament == b.temperament
+        && a.taught == b.taught
 }
 
 fn held_out_seed(opts: &Options) -> u64 {
@@ -237,32 +331,39 @@ pub fn run(
     progress: &(dyn Fn(usize, usize, &RunResult) + Sync),
 ) -> anyhow::Result<Report> {
     let started = std::time::Instant::now();
-    let planned = plan(opts)?;
-    // A teaching two experiments share (E1's grocery is E3's source object and E6's paper
-    // delay without anticipation) runs once: a run is a function of its options.
-    let mut runs: Vec<Run> = Vec::new();
-    let mut index = Vec::with_capacity(planned.len());
-    for (_, r) in &planned {
-        match runs.iter().position(|u| same_teaching(&u.opts, &r.opts)) {
-            Some(i) => index.push(i),
-            None => {
-                index.push(runs.len());
-                runs.push(r.clone());
-            }
-        }
-    }
-    let total = runs.len();
+    let dir = opts.out.join("runs");
+    let mut planned = plan(opts)?;
+    let wants_e4 = opts.only.contains(&ExperimentId::E4);
     let done = std::sync::atomic::AtomicUsize::new(0);
-    let unique = run_all(
-        &runs,
-        &opts.out.join("runs"),
-        opts.workers,
-        opts.keep_logs,
-        &|r| {
-            let n = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
-            progress(n, total, r);
-        },
-    );
+    let report = |r: &RunResult, total: usize| {
+        let n = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+        progress(n, total, r);
+    };
+    // Teachings first, then the executions of taught policies (E4), which need them.
+    let (mut runs, mut index) = unique_runs(&planned);
+    let total = runs.len() + if wants_e4 { opts.positions() } else { 0 };
+    let mut unique = run_all(&runs, &dir, opts.workers, opts.keep_logs, &|r| {
+        report(r, total)
+    });
+    if wants_e4 {
+        let base = planned
+            .iter()
+            .position(|(id, _)| *id == ExperimentId::E4)
+            .expect("E4 plans its teaching");
+        let taught = dir.join(&runs[index[base]].label).join("policies");
+        let executions = e4_executions(opts, &taught);
+        let first = runs.len();
+        runs.extend(executions.iter().map(|(_, r)| r.clone()));
+        index.extend(first..runs.len());
+        unique.extend(run_all(
+            &runs[first..],
+            &dir,
+            opts.workers,
+            opts.keep_logs,
+            &|r| report(r, total),
+        ));
+        planned.extend(executions);
+    }
     let results: Vec<RunResult> = planned
         .iter()
         .zip(&index)
@@ -281,6 +382,28 @@ pub fn run(
             .collect()
     };
     let setup = |r: &RunResult| r.label.split('/').nth(1).unwrap_or("").to_string();
+    let e4 = wants_e4.then(|| {
+        let all = of(ExperimentId::E4);
+        let (taught, runs) = all.split_first().expect("E4's teaching");
+        let offsets = e4_offsets(opts.positions(), opts.seed);
+        let outcome = |r: &RunResult| match &r.error {
+            Some(_) => "unfinished".to_string(),
+            None => r
+                .outcomes
+                .keys()
+                .next()
+                .cloned()
+                .unwrap_or_else(|| "none".into()),
+        };
+        let successes = runs.iter().filter(|r| r.success >= 1.0).count();
+        E4 {
+            taught: taught.clone(),
+            positions: offsets.into_iter().zip(runs.iter().map(outcome)).collect(),
+            successes,
+            failures: runs.len() - successes,
+            runs: runs.to_vec(),
+        }
+    });
     let groups = |rs: &[RunResult]| -> Vec<(String, Vec<RunResult>)> {
         let mut g: Vec<(String, Vec<RunResult>)> = Vec::new();
         for r in rs {
@@ -373,6 +496,7 @@ pub fn run(
         wall_s: started.elapsed().as_secs_f64(),
         e1,
         e3,
+        e4,
         e6,
         held_out,
     })

@@ -4,10 +4,10 @@
 //! through their one wiring, the teacher acting only through the bus.
 //!
 //! Built: E1 (Table I, Fig. 2's correction time per round), E3 (Table II, new demonstrations),
-//! E6 (the gripper scheduler's anticipation under the paper's and wider delays) and H (held
-//! out). Not built yet, and said so in the report: E1b (the ablation of the uncertainty term),
-//! E2 (the DMP baseline), E4 (new positions), E5 (the user study), and E3's adaptation of the
-//! source policy.
+//! E4 (new object positions for policies taught once), E6 (the gripper scheduler's
+//! anticipation under the paper's and wider delays) and H (held out). Not built yet, and said
+//! so in the report: E1b (the ablation of the uncertainty term), E2 (the DMP baseline), E5 (the
+//! user study), and E3's adaptation of the source policy.
 
 pub mod experiments;
 pub mod report;

@@ -126,6 +126,34 @@ pub fn markdown(r: &Report, command: &str) -> String {
              run yet.\n"
         );
     }
+    if let Some(e4) = &r.e4 {
+        let n = e4.positions.len();
+        let _ = writeln!(
+            m,
+            "## E4: new positions, the policies taught once\n\nThe grocery policies of one \
+             teaching ({}, {} rounds) executed hands-off once with the object moved from where \
+             it was taught, drawn in the paper's ranges (x −0.26…0.02 m, y −0.30…0.28 m; z is \
+             not varied: the simulated table has nothing to stand the object on). The frame \
+             switcher follows the tracked object, so the object policy moves with it.\n\n\
+             | | successes alone | after guidance back | failures |\n|---|---:|---:|---:|\n\
+             | fluentpick, {n} positions | {} | not modelled | {} |\n\
+             | paper, 20 positions | 13 | 3 | 4 |\n",
+            e4.taught.label, e4.taught.rounds, e4.successes, e4.failures
+        );
+        let _ = writeln!(
+            m,
+            "| offset x [m] | offset y [m] | outcome |\n|---:|---:|---|"
+        );
+        for (d, outcome) in &e4.positions {
+            let _ = writeln!(m, "| {:+.3} | {:+.3} | {outcome} |", d[0], d[1]);
+        }
+        let _ = writeln!(
+            m,
+            "\nThe paper's teacher guided the robot back into the region where the policy is \
+             certain when it stopped (the uncertainty arrest); the simulated person does not, so \
+             a failure here counts what the paper's last two columns share.\n"
+        );
+    }
     if let Some(e6) = &r.e6 {
         let _ = writeln!(
             m,
@@ -208,7 +236,7 @@ pub fn markdown(r: &Report, command: &str) -> String {
     let _ = writeln!(
         m,
         "## Not measured\n\nNot built yet: {} (the ablation of the uncertainty term, the DMP \
-         baseline, new object positions, the simulated user study). What the simulation cannot \
+         baseline, the simulated user study). What the simulation cannot \
          say is left out rather than invented: a person's comfort and workload, a real gripper's \
          unreliability beyond its delay distribution.",
         ExperimentId::NOT_BUILT.join(", ")

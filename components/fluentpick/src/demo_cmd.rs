@@ -38,6 +38,10 @@ pub struct DemoArgs {
     /// probability per received copy; the seed is the run's).
     #[arg(long, value_parser = parse_faults)]
     pub bus_faults: Option<fluentpick_lcm::Faults>,
+    /// Execute policies taught before (a policy directory, e.g. out/demo/policies) on the
+    /// scenario, with no demonstration and no teaching: only the autonomous executions.
+    #[arg(long, value_name = "DIR")]
+    pub taught: Option<PathBuf>,
 }
 
 /// `drop=P,dup=P,reorder=P` as the bus URL's `fault_*` options take them.
@@ -68,6 +72,7 @@ pub fn run(args: DemoArgs) -> Result<()> {
     opts.autonomous_runs = args.executions;
     opts.anticipation = args.anticipate;
     opts.mirror_url = args.lcm_url.clone();
+    opts.taught = args.taught.clone();
     if let Some(mut f) = args.bus_faults {
         f.seed = args.seed.unwrap_or(opts.scenario.seed);
         opts.bus_faults = f;

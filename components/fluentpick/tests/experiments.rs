@@ -52,6 +52,18 @@ fn the_quick_experiments_run_every_built_experiment_and_match_the_demo() {
         "{cells:?}"
     );
     assert_eq!(r["H"]["scenarios"].as_array().unwrap().len(), 2);
+    // E4: the taught policies (E1's first teaching, run once) executed at 3 new positions.
+    let e4 = &r["E4"];
+    assert_eq!(e4["taught"]["rounds"], r["E1"]["runs"][0]["rounds"]);
+    assert_eq!(e4["positions"].as_array().unwrap().len(), 3);
+    assert_eq!(
+        e4["successes"].as_u64().unwrap() + e4["failures"].as_u64().unwrap(),
+        3
+    );
+    for run in e4["runs"].as_array().unwrap() {
+        assert_eq!(run["executions"], 1, "{run}");
+        assert_eq!(run["rounds"], 0, "no teaching: {run}");
+    }
     assert_eq!(r["H"]["runs"].as_array().unwrap().len(), 2);
     for t in [&r["E1"]["teachings"], &r["H"]["teachings"]] {
         assert_eq!(t["executions"], t["teachings"].as_u64().unwrap() * 3, "{t}");
@@ -90,8 +102,10 @@ fn the_quick_experiments_run_every_built_experiment_and_match_the_demo() {
         "| paper, 5 teachings (real robot) | 10.94 (10.1–11.7)",
         "## E3: Table II",
         "## E6:",
+        "## E4: new positions",
+        "| paper, 20 positions | 13 | 3 | 4 |",
         "## H: held out",
-        "Not built yet: E1b, E2, E4, E5",
+        "Not built yet: E1b, E2, E5",
     ] {
         assert!(md.contains(needle), "REPORT.md lacks {needle:?}:\n{md}");
     }

@@ -596,3 +596,18 @@ fn a_release_off_the_board_is_steered_near_there_next_round_and_only_then() {
     let mut fresh = person();
     assert_eq!(correction_at(&mut fresh, released), DVec3::ZERO);
 }
+
+#[test]
+fn a_person_executing_taught_policies_neither_demonstrates_nor_corrects() {
+    let mut p = Person::executing_taught(scene(), Temperament::default(), 2);
+    assert!(!p.teaching() && !p.finished());
+    assert!(matches!(p.stage, Stage::Prepare { .. }));
+    assert!(p.demo_time_s().is_nan());
+    // Each judged execution counts down; two end it, with no teaching round recorded.
+    for _ in 0..2 {
+        p.judge(Some(SimWorld::STATE_PLACED), (2.8, 0.0), None);
+    }
+    assert!(p.finished());
+    assert_eq!(p.teaching_rounds(), 0);
+    assert!(p.records().iter().all(|r| r.autonomous));
+}
