@@ -241,6 +241,12 @@ pub struct DemoOptions {
     /// Policies taught before (a policy directory): the attractor starts with them and the
     /// person only runs the autonomous executions, with no demonstration and no teaching.
     pub taught: Option<PathBuf>,
+    /// With `taught`: the first execution starts where the robot stands (the scenario's start),
+    /// not from the taught start: a perturbed start pose.
+    pub stay_put: bool,
+    /// The policy's stabilising term −α∇σ² (the uncertainty minimisation); off for the
+    /// paper's ablation.
+    pub stabilize: bool,
 }
 
 impl DemoOptions {
@@ -257,6 +263,8 @@ impl DemoOptions {
             mirror_url: None,
             bus_faults: fluentpick_lcm::Faults::default(),
             taught: None,
+            stay_put: false,
+            stabilize: true,
         }
     }
 }
@@ -316,6 +324,7 @@ pub fn demo_configs(opts: &DemoOptions) -> anyhow::Result<Configs> {
     // executes taught policies starts from them (copied into its directory).
     c.attractor.load_on_start = opts.taught.is_some();
     c.attractor.seed = scenario.seed;
+    c.attractor.muds.stabilize = opts.stabilize;
     c.frame_switcher.object.position = scene.object.to_array();
     c.frame_switcher.goal.position = scene.goal.to_array();
     // The goal pose is set here already: no marker on GOAL_FRAME, so the demo's traffic (and the
@@ -366,7 +375,12 @@ pub fn run_demo(
             opts.max_rounds,
             opts.autonomous_runs,
         ),
-        Some(_) => Person::executing_taught(scene, opts.temperament.clone(), opts.autonomous_runs),
+        Some(_) => Person::executing_taught(
+            scene,
+            opts.temperament.clone(),
+            opts.autonomous_runs,
+            opts.stay_put,
+        ),
     };
     let mut person = PersonNode::new(person, &lcm)?;
 

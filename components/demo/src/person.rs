@@ -299,6 +299,8 @@ pub struct Person {
     grasped_seen: bool,
     /// The object is in the hand now.
     holding: bool,
+    /// The next execution starts where the robot stands, without going to the taught start.
+    stay_put: bool,
     /// Where the object last was in the hand, and where the hand let it go this round.
     held_at: Option<DVec3>,
     released_at: Option<DVec3>,
@@ -381,6 +383,7 @@ impl Person {
             round: 0,
             grasped_seen: false,
             holding: false,
+            stay_put: false,
             held_at: None,
             released_at: None,
             sliding: false,
@@ -398,10 +401,17 @@ impl Person {
     }
 
     /// A person who runs `autonomous` executions of policies taught before: no demonstration,
-    /// no corrections (the robot goes to the taught start first).
-    pub fn executing_taught(scene: Scene, temper: Temperament, autonomous: usize) -> Self {
+    /// no corrections. The robot goes to the taught start before each, except before the first
+    /// when `stay_put` (it starts where it stands).
+    pub fn executing_taught(
+        scene: Scene,
+        temper: Temperament,
+        autonomous: usize,
+        stay_put: bool,
+    ) -> Self {
         let mut p = Person::new(scene, temper, 0, autonomous);
         p.demo_time_s = f64::NAN;
+        p.stay_put = stay_put;
         p.start_round(0);
         p.begin_autonomous();
         p
@@ -622,7 +632,11 @@ impl Person {
                     && sight.gripper.is_some_and(|g| !g.busy && g.width > 0.075);
                 let object_ready = object_state.is_none_or(|s| s == SimWorld::STATE_UPRIGHT);
                 if !sent_home && now_us - since_us > 200_000 {
-                    self.press(Teleop::CMD_GO_TO_START);
+                    if std::mem::take(&mut self.stay_put) {
+                        // Where it stands is the start this time.
+                    } else {
+                        self.press(Teleop::CMD_GO_TO_START);
+                    }
                     self.stage = Stage::Prepare {
                         since_us,
                         sent_home: true,

@@ -12,6 +12,7 @@ use std::path::PathBuf;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize)]
 pub enum ExperimentId {
     E1,
+    E1b,
     E3,
     E4,
     E6,
@@ -19,28 +20,30 @@ pub enum ExperimentId {
 }
 
 impl ExperimentId {
-    pub const BUILT: [ExperimentId; 5] = [
+    pub const BUILT: [ExperimentId; 6] = [
         ExperimentId::E1,
+        ExperimentId::E1b,
         ExperimentId::E3,
         ExperimentId::E4,
         ExperimentId::E6,
         ExperimentId::H,
     ];
 
-    /// E1b, E2, E5: named by the paper, not built yet.
-    pub const NOT_BUILT: [&'static str; 3] = ["E1b", "E2", "E5"];
+    /// E2, E5: named by the paper, not built yet.
+    pub const NOT_BUILT: [&'static str; 2] = ["E2", "E5"];
 
     pub fn parse(name: &str) -> Result<ExperimentId, String> {
         match name.trim().to_ascii_uppercase().as_str() {
             "E1" => Ok(ExperimentId::E1),
+            "E1B" => Ok(ExperimentId::E1b),
             "E3" => Ok(ExperimentId::E3),
             "E4" => Ok(ExperimentId::E4),
             "E6" => Ok(ExperimentId::E6),
             "H" => Ok(ExperimentId::H),
-            n if Self::NOT_BUILT.iter().any(|b| b.eq_ignore_ascii_case(n)) => {
-                Err(format!("{n}: not built yet (built: E1, E3, E4, E6, H)"))
-            }
-            n => Err(format!("{n}: no such experiment (E1, E3, E4, E6, H)")),
+            n if Self::NOT_BUILT.iter().any(|b| b.eq_ignore_ascii_case(n)) => Err(format!(
+                "{n}: not built yet (built: E1, E1b, E3, E4, E6, H)"
+            )),
+            n => Err(format!("{n}: no such experiment (E1, E1b, E3, E4, E6, H)")),
         }
     }
 }
@@ -96,6 +99,11 @@ impl Options {
         if self.quick { 3 } else { 20 }
     }
 
+    /// E1b's executions of each policy, unperturbed and perturbed (the paper's 20).
+    fn ablation_executions(&self) -> usize {
+        if self.quick { 3 } else { 20 }
+    }
+
     fn demo(&self, scenario: fluentpick_sim::Scenario, seed: u64) -> DemoOptions {
         let mut d = DemoOptions::new(scenario, "");
         d.seed = Some(seed);
@@ -119,6 +127,57 @@ pub struct E3 {
     pub objects: Vec<(String, Teachings)>,
     pub runs: Vec<RunResult>,
 }
+
+/// One policy of the ablation: taught with or without the uncertainty minimisation.
+#[derive(Debug, Clone, Serialize)]
+pub struct Ablated {
+    pub stabilize: bool,
+    pub teaching: RunResult,
+    /// Executions from the taught start.
+    pub unperturbed: Executions,
+    /// Executions from a start moved by [`E1B_PERTURBATION_M`].
+    pub perturbed: Executions,
+}
+
+/// Hands-off executions of a taught policy.
+#[derive(Debug, Clone, Serialize)]
+pub struct Executions {
+    pub executions: usize,
+    pub successes: usize,
+    /// Average distance error to the demonstration (m), the mean over the executions.
+    pub ade_m: f64,
+}
+
+impl Executions {
+    fn of(runs: &[&RunResult]) -> Executions {
+        let executions = runs.iter().map(|r| r.executions).sum();
+        let successes = runs
+            .iter()
+            .map(|r| r.outcomes.get("success").copied().unwrap_or(0))
+            .sum();
+        // Weighted by executions: one run may hold many.
+        let (sum, n) = runs.iter().fold((0.0, 0usize), |(s, n), r| match r.ade_m {
+            Some(a) if a.is_finite() => (s + a * r.executions as f64, n + r.executions),
+            _ => (s, n),
+        });
+        Executions {
+            executions,
+            successes,
+            ade_m: if n > 0 { sum / n as f64 } else { f64::NAN },
+        }
+    }
+}
+
+/// E1b: the policy with and without the uncertainty-minimising term.
+#[derive(Debug, Clone, Serialize)]
+pub struct E1b {
+    pub variants: Vec<Ablated>,
+    pub runs: Vec<RunResult>,
+}
+
+/// How far the perturbed executions of E1b start from the taught start (m), horizontally,
+/// in directions spread evenly round it.
+pub const E1B_PERTURBATION_M: f64 = 0.05;
 
 /// New positions: the grocery policies taught once, the object elsewhere, one hands-off
 /// execution at each position.
@@ -163,6 +222,8 @@ pub struct Report {
     pub wall_s: f64,
     #[serde(rename = "E1", skip_serializing_if = "Option::is_none")]
     pub e1: Option<E1>,
+    #[serde(rename = "E1b", skip_serializing_if = "Option::is_none")]
+    pub e1b: Option<E1b>,
     #[serde(rename = "E3", skip_serializing_if = "Option::is_none")]
     pub e3: Option<E3>,
     #[serde(rename = "E4", skip_serializing_if = "Option::is_none")]
@@ -179,19 +240,21 @@ fn plan(opts: &Options) -> anyhow::Result<Vec<(ExperimentId, Run)>> {
     let seeds = || (0..opts.reps() as u64).map(|k| opts.seed + k);
     let mut add = |id: ExperimentId, setup: &str, demo: DemoOptions| {
         let seed = demo.seed.unwrap_or(0);
-        runs.push((
-            id,
-            Run {
-                label: format!("{id:?}/{setup}/seed-{seed}"),
-                opts: demo,
-            },
-        ));
+        runs.push((id, Run::new(format!("{id:?}/{setup}/seed-{seed}"), demo)));
     };
     for &id in &opts.only {
         match id {
             ExperimentId::E1 => {
                 for s in seeds() {
                     add(id, "grocery", opts.demo(scenarios::grocery(), s));
+                }
+            }
+            ExperimentId::E1b => {
+                // The two teachings; their executions come after them (`e1b_executions`).
+                for stabilize in [true, false] {
+                    let mut demo = opts.demo(scenarios::grocery(), opts.seed);
+                    demo.stabilize = stabilize;
+                    add(id, ablation_setup(stabilize), demo);
                 }
             }
             ExperimentId::E4 => {
@@ -281,13 +344,57 @@ fn e4_executions(opts: &Options, taught: &std::path::Path) -> Vec<(ExperimentId,
             demo.taught = Some(taught.to_path_buf());
             (
                 ExperimentId::E4,
-                Run {
-                    label: format!("E4/position-{i}/seed-{}", opts.seed),
-                    opts: demo,
-                },
+                Run::new(format!("E4/position-{i}/seed-{}", opts.seed), demo),
             )
         })
         .collect()
+}
+
+fn ablation_setup(stabilize: bool) -> &'static str {
+    if stabilize { "with-um" } else { "without-um" }
+}
+
+/// E1b's executions of each taught policy (`taught(stabilize)` gives the teaching's run
+/// directory): from the taught start, and from starts moved round it.
+fn e1b_executions(
+    opts: &Options,
+    taught: impl Fn(bool) -> std::path::PathBuf,
+) -> Vec<(ExperimentId, Run)> {
+    let n = opts.ablation_executions();
+    let mut out = Vec::new();
+    for stabilize in [true, false] {
+        let dir = taught(stabilize);
+        let setup = ablation_setup(stabilize);
+        let run = |label: String, scenario, runs, stay_put| {
+            let mut demo = opts.demo(scenario, opts.seed);
+            demo.stabilize = stabilize;
+            demo.autonomous_runs = runs;
+            demo.taught = Some(dir.join("policies"));
+            demo.stay_put = stay_put;
+            let mut r = Run::new(label, demo);
+            r.reference = Some(dir.join("demo.lcmlog"));
+            (ExperimentId::E1b, r)
+        };
+        out.push(run(
+            format!("E1b/{setup}-unperturbed/seed-{}", opts.seed),
+            scenarios::grocery(),
+            n,
+            false,
+        ));
+        for k in 0..n {
+            let angle = std::f64::consts::TAU * k as f64 / n as f64;
+            let mut scenario = scenarios::grocery();
+            scenario.robot.start_position[0] += E1B_PERTURBATION_M * angle.cos();
+            scenario.robot.start_position[1] += E1B_PERTURBATION_M * angle.sin();
+            out.push(run(
+                format!("E1b/{setup}-perturbed-{k}/seed-{}", opts.seed),
+                scenario,
+                1,
+                true,
+            ));
+        }
+    }
+    out
 }
 
 /// The distinct runs of `planned` (a teaching two experiments share, such as E1's grocery,
@@ -298,7 +405,10 @@ fn unique_runs(planned: &[(ExperimentId, Run)]) -> (Vec<Run>, Vec<usize>) {
     let mut index = Vec::with_capacity(planned.len());
     for (_, r) in planned {
         match runs.iter().position(|u| same_teaching(&u.opts, &r.opts)) {
-            Some(i) => index.push(i),
+            Some(i) => {
+                runs[i].keep_log |= r.keep_log;
+                index.push(i);
+            }
             None => {
                 index.push(runs.len());
                 runs.push(r.clone());
@@ -319,6 +429,8 @@ fn same_teaching(a: &DemoOptions, b: &DemoOptions) -> bool {
         && a.bus_faults == b.bus_faults
         && a.temperament == b.temperament
         && a.taught == b.taught
+        && a.stay_put == b.stay_put
+        && a.stabilize == b.stabilize
 }
 
 fn held_out_seed(opts: &Options) -> u64 {
@@ -333,7 +445,12 @@ pub fn run(
     let started = std::time::Instant::now();
     let dir = opts.out.join("runs");
     let mut planned = plan(opts)?;
+    // E1b's executions read its teachings' demonstrations from their logs.
+    for (id, r) in &mut planned {
+        r.keep_log |= *id == ExperimentId::E1b;
+    }
     let wants_e4 = opts.only.contains(&ExperimentId::E4);
+    let wants_e1b = opts.only.contains(&ExperimentId::E1b);
     let done = std::sync::atomic::AtomicUsize::new(0);
     let report = |r: &RunResult, total: usize| {
         let n = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
@@ -341,19 +458,39 @@ pub fn run(
     };
     // Teachings first, then the executions of taught policies (E4), which need them.
     let (mut runs, mut index) = unique_runs(&planned);
-    let total = runs.len() + if wants_e4 { opts.positions() } else { 0 };
+    let total = runs.len()
+        + if wants_e4 { opts.positions() } else { 0 }
+        + if wants_e1b {
+            2 * (1 + opts.ablation_executions())
+        } else {
+            0
+        };
     let mut unique = run_all(&runs, &dir, opts.workers, opts.keep_logs, &|r| {
         report(r, total)
     });
-    if wants_e4 {
-        let base = planned
+    // The run directory of the planned teaching `id`/`setup`.
+    let teaching_dir = |id: ExperimentId, setup: &str| {
+        let i = planned
             .iter()
-            .position(|(id, _)| *id == ExperimentId::E4)
-            .expect("E4 plans its teaching");
-        let taught = dir.join(&runs[index[base]].label).join("policies");
-        let executions = e4_executions(opts, &taught);
+            .position(|(e, r)| *e == id && r.label.split('/').nth(1) == Some(setup))
+            .expect("the experiment plans its teaching");
+        dir.join(&runs[index[i]].label)
+    };
+    let mut later = Vec::new();
+    if wants_e4 {
+        later.extend(e4_executions(
+            opts,
+            &teaching_dir(ExperimentId::E4, "grocery").join("policies"),
+        ));
+    }
+    if wants_e1b {
+        later.extend(e1b_executions(opts, |stabilize| {
+            teaching_dir(ExperimentId::E1b, ablation_setup(stabilize))
+        }));
+    }
+    if !later.is_empty() {
         let first = runs.len();
-        runs.extend(executions.iter().map(|(_, r)| r.clone()));
+        runs.extend(later.iter().map(|(_, r)| r.clone()));
         index.extend(first..runs.len());
         unique.extend(run_all(
             &runs[first..],
@@ -362,7 +499,7 @@ pub fn run(
             opts.keep_logs,
             &|r| report(r, total),
         ));
-        planned.extend(executions);
+        planned.extend(later);
     }
     let results: Vec<RunResult> = planned
         .iter()
@@ -382,6 +519,37 @@ pub fn run(
             .collect()
     };
     let setup = |r: &RunResult| r.label.split('/').nth(1).unwrap_or("").to_string();
+    let e1b = wants_e1b.then(|| {
+        let runs = of(ExperimentId::E1b);
+        let variants = [true, false]
+            .into_iter()
+            .map(|stabilize| {
+                let setup = ablation_setup(stabilize);
+                let teaching = runs
+                    .iter()
+                    .find(|r| r.label.split('/').nth(1) == Some(setup))
+                    .cloned()
+                    .expect("the teaching");
+                let pick = |prefix: String| -> Vec<&RunResult> {
+                    runs.iter()
+                        .filter(|r| {
+                            r.label
+                                .split('/')
+                                .nth(1)
+                                .is_some_and(|s| s.starts_with(&prefix))
+                        })
+                        .collect()
+                };
+                Ablated {
+                    stabilize,
+                    teaching,
+                    unperturbed: Executions::of(&pick(format!("{setup}-unperturbed"))),
+                    perturbed: Executions::of(&pick(format!("{setup}-perturbed-"))),
+                }
+            })
+            .collect();
+        E1b { variants, runs }
+    });
     let e4 = wants_e4.then(|| {
         let all = of(ExperimentId::E4);
         let (taught, runs) = all.split_first().expect("E4's teaching");
@@ -495,6 +663,7 @@ pub fn run(
         max_rounds,
         wall_s: started.elapsed().as_secs_f64(),
         e1,
+        e1b,
         e3,
         e4,
         e6,

@@ -100,6 +100,49 @@ pub fn markdown(r: &Report, command: &str) -> String {
             per_round.join(", ")
         );
     }
+    if let Some(e1b) = &r.e1b {
+        let _ = writeln!(
+            m,
+            "## E1b: the ablation of the uncertainty-minimising term\n\nOne teaching with the \
+             policy's stabilising term −α∇σ² and one without (the same seed), each then executed \
+             hands-off from the taught start and from starts moved {:.0} cm round it; the \
+             average distance error (ADE) is each executed path's mean distance to the \
+             demonstrated one.\n\n| policy | rounds | total time [s] | success | ADE [m] | \
+             success, perturbed | ADE, perturbed [m] |\n|---|---:|---:|---:|---:|---:|---:|",
+            100.0 * crate::experiments::E1B_PERTURBATION_M
+        );
+        let share = |e: &crate::experiments::Executions| {
+            if e.executions == 0 {
+                "–".to_string()
+            } else {
+                format!(
+                    "{} of {} ({:.0} %)",
+                    e.successes,
+                    e.executions,
+                    100.0 * e.successes as f64 / e.executions as f64
+                )
+            }
+        };
+        for v in &e1b.variants {
+            let _ = writeln!(
+                m,
+                "| {} | {} | {:.1} | {} | {:.3} | {} | {:.3} |",
+                if v.stabilize { "with" } else { "without" },
+                v.teaching.rounds,
+                v.teaching.training_s,
+                share(&v.unperturbed),
+                v.unperturbed.ade_m,
+                share(&v.perturbed),
+                v.perturbed.ade_m
+            );
+        }
+        let _ = writeln!(
+            m,
+            "| paper, with | | | 95 % | 0.023 | 100 % | 0.034 |\n\
+             | paper, without | | | 45 % | 0.051 | 50 % | 0.090 |\n\n\
+             The paper does not give its perturbation's size; 5 cm is this report's choice.\n"
+        );
+    }
     if let Some(e3) = &r.e3 {
         let _ = writeln!(
             m,
@@ -235,8 +278,7 @@ pub fn markdown(r: &Report, command: &str) -> String {
     }
     let _ = writeln!(
         m,
-        "## Not measured\n\nNot built yet: {} (the ablation of the uncertainty term, the DMP \
-         baseline, the simulated user study). What the simulation cannot \
+        "## Not measured\n\nNot built yet: {} (the DMP baseline, the simulated user study). What the simulation cannot \
          say is left out rather than invented: a person's comfort and workload, a real gripper's \
          unreliability beyond its delay distribution.",
         ExperimentId::NOT_BUILT.join(", ")

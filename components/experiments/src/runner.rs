@@ -14,6 +14,21 @@ pub struct Run {
     /// Unique within an experiment; names the run's directory.
     pub label: String,
     pub opts: DemoOptions,
+    /// Keep this run's log (another run reads its demonstration).
+    pub keep_log: bool,
+    /// A teaching's log: the executions' average distance error to its demonstration.
+    pub reference: Option<std::path::PathBuf>,
+}
+
+impl Run {
+    pub fn new(label: String, opts: DemoOptions) -> Self {
+        Run {
+            label,
+            opts,
+            keep_log: false,
+            reference: None,
+        }
+    }
 }
 
 /// What one teaching gave: the paper's Table I columns and the autonomous executions.
@@ -40,6 +55,9 @@ pub struct RunResult {
     pub round_feedback_s: Vec<f64>,
     /// Why the run did not finish, if it did not (counted as no success).
     pub error: Option<String>,
+    /// Mean over the autonomous executions of their average distance to the reference
+    /// demonstration (m), when the run has one.
+    pub ade_m: Option<f64>,
 }
 
 impl RunResult {
@@ -59,6 +77,7 @@ impl RunResult {
             on_the_move: 0,
             round_feedback_s: Vec::new(),
             error: Some(error),
+            ade_m: None,
         }
     }
 
@@ -78,7 +97,10 @@ pub fn run_one(run: &Run, dir: &Path, keep_log: bool) -> RunResult {
         Ok(r) => r,
         Err(e) => return RunResult::failed(run, seed, format!("{e:#}")),
     };
-    if !keep_log {
+    let ade_m = run.reference.as_deref().map(|reference| {
+        distance_to_demonstration(&report.log_path, reference).unwrap_or(f64::NAN)
+    });
+    if !(keep_log || run.keep_log) {
         let _ = std::fs::remove_file(&report.log_path);
     }
     let s = &report.summary;
@@ -106,7 +128,20 @@ pub fn run_one(run: &Run, dir: &Path, keep_log: bool) -> RunResult {
             .map(|r| r.feedback_s)
             .collect(),
         error: None,
+        ade_m,
     }
+}
+
+/// The mean average distance error of `log`'s executions to `reference`'s demonstration.
+fn distance_to_demonstration(log: &Path, reference: &Path) -> std::io::Result<f64> {
+    use crate::paths::{average_distance_error, episode_paths};
+    use fluentpick_msgs::fluentpick::Episode;
+    let demo = episode_paths(reference, Episode::KIND_DEMONSTRATION)?;
+    let Some(demo) = demo.first() else {
+        return Ok(f64::NAN);
+    };
+    let executions = episode_paths(log, Episode::KIND_EXECUTION)?;
+    Ok(crate::stats::Spread::of(executions.iter().map(|p| average_distance_error(p, demo))).mean)
 }
 
 /// Runs every run on `workers` threads; `done` sees each result as it comes. The results are

@@ -52,6 +52,23 @@ fn the_quick_experiments_run_every_built_experiment_and_match_the_demo() {
         "{cells:?}"
     );
     assert_eq!(r["H"]["scenarios"].as_array().unwrap().len(), 2);
+    // E1b: a policy with and one without the stabilising term, each executed 3 times from the
+    // taught start and 3 times from moved starts, with their distance to the demonstration.
+    let variants = r["E1b"]["variants"].as_array().unwrap();
+    assert_eq!(variants.len(), 2);
+    assert_eq!(variants[0]["stabilize"], true);
+    assert_eq!(variants[1]["stabilize"], false);
+    assert_eq!(
+        variants[0]["teaching"]["rounds"],
+        r["E1"]["runs"][0]["rounds"]
+    );
+    for v in variants {
+        for k in ["unperturbed", "perturbed"] {
+            assert_eq!(v[k]["executions"], 3, "{v}");
+            let ade = v[k]["ade_m"].as_f64().unwrap();
+            assert!(ade > 0.0 && ade < 0.5, "{k}: {ade}");
+        }
+    }
     // E4: the taught policies (E1's first teaching, run once) executed at 3 new positions.
     let e4 = &r["E4"];
     assert_eq!(e4["taught"]["rounds"], r["E1"]["runs"][0]["rounds"]);
@@ -105,7 +122,9 @@ fn the_quick_experiments_run_every_built_experiment_and_match_the_demo() {
         "## E4: new positions",
         "| paper, 20 positions | 13 | 3 | 4 |",
         "## H: held out",
-        "Not built yet: E1b, E2, E5",
+        "## E1b: the ablation",
+        "| paper, without | | | 45 % | 0.051 | 50 % | 0.090 |",
+        "Not built yet: E2, E5",
     ] {
         assert!(md.contains(needle), "REPORT.md lacks {needle:?}:\n{md}");
     }
@@ -113,8 +132,13 @@ fn the_quick_experiments_run_every_built_experiment_and_match_the_demo() {
         serde_json::from_str(&std::fs::read_to_string(out_dir.join("report.json")).unwrap())
             .unwrap();
     assert_eq!(json["E1"]["runs"], r["E1"]["runs"]);
-    // The runs' logs are not kept by default.
-    assert!(!out_dir.join("runs/E1/grocery/seed-1/demo.lcmlog").exists());
+    // The runs' logs are not kept by default, but for the teachings whose demonstration
+    // E1b's executions are measured against.
+    let runs = out_dir.join("runs");
+    assert!(!runs.join("E1/grocery/seed-2/demo.lcmlog").exists());
+    assert!(!runs.join("E3/flexible-100-g/seed-1/demo.lcmlog").exists());
+    assert!(runs.join("E1/grocery/seed-1/demo.lcmlog").exists());
+    assert!(runs.join("E1b/without-um/seed-1/demo.lcmlog").exists());
 }
 
 #[test]

@@ -599,7 +599,7 @@ fn a_release_off_the_board_is_steered_near_there_next_round_and_only_then() {
 
 #[test]
 fn a_person_executing_taught_policies_neither_demonstrates_nor_corrects() {
-    let mut p = Person::executing_taught(scene(), Temperament::default(), 2);
+    let mut p = Person::executing_taught(scene(), Temperament::default(), 2, false);
     assert!(!p.teaching() && !p.finished());
     assert!(matches!(p.stage, Stage::Prepare { .. }));
     assert!(p.demo_time_s().is_nan());
