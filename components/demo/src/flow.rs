@@ -244,6 +244,10 @@ pub struct DemoOptions {
     /// With `taught`: the first execution starts where the robot stands (the scenario's start),
     /// not from the taught start: a perturbed start pose.
     pub stay_put: bool,
+    /// With `taught`: correct the taught policies in teaching rounds first (adapting them to
+    /// this scenario, Table II's "adp"), with the targets set by a demonstration of this many
+    /// seconds (the one the policies were taught from).
+    pub adapt_from_demo_s: Option<f64>,
     /// The policy's stabilising term −α∇σ² (the uncertainty minimisation); off for the
     /// paper's ablation.
     pub stabilize: bool,
@@ -264,6 +268,7 @@ impl DemoOptions {
             bus_faults: fluentpick_lcm::Faults::default(),
             taught: None,
             stay_put: false,
+            adapt_from_demo_s: None,
             stabilize: true,
         }
     }
@@ -368,14 +373,21 @@ pub fn run_demo(
         copy_policies(from, &policy_dir)?;
     }
     let mut sys = System::wire(&DEMO_NODES, &configs, &lcm, Timing::Stepped)?;
-    let person = match &opts.taught {
-        None => Person::new(
+    let person = match (&opts.taught, opts.adapt_from_demo_s) {
+        (None, _) => Person::new(
             scene,
             opts.temperament.clone(),
             opts.max_rounds,
             opts.autonomous_runs,
         ),
-        Some(_) => Person::executing_taught(
+        (Some(_), Some(demo_s)) => Person::adapting_taught(
+            scene,
+            opts.temperament.clone(),
+            opts.max_rounds,
+            opts.autonomous_runs,
+            demo_s,
+        ),
+        (Some(_), None) => Person::executing_taught(
             scene,
             opts.temperament.clone(),
             opts.autonomous_runs,
@@ -429,10 +441,10 @@ pub fn run_demo(
     );
     let p = &person.person;
     // The paper's "total time": from the start of the demonstration to the end of teaching.
-    let teaching_end_s = match opts.taught {
+    let teaching_end_s = match (&opts.taught, opts.adapt_from_demo_s) {
         // Nothing was taught here.
-        Some(_) => f64::NAN,
-        None => teaching_end_us.unwrap_or(ls.now_us()) as f64 * 1e-6,
+        (Some(_), None) => f64::NAN,
+        _ => teaching_end_us.unwrap_or(ls.now_us()) as f64 * 1e-6,
     };
     let summary = Summary::from_records(p.demo_time_s(), teaching_end_s, p.records());
     let after = attractor(&sys);

@@ -417,6 +417,22 @@ impl Person {
         p
     }
 
+    /// A person who adapts policies taught before (from a demonstration of `demo_time_s`) to
+    /// this scene: no demonstration, teaching rounds from the first execution on, then the
+    /// `autonomous` executions.
+    pub fn adapting_taught(
+        scene: Scene,
+        temper: Temperament,
+        max_rounds: usize,
+        autonomous: usize,
+        demo_time_s: f64,
+    ) -> Self {
+        let mut p = Person::new(scene, temper, max_rounds, autonomous);
+        p.demo_time_s = demo_time_s;
+        p.start_round(0);
+        p
+    }
+
     pub fn finished(&self) -> bool {
         self.stage == Stage::Finished
     }

@@ -125,6 +125,9 @@ pub struct E1 {
 #[derive(Debug, Clone, Serialize)]
 pub struct E3 {
     pub objects: Vec<(String, Teachings)>,
+    /// The source object's policies (the 250 g bottle's teaching of the same seed) corrected
+    /// for each other object, without a new demonstration (Table II's "adp").
+    pub adapted: Vec<(String, Teachings)>,
     pub runs: Vec<RunResult>,
 }
 
@@ -262,10 +265,9 @@ fn plan(opts: &Options) -> anyhow::Result<Vec<(ExperimentId, Run)>> {
                 add(id, "grocery", opts.demo(scenarios::grocery(), opts.seed));
             }
             ExperimentId::E3 => {
-                for (i, (label, _, _)) in TABLE2.iter().enumerate() {
+                for i in 0..TABLE2.len() {
                     for s in seeds() {
-                        let setup = label.replace(' ', "-");
-                        add(id, &setup, opts.demo(scenarios::table2(i)?, s));
+                        add(id, &e3_setup(i), opts.demo(scenarios::table2(i)?, s));
                     }
                 }
             }
@@ -350,6 +352,11 @@ fn e4_executions(opts: &Options, taught: &std::path::Path) -> Vec<(ExperimentId,
         .collect()
 }
 
+/// E3's set-up name of Table II's object `i`.
+fn e3_setup(i: usize) -> String {
+    TABLE2[i].0.replace(' ', "-")
+}
+
 fn ablation_setup(stabilize: bool) -> &'static str {
     if stabilize { "with-um" } else { "without-um" }
 }
@@ -431,6 +438,7 @@ fn same_teaching(a: &DemoOptions, b: &DemoOptions) -> bool {
         && a.taught == b.taught
         && a.stay_put == b.stay_put
         && a.stabilize == b.stabilize
+        && a.adapt_from_demo_s == b.adapt_from_demo_s
 }
 
 fn held_out_seed(opts: &Options) -> u64 {
@@ -464,24 +472,51 @@ pub fn run(
             2 * (1 + opts.ablation_executions())
         } else {
             0
+        }
+        + if opts.only.contains(&ExperimentId::E3) {
+            opts.reps() * (TABLE2.len() - 1)
+        } else {
+            0
         };
     let mut unique = run_all(&runs, &dir, opts.workers, opts.keep_logs, &|r| {
         report(r, total)
     });
     // The run directory of the planned teaching `id`/`setup`.
-    let teaching_dir = |id: ExperimentId, setup: &str| {
+    // The planned teaching `id`/`setup` (its first seed, or `seed`): its run directory and
+    // result.
+    let teaching = |id: ExperimentId, setup: &str, seed: Option<u64>| {
         let i = planned
             .iter()
-            .position(|(e, r)| *e == id && r.label.split('/').nth(1) == Some(setup))
+            .position(|(e, r)| {
+                *e == id
+                    && r.label.split('/').nth(1) == Some(setup)
+                    && seed.is_none_or(|s| r.opts.seed == Some(s))
+            })
             .expect("the experiment plans its teaching");
-        dir.join(&runs[index[i]].label)
+        (dir.join(&runs[index[i]].label), unique[index[i]].clone())
     };
+    let teaching_dir = |id: ExperimentId, setup: &str| teaching(id, setup, None).0;
     let mut later = Vec::new();
     if wants_e4 {
         later.extend(e4_executions(
             opts,
             &teaching_dir(ExperimentId::E4, "grocery").join("policies"),
         ));
+    }
+    if opts.only.contains(&ExperimentId::E3) {
+        for k in 0..opts.reps() as u64 {
+            let seed = opts.seed + k;
+            let (dir, source) = teaching(ExperimentId::E3, &e3_setup(0), Some(seed));
+            for i in 1..TABLE2.len() {
+                let mut demo = opts.demo(scenarios::table2(i)?, seed);
+                demo.taught = Some(dir.join("policies"));
+                demo.adapt_from_demo_s = Some(source.demo_s);
+                later.push((
+                    ExperimentId::E3,
+                    Run::new(format!("E3/{}-adapted/seed-{seed}", e3_setup(i)), demo),
+                ));
+            }
+        }
     }
     if wants_e1b {
         later.extend(e1b_executions(opts, |stabilize| {
@@ -609,12 +644,26 @@ pub fn run(
     });
     let e3 = wanted(ExperimentId::E3).then(|| {
         let runs = of(ExperimentId::E3);
-        let objects = groups(&runs)
-            .into_iter()
-            .zip(TABLE2)
-            .map(|((_, rs), (label, _, _))| (label.to_string(), teachings(&rs)))
+        let of_setup = |setup: String| -> Vec<RunResult> {
+            runs.iter()
+                .filter(|r| r.label.split('/').nth(1) == Some(setup.as_str()))
+                .cloned()
+                .collect()
+        };
+        let objects = (0..TABLE2.len())
+            .map(|i| (TABLE2[i].0.to_string(), teachings(&of_setup(e3_setup(i)))))
             .collect();
-        E3 { objects, runs }
+        let adapted = (1..TABLE2.len())
+            .map(|i| {
+                let rs = of_setup(format!("{}-adapted", e3_setup(i)));
+                (TABLE2[i].0.to_string(), teachings(&rs))
+            })
+            .collect();
+        E3 {
+            objects,
+            adapted,
+            runs,
+        }
     });
     let e6 = wanted(ExperimentId::E6).then(|| {
         let runs = of(ExperimentId::E6);

@@ -5,10 +5,10 @@
 //!
 //! Built: E1 (Table I, Fig. 2's correction time per round), E1b (the ablation of the
 //! uncertainty-minimising term, with perturbed starts and the distance to the demonstration),
-//! E3 (Table II, new demonstrations), E4 (new object positions for policies taught once), E6
-//! (the gripper scheduler's anticipation under the paper's and wider delays) and H (held out).
-//! Not built yet, and said so in the report: E2 (the DMP baseline), E5 (the user study), and
-//! E3's adaptation of the source policy.
+//! E3 (Table II, new demonstrations and the source policy adapted), E4 (new object positions
+//! for policies taught once), E6 (the gripper scheduler's anticipation under the paper's and
+//! wider delays) and H (held out). Not built yet, and said so in the report: E2 (the DMP
+//! baseline) and E5 (the user study).
 
 pub mod experiments;
 pub mod paths;

@@ -14,6 +14,11 @@ const TABLE1: [(&str, [f64; 3]); 5] = [
     ("success [%]", [100.0, 82.0, 50.0]),
 ];
 
+/// The paper's Table II, adapting the source policy: correction time [s], rounds, success [%]
+/// for the 900 g, flexible and small deformable objects.
+const TABLE2_ADAPTED: [(f64, f64, f64); 3] =
+    [(0.0, 0.0, 98.0), (38.0, 4.0, 100.0), (24.0, 4.0, 96.0)];
+
 /// The paper's Table II, new demonstrations: correction time [s], rounds, success [%].
 const TABLE2_NEW: [(f64, f64, f64); 4] = [
     (51.0, 5.0, 88.0),
@@ -39,6 +44,23 @@ fn limits(t: &Teachings) -> String {
         (r, 0) => format!(" ({r} at the round limit)"),
         (0, u) => format!(" ({u} unfinished)"),
         (r, u) => format!(" ({r} at the round limit, {u} unfinished)"),
+    }
+}
+
+/// Table II's rows: each object's teachings beside the paper's (correction time, rounds,
+/// success).
+fn table2_rows(m: &mut String, objects: &[(String, Teachings)], paper: &[(f64, f64, f64)]) {
+    for ((name, t), (ct, rounds, success)) in objects.iter().zip(paper) {
+        let _ = writeln!(
+            m,
+            "| {name}{} | {} | {} | {} | {} | {} | {ct} s, {rounds}, {success} % |",
+            limits(t),
+            t.rounds.text(1),
+            t.training_s.text(1),
+            t.feedback_s.text(2),
+            t.execution_s.text(2),
+            t.success_text()
+        );
     }
 }
 
@@ -150,23 +172,20 @@ pub fn markdown(r: &Report, command: &str) -> String {
              total time [s] | feedback [s] | execution [s] | success | paper (new): correction \
              time [s], rounds, success |\n|---|---:|---:|---:|---:|---:|---|"
         );
-        for ((name, t), (ct, rounds, success)) in e3.objects.iter().zip(TABLE2_NEW) {
-            let _ = writeln!(
-                m,
-                "| {name}{} | {} | {} | {} | {} | {} | {ct} s, {rounds}, {success} % |",
-                limits(t),
-                t.rounds.text(1),
-                t.training_s.text(1),
-                t.feedback_s.text(2),
-                t.execution_s.text(2),
-                t.success_text()
-            );
-        }
+        table2_rows(&mut m, &e3.objects, &TABLE2_NEW);
+        let _ = writeln!(
+            m,
+            "\nAdapting the source object's policies (the 250 g bottle's teaching of the same \
+             seed) to each object with corrections alone, no new demonstration (Table II, \
+             *adp*; the targets are the source demonstration's):\n\n| object | rounds | total \
+             time [s] | feedback [s] | execution [s] | success | paper (adp): correction time \
+             [s], rounds, success |\n|---|---:|---:|---:|---:|---:|---|"
+        );
+        table2_rows(&mut m, &e3.adapted, &TABLE2_ADAPTED);
         let _ = writeln!(
             m,
             "\nThe paper does not define its correction time beyond the table; it is given beside \
-             the total time. Adapting the source policy to each object (Table II, *adp*) is not \
-             run yet.\n"
+             the total time, which for an adaptation starts at its first round.\n"
         );
     }
     if let Some(e4) = &r.e4 {

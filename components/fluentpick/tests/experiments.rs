@@ -43,6 +43,21 @@ fn the_quick_experiments_run_every_built_experiment_and_match_the_demo() {
             "small deformable 250 g"
         ]
     );
+    // The source policies adapted to the three other objects, two teachings each.
+    let adapted = r["E3"]["adapted"].as_array().unwrap();
+    let names: Vec<&str> = adapted.iter().map(|o| o[0].as_str().unwrap()).collect();
+    assert_eq!(
+        names,
+        ["rigid 900 g", "flexible 100 g", "small deformable 250 g"]
+    );
+    for a in adapted {
+        assert_eq!(a[1]["teachings"], 2, "{a}");
+        // No demonstration of their own: the source's time sets the targets.
+        assert_eq!(
+            a[1]["demo_s"]["mean"], objects[0][1]["demo_s"]["mean"],
+            "{a}"
+        );
+    }
     // Two delays, anticipation off and on.
     let cells = r["E6"]["cells"].as_array().unwrap();
     assert_eq!(cells.len(), 4);
@@ -118,6 +133,7 @@ fn the_quick_experiments_run_every_built_experiment_and_match_the_demo() {
         "## E1: Table I",
         "| paper, 5 teachings (real robot) | 10.94 (10.1–11.7)",
         "## E3: Table II",
+        "(Table II, *adp*;",
         "## E6:",
         "## E4: new positions",
         "| paper, 20 positions | 13 | 3 | 4 |",

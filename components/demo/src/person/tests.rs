@@ -611,3 +611,14 @@ fn a_person_executing_taught_policies_neither_demonstrates_nor_corrects() {
     assert_eq!(p.teaching_rounds(), 0);
     assert!(p.records().iter().all(|r| r.autonomous));
 }
+
+#[test]
+fn a_person_adapting_taught_policies_teaches_from_the_first_execution() {
+    let mut p = Person::adapting_taught(scene(), Temperament::default(), 25, 2, 13.0);
+    assert!(p.teaching() && matches!(p.stage, Stage::Prepare { .. }));
+    assert_eq!(p.demo_time_s(), 13.0);
+    // A slow first round is a teaching round, judged against the taught demonstration's time.
+    p.judge(Some(SimWorld::STATE_PLACED), (5.0, 1.0), None);
+    assert_eq!(p.teaching_rounds(), 1);
+    assert!(p.plan.speed_up && !p.plan.trial);
+}
