@@ -168,7 +168,7 @@ pub fn run_bridge(cmd: BridgeCommand) -> anyhow::Result<()> {
             hz,
         ));
     }
-    let stop = crate::log_cmd::stop_on_signals()?;
+    let stop = crate::signals::stop_on_signals()?;
     let lcm = fluentpick_lcm::Lcm::new(&a.lcm_url)
         .with_context(|| format!("opening bus `{}`", a.lcm_url))?;
     let opts = bridge_options(&a.host, a.port, caps, !a.no_scene, a.policies);

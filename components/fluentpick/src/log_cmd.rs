@@ -5,7 +5,6 @@ use fluentpick_lcm::log::{LogEvent, LogReader, LogRecord, LogWriter};
 use fluentpick_lcm::{Lcm, Subscription, channel_regex};
 use std::io::Write;
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
@@ -106,7 +105,7 @@ pub fn run(cmd: LogCommand) -> anyhow::Result<()> {
             session_dir,
             file,
         } => {
-            let stop = stop_on_signals()?;
+            let stop = crate::signals::stop_on_signals()?;
             let lcm = Lcm::new(&lcm_url).with_context(|| format!("opening bus `{lcm_url}`"))?;
             let sub = lcm.subscribe_with_capacity(&channel, RECORD_QUEUE)?;
             let (file, mut w) = match (file, session_dir) {
@@ -162,7 +161,7 @@ pub fn run(cmd: LogCommand) -> anyhow::Result<()> {
                 bail!("--max-gap must be from 0 to {MAX_GAP_S} s, got {max_gap}");
             }
             refuse_writing_over(&lcm_url, &file)?;
-            let stop = stop_on_signals()?;
+            let stop = crate::signals::stop_on_signals()?;
             let lcm = Lcm::new(&lcm_url).with_context(|| format!("opening bus `{lcm_url}`"))?;
             let pace = Pace {
                 speed,
@@ -180,17 +179,6 @@ fn is_broken_pipe(e: &anyhow::Error) -> bool {
         c.downcast_ref::<std::io::Error>()
             .is_some_and(|io| io.kind() == std::io::ErrorKind::BrokenPipe)
     })
-}
-
-/// A flag set by SIGINT/SIGTERM; a second signal while it is set exits at once.
-pub(crate) fn stop_on_signals() -> anyhow::Result<Arc<AtomicBool>> {
-    use signal_hook::consts::{SIGINT, SIGTERM};
-    let stop = Arc::new(AtomicBool::new(false));
-    for sig in [SIGINT, SIGTERM] {
-        signal_hook::flag::register_conditional_shutdown(sig, 130, stop.clone())?;
-        signal_hook::flag::register(sig, stop.clone())?;
-    }
-    Ok(stop)
 }
 
 /// Prints every event of `file` to `out`; returns a one-line summary (events, damage).

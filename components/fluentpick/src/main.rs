@@ -12,6 +12,7 @@ mod gp_cmd;
 mod log_cmd;
 mod replay_cmd;
 mod run_cmd;
+mod signals;
 
 #[derive(Debug, Parser)]
 #[command(

@@ -100,15 +100,6 @@ impl From<TeacherArg> for fluentpick_teacher::SourceKind {
     }
 }
 
-/// SIGINT/SIGTERM set the flag; every node loop checks it.
-fn stop_flag() -> Result<Arc<AtomicBool>> {
-    let stop = Arc::new(AtomicBool::new(false));
-    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
-        signal_hook::flag::register(sig, stop.clone()).context("installing the signal handler")?;
-    }
-    Ok(stop)
-}
-
 /// Runs the nodes of `kinds` live on `lcm` until `stop`, in one thread.
 fn run_live(
     kinds: &[NodeKind],
@@ -158,7 +149,7 @@ pub fn run(args: RunArgs) -> Result<()> {
         }
     }
     let lcm = Lcm::new(&args.lcm_url).with_context(|| format!("opening LCM {:?}", args.lcm_url))?;
-    run_live(&[kind], &configs, &lcm, &stop_flag()?)
+    run_live(&[kind], &configs, &lcm, &crate::signals::stop_flag()?)
 }
 
 pub fn up(args: UpArgs) -> Result<()> {
@@ -197,7 +188,7 @@ pub fn up(args: UpArgs) -> Result<()> {
         configs.teacher.sim_hand.enabled = true;
     }
     let lcm = Lcm::new(&args.lcm_url).with_context(|| format!("opening LCM {:?}", args.lcm_url))?;
-    let stop = stop_flag()?;
+    let stop = crate::signals::stop_flag()?;
     let bridge = match args.foxglove {
         Some(port) => {
             let opts = crate::foxglove_cmd::bridge_options(

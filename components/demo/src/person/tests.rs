@@ -1,5 +1,6 @@
 //! The teacher's rules one at a time, on hand-made sights.
 
+use super::demonstrate::MAX_LOAD_LIFT;
 use super::*;
 
 fn scene() -> Scene {

@@ -1,0 +1,178 @@
+//! Correcting: what the person does with the pad while a teaching round runs, from what
+//! they see and their plan for the round.
+
+use super::*;
+
+impl Person {
+    /// The corrections of one 10 ms step of a teaching round.
+    pub(super) fn correct(
+        &mut self,
+        now_us: i64,
+        p: DVec3,
+        v: DVec3,
+        object: Option<DVec3>,
+        teleop: &mut Teleop,
+    ) {
+        let object = object.unwrap_or(self.scene.object);
+        let grasp_point = self.legs[self.leg_of(Arrival::Close)].to;
+        let to_object = DVec3::new(grasp_point.x - p.x, grasp_point.y - p.y, 0.0);
+        let touching = (p - object).truncate().length() < self.scene.object_radius + 0.03;
+        // Near the object: by where it was taught, or by where it is now (pushed along, it is
+        // still the object, not the transfer, however far it went).
+        let near =
+            (to_object.length() < self.temper.gentle_radius || touching) && !self.grasped_seen;
+        let press_due =
+            now_us - self.last_gamma_press_us >= (self.temper.gamma_press_period_s * 1e6) as i64;
+        if press_due {
+            // Coming at the object too fast knocks it over: slow the approach down.
+            let rushing = near && v.length() > self.plan.contact_speed;
+            // Pushing it along (touching an object already pushed from its place) faster than
+            // the fingers can follow: it goes off past its place.
+            let pushing = touching && self.sliding && !self.grasped_seen;
+            // (No γ+ while pushing, but for the one below: it spreads back along the approach,
+            // and the next hands-off approach knocks a light object over.)
+            let shoving = pushing && v.length() > self.temper.push_speed;
+            // Creeping up to it wastes the time the fingers have to close on it.
+            let creeping = near
+                && !touching
+                && self.plan.speed_up
+                && !self.plan.slow_down_near_object
+                && v.length() < 0.8 * self.plan.contact_speed;
+            if rushing || shoving || (near && self.plan.slow_down_near_object) {
+                teleop.gamma_step = -1;
+                self.last_gamma_press_us = now_us;
+            } else if creeping || (!near && self.plan.speed_up && v.length() > 0.02) {
+                teleop.gamma_step = 1;
+                self.last_gamma_press_us = now_us;
+            } else if pushing
+                && v.length() < self.temper.stuck_speed * 0.5
+                && !self.fingers_seen_closing
+                && !self.unstuck_pressed
+                && self.gamma_shown < self.temper.lowest_gamma
+            {
+                // Standing against the object with γ as low as it goes: the stick cannot push
+                // harder, so one γ+ a round (more would spread back along the approach).
+                teleop.gamma_step = 1;
+                self.last_gamma_press_us = now_us;
+                self.unstuck_pressed = true;
+            }
+        }
+        // Keep moving through the object rather than stopping at it (the demonstration stopped),
+        // and nudge on a robot that came to rest on its way there.
+        if touching && !self.grasped_seen && v.length() < self.temper.keep_moving_speed {
+            let dir = self.approach_direction();
+            teleop.attractor_correction = (dir * self.temper.push_strength).to_array();
+        } else if !near
+            && !self.grasped_seen
+            && v.length() < self.temper.stuck_speed
+            && (grasp_point - p).dot(self.approach_direction()) > 0.0
+        {
+            let dir = (grasp_point - p).normalize_or_zero();
+            teleop.attractor_correction = (dir * self.temper.push_strength).to_array();
+        }
+        // Carrying it in where the last round let it go off the board: steer it over, by what
+        // is still missing (full strength from `steer_full_m` off).
+        if let Some(near) = self.plan.steer_near.filter(|_| self.holding) {
+            let miss = self.miss(object);
+            if (object - near).truncate().length() < self.temper.steer_radius
+                && miss.length() > 1e-3
+            {
+                let strength = (miss.length() / self.temper.steer_full_m).min(1.0);
+                teleop.attractor_correction =
+                    (miss.normalize() * strength * self.temper.push_strength).to_array();
+            }
+        }
+        // Still holding the object when it is down at the shelf: let go there. (Heavy objects
+        // need this: the arm springs up as the weight leaves the hand, so the demonstration's
+        // open samples lie above the closed ones at the bottom of the descent.)
+        let gripper_due =
+            now_us - self.last_gripper_press_us >= (self.temper.gamma_press_period_s * 1e6) as i64;
+        if self.holding && gripper_due && self.at_the_shelf(object) {
+            teleop.gripper_step = 1;
+            self.last_gripper_press_us = now_us;
+            return;
+        }
+        // Close a fixed time before contact, which moves the closing point out as the motion
+        // gets faster: one gesture of `close_presses` steps, once per round.
+        let closing_speed = v.truncate().dot(to_object.truncate().normalize_or_zero());
+        let time_to_contact = if closing_speed > 0.02 {
+            to_object.length() / closing_speed
+        } else {
+            f64::INFINITY
+        };
+        // The fingers already closing while the object is still well off: they will be
+        // narrower than it by the time it comes. Press open (one gesture per round), which
+        // moves the closing towards the object in the rounds after this one.
+        if self.fingers_seen_closing
+            && !self.grasped_seen
+            && !touching
+            && gripper_due
+            && self.open_presses < self.temper.close_presses
+            && time_to_contact > self.temper.early_close_s
+        {
+            teleop.gripper_step = 1;
+            self.last_gripper_press_us = now_us;
+            self.open_presses += 1;
+            return;
+        }
+        if self.grasped_seen
+            || self.fingers_seen_closing
+            || !gripper_due
+            || self.gripper_presses >= self.temper.close_presses
+        {
+            return;
+        }
+        if time_to_contact < self.plan.close_lead_s || to_object.length() < 0.005 {
+            teleop.gripper_step = -1;
+            self.last_gripper_press_us = now_us;
+            self.gripper_presses += 1;
+        }
+    }
+
+    /// The object's base over the goal region, standing on the shelf board or at most
+    /// `release_height` above it. (Carried in under the board, it is not at the shelf:
+    /// letting go there drops it on the table.)
+    pub(super) fn at_the_shelf(&self, object: DVec3) -> bool {
+        let (g, h) = (self.scene.goal, self.scene.goal_half_extent);
+        let board = self.scene.shelf_height();
+        (object.x - g.x).abs() <= h.x
+            && (object.y - g.y).abs() <= h.y
+            && object.z >= board - 0.001
+            && object.z <= board + self.temper.release_height
+    }
+
+    /// How far (m) and which way a carried object at `p` is from where it can be let down on
+    /// the board: toward the region shrunk by `edge_margin` horizontally; up while, still
+    /// outside the region, its base is lower than the board plus `board_clearance` (one already
+    /// under the board is not lifted into it); and, over the region, down while it is above
+    /// the region's top (less `edge_margin`). Zero there.
+    pub(super) fn miss(&self, p: DVec3) -> DVec3 {
+        let (g, h) = (self.scene.goal, self.scene.goal_half_extent);
+        let t = &self.temper;
+        // How far outside the shrunk region, per axis (signed: + beyond the far edge).
+        let outside =
+            |d: f64, half: f64| d.signum() * (d.abs() - (half - t.edge_margin).max(0.0)).max(0.0);
+        let (ox, oy) = (outside(p.x - g.x, h.x), outside(p.y - g.y, h.y));
+        let board = self.scene.shelf_height();
+        let over = ox == 0.0 && oy == 0.0;
+        let floor = board + t.board_clearance;
+        let dz = if !over && p.z < floor - 0.001 {
+            floor - p.z
+        } else if over && p.z > g.z + h.z - t.edge_margin {
+            g.z + h.z - t.edge_margin - p.z
+        } else {
+            0.0
+        };
+        DVec3::new(-ox, -oy, dz)
+    }
+
+    pub(super) fn approach_direction(&self) -> DVec3 {
+        let close = self.leg_of(Arrival::Close);
+        let from = if close > 0 {
+            self.legs[close - 1].to
+        } else {
+            self.scene.start
+        };
+        (self.legs[close].to - from).normalize_or_zero()
+    }
+}

@@ -1,0 +1,131 @@
+//! Judging a round: its outcome, what it teaches the person, and the plan for the next one.
+
+use super::*;
+
+impl Person {
+    pub(super) fn judge(
+        &mut self,
+        object_state: Option<i8>,
+        (exec_time_s, feedback_s): (f64, f64),
+        gripper: Option<&GripperState>,
+    ) {
+        let outcome = match object_state {
+            Some(SimWorld::STATE_PLACED) => Outcome::Success,
+            Some(SimWorld::STATE_TOPPLED) => Outcome::Toppled,
+            Some(SimWorld::STATE_DROPPED) => Outcome::Dropped,
+            _ if !self.grasped_seen && gripper.is_some_and(|g| g.width < 0.01) => Outcome::Missed,
+            _ => Outcome::Stopped,
+        };
+        let autonomous = !self.teaching();
+        self.round += 1;
+        self.records.push(RoundRecord {
+            round: self.round,
+            autonomous,
+            exec_time_s,
+            feedback_s,
+            outcome,
+        });
+        tracing::info!(
+            round = self.round,
+            autonomous,
+            exec_time_s,
+            outcome = outcome.name(),
+            "teacher: round judged"
+        );
+        if let Some(left) = self.autonomous_left.as_mut() {
+            *left = left.saturating_sub(1);
+            if *left == 0 {
+                self.stage = Stage::Finished;
+            }
+            return;
+        }
+        // A corrected round that makes the targets (with a margin) earns hands-off trials.
+        // The targets are about the mean over executions and one trial is one draw of the
+        // gripper's delay (a pick on the move pushes the object until the fingers hold it, so
+        // the draw sets the time), so the person judges the mean of `trials` successful trials
+        // in a row.
+        let trial = std::mem::take(&mut self.plan.trial);
+        let aim = if trial {
+            self.temper.trial_aim
+        } else {
+            self.temper.aim
+        };
+        let meets = |t: f64, aim: f64| {
+            t <= self.temper.target_time_s * aim
+                && t * self.temper.target_speedup <= self.demo_time_s * aim
+        };
+        let success = outcome == Outcome::Success;
+        let mut fast_enough = meets(exec_time_s, aim);
+        let mut more_trials = false;
+        if trial && success {
+            self.plan.trial_times_s.push(exec_time_s);
+            let n = self.plan.trial_times_s.len();
+            if n >= self.temper.trials as usize {
+                let mean = self.plan.trial_times_s.iter().sum::<f64>() / n as f64;
+                if meets(mean, aim) {
+                    self.begin_autonomous();
+                    return;
+                }
+                fast_enough = false;
+                self.plan.trial_times_s.clear();
+            } else {
+                more_trials = true;
+            }
+        } else {
+            self.plan.trial_times_s.clear();
+        }
+        if self.teaching_rounds() >= self.max_rounds {
+            tracing::warn!(
+                rounds = self.max_rounds,
+                "teacher: round limit reached; running the autonomous executions"
+            );
+            self.begin_autonomous();
+            return;
+        }
+        if more_trials || (!trial && success && fast_enough) {
+            self.plan.trial = true;
+            return;
+        }
+        // Adjust the plan for the next round (the paper's order: speed, then gripper timing).
+        // Where the object was let go decides whether it is steered next round.
+        self.plan.steer_near = match (outcome, self.released_at) {
+            (Outcome::Dropped | Outcome::Success, Some(at)) => {
+                (self.miss(at).length() > 1e-3).then_some(at)
+            }
+            _ => self.plan.steer_near,
+        };
+        self.plan.speed_up = !fast_enough;
+        self.plan.slow_down_near_object = outcome == Outcome::Toppled;
+        match outcome {
+            // Closed on nothing: the fingers came too early.
+            Outcome::Missed => self.plan.close_lead_s = (self.plan.close_lead_s - 0.1).max(0.1),
+            // The object slipped away before the fingers came: close earlier.
+            Outcome::Stopped if !self.grasped_seen => {
+                self.plan.close_lead_s =
+                    (self.plan.close_lead_s + 0.1).min(self.temper.max_close_lead_s)
+            }
+            _ => {}
+        }
+    }
+
+    /// The object fell over when the hand met it at `speed`: meet it slower from now on.
+    pub(super) fn learn_topple_speed(&mut self, speed: f64) {
+        let gentler = (self.temper.topple_margin * speed).max(self.temper.min_contact_speed);
+        if gentler < self.plan.contact_speed {
+            tracing::debug!(
+                speed,
+                contact_speed = gentler,
+                "teacher: approaching more gently"
+            );
+            self.plan.contact_speed = gentler;
+        }
+    }
+
+    /// From now on: the dead-man held, no corrections.
+    pub(super) fn begin_autonomous(&mut self) {
+        self.autonomous_left = Some(self.autonomous_runs);
+        if self.autonomous_runs == 0 {
+            self.stage = Stage::Finished;
+        }
+    }
+}
