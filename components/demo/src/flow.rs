@@ -248,6 +248,11 @@ pub struct DemoOptions {
     /// this scenario, Table II's "adp"), with the targets set by a demonstration of this many
     /// seconds (the one the policies were taught from).
     pub adapt_from_demo_s: Option<f64>,
+    /// How the attractor takes corrections (default: its config's, γ with a bounded attractor).
+    pub correction_style: Option<fluentpick_attractor::CorrectionStyle>,
+    /// Simulated time the person teaches for at most (s): the next round after it is the
+    /// first autonomous execution.
+    pub teaching_budget_s: Option<f64>,
     /// The policy's stabilising term −α∇σ² (the uncertainty minimisation); off for the
     /// paper's ablation.
     pub stabilize: bool,
@@ -269,6 +274,8 @@ impl DemoOptions {
             taught: None,
             stay_put: false,
             adapt_from_demo_s: None,
+            correction_style: None,
+            teaching_budget_s: None,
             stabilize: true,
         }
     }
@@ -330,6 +337,9 @@ pub fn demo_configs(opts: &DemoOptions) -> anyhow::Result<Configs> {
     c.attractor.load_on_start = opts.taught.is_some();
     c.attractor.seed = scenario.seed;
     c.attractor.muds.stabilize = opts.stabilize;
+    if let Some(style) = opts.correction_style {
+        c.attractor.correction_style = style;
+    }
     c.frame_switcher.object.position = scene.object.to_array();
     c.frame_switcher.goal.position = scene.goal.to_array();
     // The goal pose is set here already: no marker on GOAL_FRAME, so the demo's traffic (and the
@@ -394,6 +404,7 @@ pub fn run_demo(
             opts.stay_put,
         ),
     };
+    let person = person.with_teaching_budget(opts.teaching_budget_s);
     let mut person = PersonNode::new(person, &lcm)?;
 
     let attractor = |sys: &System| {

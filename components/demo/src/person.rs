@@ -195,13 +195,17 @@ pub struct Person {
     holding: bool,
     /// The next execution starts where the robot stands, without going to the taught start.
     stay_put: bool,
+    /// Simulated time (µs) after which no teaching round starts.
+    budget_us: Option<i64>,
     /// Where the object last was in the hand, and where the hand let it go this round.
     held_at: Option<DVec3>,
     released_at: Option<DVec3>,
     /// The object has been pushed from where it stood (and not yet held, fallen or put back).
     sliding: bool,
-    /// γ as the status line shows it.
+    /// γ as the status line shows it, and whether γ presses change anything (not with the
+    /// unbounded attractor alone).
     gamma_shown: f64,
+    gamma_works: bool,
     /// This round's one γ+ against standing at the object has been given.
     unstuck_pressed: bool,
     toppled_seen: bool,
@@ -274,10 +278,12 @@ impl Person {
             grasped_seen: false,
             holding: false,
             stay_put: false,
+            budget_us: None,
             held_at: None,
             released_at: None,
             sliding: false,
             gamma_shown: 1.0,
+            gamma_works: true,
             unstuck_pressed: false,
             toppled_seen: false,
             release_seen_us: None,
@@ -321,6 +327,12 @@ impl Person {
         p.demo_time_s = demo_time_s;
         p.start_round(0);
         p
+    }
+
+    /// Teaching for at most `budget_s` of simulated time (from the start of the run).
+    pub fn with_teaching_budget(mut self, budget_s: Option<f64>) -> Self {
+        self.budget_us = budget_s.map(|s| (s * 1e6) as i64);
+        self
     }
 
     pub fn finished(&self) -> bool {
@@ -391,6 +403,7 @@ impl Person {
         self.sliding = object_state == Some(SimWorld::STATE_PUSHED);
         if let Some(st) = sight.status {
             self.gamma_shown = st.gamma;
+            self.gamma_works = st.correction_style != MudsStatus::STYLE_ATTRACTOR_ONLY;
         }
         if self.holding {
             self.grasped_seen = true;
@@ -678,6 +691,14 @@ impl Person {
     }
 
     fn start_round(&mut self, now_us: i64) {
+        // Out of time for teaching: what the policy does now is what was taught.
+        if self.teaching() && self.budget_us.is_some_and(|b| now_us >= b) {
+            tracing::info!("teacher: teaching time is up; running the autonomous executions");
+            self.begin_autonomous();
+            if self.stage == Stage::Finished {
+                return;
+            }
+        }
         self.stage = Stage::Prepare {
             since_us: now_us,
             sent_home: false,

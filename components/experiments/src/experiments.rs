@@ -15,22 +15,24 @@ pub enum ExperimentId {
     E1b,
     E3,
     E4,
+    E5,
     E6,
     H,
 }
 
 impl ExperimentId {
-    pub const BUILT: [ExperimentId; 6] = [
+    pub const BUILT: [ExperimentId; 7] = [
         ExperimentId::E1,
         ExperimentId::E1b,
         ExperimentId::E3,
         ExperimentId::E4,
+        ExperimentId::E5,
         ExperimentId::E6,
         ExperimentId::H,
     ];
 
-    /// E2, E5: named by the paper, not built yet.
-    pub const NOT_BUILT: [&'static str; 2] = ["E2", "E5"];
+    /// E2: named by the paper, not built yet.
+    pub const NOT_BUILT: [&'static str; 1] = ["E2"];
 
     pub fn parse(name: &str) -> Result<ExperimentId, String> {
         match name.trim().to_ascii_uppercase().as_str() {
@@ -38,12 +40,15 @@ impl ExperimentId {
             "E1B" => Ok(ExperimentId::E1b),
             "E3" => Ok(ExperimentId::E3),
             "E4" => Ok(ExperimentId::E4),
+            "E5" => Ok(ExperimentId::E5),
             "E6" => Ok(ExperimentId::E6),
             "H" => Ok(ExperimentId::H),
             n if Self::NOT_BUILT.iter().any(|b| b.eq_ignore_ascii_case(n)) => Err(format!(
-                "{n}: not built yet (built: E1, E1b, E3, E4, E6, H)"
+                "{n}: not built yet (built: E1, E1b, E3, E4, E5, E6, H)"
             )),
-            n => Err(format!("{n}: no such experiment (E1, E1b, E3, E4, E6, H)")),
+            n => Err(format!(
+                "{n}: no such experiment (E1, E1b, E3, E4, E5, E6, H)"
+            )),
         }
     }
 }
@@ -99,6 +104,15 @@ impl Options {
         if self.quick { 3 } else { 20 }
     }
 
+    /// E5's participants, and the simulated time each may teach for (s; the paper's 10 min).
+    fn participants(&self) -> usize {
+        if self.quick { 2 } else { 10 }
+    }
+
+    fn study_budget_s(&self) -> f64 {
+        if self.quick { 120.0 } else { 600.0 }
+    }
+
     /// E1b's executions of each policy, unperturbed and perturbed (the paper's 20).
     fn ablation_executions(&self) -> usize {
         if self.quick { 3 } else { 20 }
@@ -128,6 +142,31 @@ pub struct E3 {
     /// The source object's policies (the 250 g bottle's teaching of the same seed) corrected
     /// for each other object, without a new demonstration (Table II's "adp").
     pub adapted: Vec<(String, Teachings)>,
+    pub runs: Vec<RunResult>,
+}
+
+/// E5's round limit: never reached, the time budget ends the teaching.
+const STUDY_MAX_ROUNDS: usize = 1000;
+
+/// The final execution a study trial must reach, s (the paper's success criterion).
+pub const STUDY_TARGET_S: f64 = 4.0;
+
+/// One trial of the simulated user study, over its participants.
+#[derive(Debug, Clone, Serialize)]
+pub struct StudyTrial {
+    pub name: String,
+    pub teachings: Teachings,
+    /// Participants whose final execution put the object in the goal in at most
+    /// [`STUDY_TARGET_S`].
+    pub successes: usize,
+}
+
+/// E5: the simulated user study (Table III).
+#[derive(Debug, Clone, Serialize)]
+pub struct E5 {
+    pub participants: usize,
+    pub budget_s: f64,
+    pub trials: Vec<StudyTrial>,
     pub runs: Vec<RunResult>,
 }
 
@@ -231,6 +270,8 @@ pub struct Report {
     pub e3: Option<E3>,
     #[serde(rename = "E4", skip_serializing_if = "Option::is_none")]
     pub e4: Option<E4>,
+    #[serde(rename = "E5", skip_serializing_if = "Option::is_none")]
+    pub e5: Option<E5>,
     #[serde(rename = "E6", skip_serializing_if = "Option::is_none")]
     pub e6: Option<E6>,
     #[serde(rename = "H", skip_serializing_if = "Option::is_none")]
@@ -258,6 +299,26 @@ fn plan(opts: &Options) -> anyhow::Result<Vec<(ExperimentId, Run)>> {
                     let mut demo = opts.demo(scenarios::grocery(), opts.seed);
                     demo.stabilize = stabilize;
                     add(id, ablation_setup(stabilize), demo);
+                }
+            }
+            ExperimentId::E5 => {
+                let people = crate::teachers::participants(opts.participants(), opts.seed);
+                for (i, p) in people.into_iter().enumerate() {
+                    for fast in [false, true] {
+                        let mut demo = opts.demo(scenarios::grocery(), opts.seed + i as u64);
+                        demo.temperament = p.temperament.clone();
+                        demo.autonomous_runs = 1;
+                        demo.max_rounds = STUDY_MAX_ROUNDS;
+                        demo.teaching_budget_s = Some(opts.study_budget_s());
+                        demo.time_limit_s = opts.study_budget_s() + 120.0;
+                        if fast {
+                            // T2: a fast demonstration, the attractor unbounded, no γ.
+                            demo.temperament.demo_speed *= crate::teachers::FAST_DEMO;
+                            demo.correction_style =
+                                Some(fluentpick_attractor::CorrectionStyle::AttractorOnly);
+                        }
+                        add(id, &format!("{}-{}", study_trial(fast), p.name), demo);
+                    }
                 }
             }
             ExperimentId::E4 => {
@@ -357,6 +418,10 @@ fn e3_setup(i: usize) -> String {
     TABLE2[i].0.replace(' ', "-")
 }
 
+fn study_trial(fast: bool) -> &'static str {
+    if fast { "T2" } else { "T1" }
+}
+
 fn ablation_setup(stabilize: bool) -> &'static str {
     if stabilize { "with-um" } else { "without-um" }
 }
@@ -439,6 +504,8 @@ fn same_teaching(a: &DemoOptions, b: &DemoOptions) -> bool {
         && a.stay_put == b.stay_put
         && a.stabilize == b.stabilize
         && a.adapt_from_demo_s == b.adapt_from_demo_s
+        && a.correction_style == b.correction_style
+        && a.teaching_budget_s == b.teaching_budget_s
 }
 
 fn held_out_seed(opts: &Options) -> u64 {
@@ -665,6 +732,40 @@ pub fn run(
             runs,
         }
     });
+    let e5 = wanted(ExperimentId::E5).then(|| {
+        let runs = of(ExperimentId::E5);
+        let trials = [false, true]
+            .into_iter()
+            .map(|fast| {
+                let name = study_trial(fast);
+                let rs: Vec<RunResult> = runs
+                    .iter()
+                    .filter(|r| {
+                        r.label
+                            .split('/')
+                            .nth(1)
+                            .is_some_and(|s| s.starts_with(name))
+                    })
+                    .cloned()
+                    .collect();
+                let successes = rs
+                    .iter()
+                    .filter(|r| r.success >= 1.0 && r.execution_s <= STUDY_TARGET_S)
+                    .count();
+                StudyTrial {
+                    name: name.to_string(),
+                    teachings: Teachings::of(&rs.iter().collect::<Vec<_>>(), STUDY_MAX_ROUNDS),
+                    successes,
+                }
+            })
+            .collect();
+        E5 {
+            participants: opts.participants(),
+            budget_s: opts.study_budget_s(),
+            trials,
+            runs,
+        }
+    });
     let e6 = wanted(ExperimentId::E6).then(|| {
         let runs = of(ExperimentId::E6);
         let names = scenarios::delays();
@@ -715,6 +816,7 @@ pub fn run(
         e1b,
         e3,
         e4,
+        e5,
         e6,
         held_out,
     })

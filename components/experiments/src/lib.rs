@@ -7,8 +7,8 @@
 //! uncertainty-minimising term, with perturbed starts and the distance to the demonstration),
 //! E3 (Table II, new demonstrations and the source policy adapted), E4 (new object positions
 //! for policies taught once), E6 (the gripper scheduler's anticipation under the paper's and
-//! wider delays) and H (held out). Not built yet, and said so in the report: E2 (the DMP
-//! baseline) and E5 (the user study).
+//! wider delays), E5 (a simulated user study) and H (held out). Not built yet, and said so in
+//! the report: E2 (the DMP baseline).
 
 pub mod experiments;
 pub mod paths;
@@ -16,6 +16,7 @@ pub mod report;
 pub mod runner;
 pub mod scenarios;
 pub mod stats;
+pub mod teachers;
 pub mod teachings;
 
 pub use experiments::{ExperimentId, Options, Report, run};

@@ -14,6 +14,31 @@ const TABLE1: [(&str, [f64; 3]); 5] = [
     ("success [%]", [100.0, 82.0, 50.0]),
 ];
 
+/// The paper's Table III, per trial: (demo time, training time, rounds, execution time) as
+/// (max, mean, min), and its successes of 10.
+const TABLE3: [(&str, [[f64; 3]; 4], usize); 2] = [
+    (
+        "T1",
+        [
+            [34.10, 13.04, 6.40],
+            [600.0, 323.30, 129.0],
+            [36.0, 19.40, 6.0],
+            [4.97, 3.42, 2.17],
+        ],
+        9,
+    ),
+    (
+        "T2",
+        [
+            [14.90, 8.63, 3.90],
+            [285.0, 121.22, 0.0],
+            [23.0, 9.11, 0.0],
+            [4.00, 2.81, 2.07],
+        ],
+        9,
+    ),
+];
+
 /// The paper's Table II, adapting the source policy: correction time [s], rounds, success [%]
 /// for the 900 g, flexible and small deformable objects.
 const TABLE2_ADAPTED: [(f64, f64, f64); 3] =
@@ -216,6 +241,56 @@ pub fn markdown(r: &Report, command: &str) -> String {
              a failure here counts what the paper's last two columns share.\n"
         );
     }
+    if let Some(e5) = &r.e5 {
+        let _ = writeln!(
+            m,
+            "## E5: Table III, a simulated user study\n\n{} teacher models that differ as people \
+             do (`fluentpick_experiments::teachers`: demonstration speed, how quickly they press \
+             again, how hard they push the stick, how early they close, how fast they let the \
+             hand meet the object), each in T1 (γ with the bounded attractor, a comfortable \
+             demonstration) and T2 (a demonstration {}× faster, the attractor unbounded, no γ), \
+             teaching for at most {:.0} simulated seconds; a trial succeeds when its final \
+             execution puts the object in the goal in at most {} s.\n\n| trial | demo [s] | \
+             training [s] | rounds | execution [s] | successes |\n|---|---:|---:|---:|---:|---:|",
+            e5.participants,
+            crate::teachers::FAST_DEMO,
+            e5.budget_s,
+            crate::experiments::STUDY_TARGET_S
+        );
+        for t in &e5.trials {
+            let x = &t.teachings;
+            let _ = writeln!(
+                m,
+                "| {}, fluentpick{} | {} | {} | {} | {} | {} of {} |",
+                t.name,
+                limits(x),
+                x.demo_s.text(2),
+                x.training_s.text(1),
+                x.rounds.text(1),
+                x.execution_s.text(2),
+                t.successes,
+                x.teachings
+            );
+        }
+        for (name, cols, successes) in TABLE3 {
+            let c: Vec<String> = cols
+                .iter()
+                .map(|[max, mean, min]| format!("{mean} ({min}–{max})"))
+                .collect();
+            let _ = writeln!(
+                m,
+                "| {name}, paper (10 people) | {} | {} | {} | {} | {successes} of 10 |",
+                c[0], c[1], c[2], c[3]
+            );
+        }
+        let _ = writeln!(
+            m,
+            "\nThe simulated people press exactly; stick noise, fatigue and a person's preference \
+             between the trials (the paper's questionnaire) are not modelled. In T2 the teacher \
+             model still corrects speed with γ presses, which the unbounded style ignores; its \
+             speed comes from the fast demonstration.\n"
+        );
+    }
     if let Some(e6) = &r.e6 {
         let _ = writeln!(
             m,
@@ -297,7 +372,7 @@ pub fn markdown(r: &Report, command: &str) -> String {
     }
     let _ = writeln!(
         m,
-        "## Not measured\n\nNot built yet: {} (the DMP baseline, the simulated user study). What the simulation cannot \
+        "## Not measured\n\nNot built yet: {} (the DMP baseline). What the simulation cannot \
          say is left out rather than invented: a person's comfort and workload, a real gripper's \
          unreliability beyond its delay distribution.",
         ExperimentId::NOT_BUILT.join(", ")

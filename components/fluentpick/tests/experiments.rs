@@ -84,6 +84,19 @@ fn the_quick_experiments_run_every_built_experiment_and_match_the_demo() {
             assert!(ade > 0.0 && ade < 0.5, "{k}: {ade}");
         }
     }
+    // E5: two simulated participants, each in T1 and T2, teaching within the time budget.
+    let trials = r["E5"]["trials"].as_array().unwrap();
+    assert_eq!(trials.len(), 2);
+    for (t, name) in trials.iter().zip(["T1", "T2"]) {
+        assert_eq!(t["name"], name);
+        assert_eq!(t["teachings"]["teachings"], 2, "{t}");
+        assert!(t["successes"].as_u64().unwrap() <= 2);
+        let training = t["teachings"]["training_s"]["max"].as_f64().unwrap();
+        assert!(
+            training < r["E5"]["budget_s"].as_f64().unwrap() + 30.0,
+            "{t}"
+        );
+    }
     // E4: the taught policies (E1's first teaching, run once) executed at 3 new positions.
     let e4 = &r["E4"];
     assert_eq!(e4["taught"]["rounds"], r["E1"]["runs"][0]["rounds"]);
@@ -140,7 +153,8 @@ fn the_quick_experiments_run_every_built_experiment_and_match_the_demo() {
         "## H: held out",
         "## E1b: the ablation",
         "| paper, without | | | 45 % | 0.051 | 50 % | 0.090 |",
-        "Not built yet: E2, E5",
+        "## E5: Table III",
+        "Not built yet: E2 (",
     ] {
         assert!(md.contains(needle), "REPORT.md lacks {needle:?}:\n{md}");
     }

@@ -57,6 +57,13 @@ impl Person {
                 self.unstuck_pressed = true;
             }
         }
+        // Where γ does nothing (the attractor alone, unbounded), speed is corrected with the
+        // stick instead: along the motion to hurry it, against it to slow it.
+        if !self.gamma_works && teleop.gamma_step != 0 {
+            let along = v.normalize_or_zero() * f64::from(teleop.gamma_step);
+            teleop.attractor_correction = (along * self.temper.push_strength).to_array();
+            teleop.gamma_step = 0;
+        }
         // Keep moving through the object rather than stopping at it (the demonstration stopped),
         // and nudge on a robot that came to rest on its way there.
         if touching && !self.grasped_seen && v.length() < self.temper.keep_moving_speed {

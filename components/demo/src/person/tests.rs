@@ -623,3 +623,33 @@ fn a_person_adapting_taught_policies_teaches_from_the_first_execution() {
     assert_eq!(p.teaching_rounds(), 1);
     assert!(p.plan.speed_up && !p.plan.trial);
 }
+
+#[test]
+fn out_of_teaching_time_the_next_round_is_an_autonomous_execution() {
+    let mut p = person().with_teaching_budget(Some(60.0));
+    p.start_round(59_000_000);
+    assert!(p.teaching(), "still in time");
+    p.judge(Some(SimWorld::STATE_PLACED), (5.0, 1.0), None);
+    p.start_round(61_000_000);
+    assert!(!p.teaching() && matches!(p.stage, Stage::Prepare { .. }));
+    assert_eq!(p.teaching_rounds(), 1);
+}
+
+#[test]
+fn where_gamma_does_nothing_the_stick_slows_the_motion_instead() {
+    let slow_down = |gamma_works: bool| {
+        let mut p = person();
+        p.gamma_works = gamma_works;
+        let object = scene().object;
+        // Rushing at the object: 0.5 m/s, 5 cm short of it.
+        let hand = object + DVec3::new(-0.05, 0.0, 0.1);
+        let v = DVec3::new(0.5, 0.0, 0.0);
+        let mut teleop = p.teleop(1_000_000, true);
+        p.correct(1_000_000, hand, v, Some(object), &mut teleop);
+        (teleop.gamma_step, DVec3::from_array(teleop.attractor_correction))
+    };
+    assert_eq!(slow_down(true), (-1, DVec3::ZERO));
+    let (gamma, stick) = slow_down(false);
+    assert_eq!(gamma, 0);
+    assert!(stick.x < 0.0 && stick.y == 0.0, "against the motion: {stick}");
+}
