@@ -646,10 +646,16 @@ fn where_gamma_does_nothing_the_stick_slows_the_motion_instead() {
         let v = DVec3::new(0.5, 0.0, 0.0);
         let mut teleop = p.teleop(1_000_000, true);
         p.correct(1_000_000, hand, v, Some(object), &mut teleop);
-        (teleop.gamma_step, DVec3::from_array(teleop.attractor_correction))
+        (
+            teleop.gamma_step,
+            DVec3::from_array(teleop.attractor_correction),
+        )
     };
     assert_eq!(slow_down(true), (-1, DVec3::ZERO));
     let (gamma, stick) = slow_down(false);
     assert_eq!(gamma, 0);
-    assert!(stick.x < 0.0 && stick.y == 0.0, "against the motion: {stick}");
+    assert!(
+        stick.x < 0.0 && stick.y == 0.0,
+        "against the motion: {stick}"
+    );
 }
