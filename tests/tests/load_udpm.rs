@@ -1,9 +1,12 @@
 //! Control traffic under load: the four nodes run live over udpm in a private namespace while
 //! another publisher floods the same group with 1 MiB messages at 20 Hz (20 MiB/s, each one
 //! 17 fragments). The control messages keep their latency (FRANKA_STATE p99 under 2 ms from the
-//! shim's stamp to the receiver's; a command is stamped with the state it answers, so its age
-//! is a millisecond more) and none is lost: every command the attractor sent, the shim took.
-//! The same run without the flood comes first, as the reference.
+//! shim's stamp to the receiver's) and none is lost: every command the attractor sent, the shim
+//! took. The same run without the flood comes first, as the reference. A command is stamped
+//! with the state it answers, so its age also holds the attractor's wake-up and the receive
+//! threads' scheduling: on a shared 2-core machine its p99 alone varies from 1.1 to 4.5 ms with
+//! or without the flood, so the bound on it is the one that matters to the shim: at p99 no
+//! command is older than the command period.
 //!
 //! Needs root and `ip` (skipped otherwise, unless FLUENTPICK_REQUIRE_REFERENCE=1).
 
@@ -159,7 +162,8 @@ fn control_messages_keep_their_latency_under_a_flood_of_large_messages() {
         }
         assert!(s.states > 2500, "{} states in 3 s", s.states);
         assert!(p99 < 2000, "state latency p99 {p99} us");
-        assert!(age_p99 < 3000, "command age p99 {age_p99} us");
+        // A command answers a state younger than one command period (100 Hz).
+        assert!(age_p99 < 10_000, "command age p99 {age_p99} us");
         assert!(
             (s.taken - s.commands as i32).abs() <= 2,
             "the shim took {} of {} commands",
