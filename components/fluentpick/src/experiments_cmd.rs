@@ -55,6 +55,17 @@ pub fn run_experiments(args: ExperimentsArgs, command: &str) -> Result<()> {
     }
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("creating {}", args.out.display()))?;
+    // A bar at a terminal; a line per run for logs and pipes.
+    let tty = std::io::IsTerminal::is_terminal(&std::io::stderr());
+    let bar = indicatif::ProgressBar::new(0);
+    if tty {
+        bar.set_style(
+            indicatif::ProgressStyle::with_template(
+                "{bar:40} {pos}/{len} teachings, {elapsed} {msg}",
+            )
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+        );
+    }
     let report = run(&opts, &|done, total, r| {
         let what = match &r.error {
             Some(e) => format!("did not finish: {e}"),
@@ -65,8 +76,15 @@ pub fn run_experiments(args: ExperimentsArgs, command: &str) -> Result<()> {
                 100.0 * r.success
             ),
         };
-        eprintln!("experiments: [{done}/{total}] {}: {what}", r.label);
+        if tty {
+            bar.set_length(total as u64);
+            bar.set_position(done as u64);
+            bar.set_message(r.label.clone());
+        } else {
+            eprintln!("experiments: [{done}/{total}] {}: {what}", r.label);
+        }
     })?;
+    bar.finish_and_clear();
     let md = report::markdown(&report, command);
     let md_path = args.out.join("REPORT.md");
     std::fs::write(&md_path, &md).with_context(|| format!("writing {}", md_path.display()))?;
