@@ -39,6 +39,19 @@ fn paths(dir: &Path, frame: &str, g: Generation) -> (PathBuf, PathBuf) {
     )
 }
 
+/// Copies every policy file of `from` into `to` (created if missing; files there of the same
+/// names are replaced): another run's policies to start from, without writing to them.
+pub fn copy_policy_files(from: &Path, to: &Path) -> std::io::Result<()> {
+    std::fs::create_dir_all(to)?;
+    for entry in std::fs::read_dir(from)? {
+        let entry = entry?;
+        if entry.file_type()?.is_file() {
+            std::fs::copy(entry.path(), to.join(entry.file_name()))?;
+        }
+    }
+    Ok(())
+}
+
 /// The file naming the frames of the last save in `dir`: it changes with every save, so a
 /// viewer watching the policies watches it.
 pub fn set_file(dir: &Path) -> PathBuf {

@@ -380,7 +380,13 @@ pub fn run_demo(
         events: 0,
     };
     if let Some(from) = &opts.taught {
-        copy_policies(from, &policy_dir)?;
+        fluentpick_attractor::store::copy_policy_files(from, &policy_dir).with_context(|| {
+            format!(
+                "copying the taught policies of {} to {}",
+                from.display(),
+                policy_dir.display()
+            )
+        })?;
     }
     let mut sys = System::wire(&DEMO_NODES, &configs, &lcm, Timing::Stepped)?;
     let person = match (&opts.taught, opts.adapt_from_demo_s) {
@@ -492,19 +498,6 @@ pub fn run_demo(
         loop_wall_s,
         log_events: rec.events,
     })
-}
-
-/// The policy files of `from` into `to` (replacing what is there).
-fn copy_policies(from: &Path, to: &Path) -> anyhow::Result<()> {
-    std::fs::create_dir_all(to).with_context(|| format!("creating {}", to.display()))?;
-    for entry in std::fs::read_dir(from).with_context(|| format!("reading {}", from.display()))? {
-        let entry = entry?;
-        if entry.file_type()?.is_file() {
-            std::fs::copy(entry.path(), to.join(entry.file_name()))
-                .with_context(|| format!("copying {}", entry.path().display()))?;
-        }
-    }
-    Ok(())
 }
 
 /// Where the pictures go for a given output directory.

@@ -248,7 +248,8 @@ fn replay_one(
     // The attractor saves after every round: never over the policies of the recorded run.
     let policy_dir = tempfile::tempdir().map_err(ReplayError::Policies)?;
     if let Some(from) = &opts.policies {
-        copy_files(from, policy_dir.path()).map_err(ReplayError::Policies)?;
+        fluentpick_attractor::store::copy_policy_files(from, policy_dir.path())
+            .map_err(ReplayError::Policies)?;
     }
     configs.attractor.policy_dir = policy_dir.path().to_path_buf();
     let lcm = Lcm::new("memq://")?;
@@ -335,16 +336,6 @@ fn any_of(names: &[String]) -> String {
     } else {
         alts.join("|")
     }
-}
-
-fn copy_files(from: &Path, to: &Path) -> std::io::Result<()> {
-    for entry in std::fs::read_dir(from)? {
-        let entry = entry?;
-        if entry.file_type()?.is_file() {
-            std::fs::copy(entry.path(), to.join(entry.file_name()))?;
-        }
-    }
-    Ok(())
 }
 
 /// The log with each replayed node's recorded outputs replaced by what it published now (the
