@@ -67,7 +67,7 @@ fn a_live_session_recorded_by_the_reference_logger_replays_within_tolerance() {
             let lcm = Lcm::new(URL).map_err(|e| e.to_string())?;
             let r = teach(&lcm);
             stop.store(true, Ordering::Relaxed);
-            r
+            r.map(|_| ())
         });
         (nodes.join().unwrap(), person.join().unwrap())
     });

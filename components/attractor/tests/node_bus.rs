@@ -280,7 +280,11 @@ fn a_node_stopped_while_a_fit_runs_waits_for_it_and_saves_the_policy() {
     w.robot.hand_origin = Some(w.now);
     w.press(Teleop::CMD_RECORD_START);
     w.run_for(2.0 * STILL_S + MOVE_S);
-    w.press(Teleop::CMD_RECORD_STOP);
+    // Stop recording and look at once: the step after would install a fit that came back fast.
+    w.teacher.commands.push_back(Teleop::CMD_RECORD_STOP);
+    while !w.teacher.commands.is_empty() {
+        w.tick();
+    }
     assert!(
         w.bus.node.core().training_in_flight(),
         "the fit is on its thread"

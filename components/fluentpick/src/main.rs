@@ -11,6 +11,7 @@ mod foxglove_cmd;
 mod gp_cmd;
 mod log_cmd;
 mod replay_cmd;
+mod robot_cmd;
 mod run_cmd;
 mod signals;
 
@@ -41,6 +42,9 @@ enum Command {
     /// Bridges from the bus to other tools.
     #[command(subcommand)]
     Bridge(foxglove_cmd::BridgeCommand),
+    /// The robot through the shim: recover after a fault.
+    #[command(subcommand)]
+    Robot(robot_cmd::RobotCommand),
     /// Replay nodes against an LCM log and compare what they publish with what it recorded.
     Replay(replay_cmd::ReplayArgs),
     /// Gaussian-process tools (for inspecting data and checking against other GP libraries).
@@ -77,6 +81,7 @@ fn main() -> std::process::ExitCode {
         Command::Up(args) => run_cmd::up(args),
         Command::Log(cmd) => log_cmd::run(cmd),
         Command::Replay(args) => replay_cmd::run(args),
+        Command::Robot(cmd) => robot_cmd::run(cmd),
         Command::Bridge(cmd) => foxglove_cmd::run_bridge(cmd),
         Command::Gp(cmd) => gp_cmd::run(cmd),
         Command::Bench(BenchCommand::Bus(args)) => bench_bus::run(args),

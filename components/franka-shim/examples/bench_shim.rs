@@ -92,6 +92,7 @@ fn main() {
                 measured: &m,
                 commands: c.as_slice(),
                 gripper_commands: &[],
+                fault: None,
             },
         );
         b.apply(&out.setpoint).unwrap();

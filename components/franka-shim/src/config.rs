@@ -4,6 +4,8 @@ use std::path::Path;
 
 use serde::Deserialize;
 
+pub use crate::franka::config::{FrankaConfig, RealtimeMode};
+
 /// Read, parse and validation errors name the file, and for a bad value the dotted key.
 pub use fluentpick_config::ConfigError;
 
@@ -56,12 +58,6 @@ impl Access {
             .filter_map(|s| fluentpick_node::commander::Ipv4Net::parse(s))
             .collect()
     }
-}
-
-#[derive(Debug, Clone, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct FrankaConfig {
-    pub address: String,
 }
 
 #[derive(Debug, Clone, PartialEq, Deserialize)]
@@ -165,14 +161,6 @@ impl Default for ShimConfig {
             limits: Limits::TRACKING,
             go_to_limits: Limits::GO_TO,
             access: Access::default(),
-        }
-    }
-}
-
-impl Default for FrankaConfig {
-    fn default() -> Self {
-        FrankaConfig {
-            address: "172.16.0.2".into(),
         }
     }
 }
@@ -341,6 +329,7 @@ impl ShimConfig {
                 ));
             }
         }
+        self.franka.validate(file)?;
         let h = self.access.handover_ms;
         if !(h.is_finite() && (10.0..=60_000.0).contains(&h)) {
             return bad("access.handover_ms", "must be in [10, 60000] ms");

@@ -15,6 +15,7 @@ pub const KIND_IMPEDANCE: i8 = 0;
 pub const KIND_GO_TO: i8 = 1;
 pub const KIND_COMPLIANT: i8 = 2;
 pub const KIND_HOLD: i8 = 3;
+pub const KIND_RECOVER: i8 = 4;
 
 /// An impedance command as it arrives (the fields of `franka_command_t`).
 /// An impedance command as it arrives (FRANKA_COMMAND).
@@ -29,6 +30,8 @@ pub struct Inputs<'a> {
     pub commands: &'a [Command],
     /// FRANKA_GRIPPER_COMMAND messages since the last cycle, in order.
     pub gripper_commands: &'a [msg::GripperCommand],
+    /// Why the robot is not following torques now (a reflex, a lost link); `None` when it is.
+    pub fault: Option<&'a str>,
 }
 
 /// What one cycle decided.
@@ -40,6 +43,8 @@ pub struct Outputs {
     pub verdicts: Vec<Verdict>,
     /// Gripper commands to send to the hand, made safe, with their sequence numbers.
     pub gripper: Vec<(i32, GripperCommand)>,
+    /// A RECOVER command arrived while the robot is faulted: ask the robot to recover.
+    pub recover: bool,
 }
 
 /// `franka_state_t.mode` values.
@@ -51,6 +56,9 @@ pub enum Mode {
     GoTo = 3,
     Hold = 4,
     Halted = 5,
+    /// The robot stopped following (a reflex, a lost link): holding, refusing motion commands
+    /// until a RECOVER command brings it back.
+    Fault = 6,
 }
 
 /// What became of one command.
@@ -87,6 +95,7 @@ enum Why {
     Halt = 3,
     Motion = 4,
     Gripper = 5,
+    Fault = 6,
 }
 
 /// The core. See the module docs.
@@ -103,12 +112,16 @@ pub struct ShimCore {
     measured: EeState,
     out: Actuation,
     counters: Counters,
-    last_log_us: [i64; 6],
-    suppressed: [u32; 6],
+    last_log_us: [i64; 7],
+    suppressed: [u32; 7],
     /// A hold began since the last cycle: anchor it on this cycle's measurement.
     fresh_hold: bool,
     /// (utime, target) of the last accepted impedance command: the stream's velocity.
     last_impedance: Option<(i64, DVec3)>,
+    /// Why the robot faulted, while in [`Mode::Fault`].
+    fault: Option<String>,
+    /// A RECOVER command arrived during a fault and has not been passed on yet.
+    recover_requested: bool,
 }
 
 fn finite(v: &[f64]) -> bool {
@@ -150,10 +163,12 @@ impl ShimCore {
                 stiffness_rotational: hold.1,
             },
             counters: Counters::default(),
-            last_log_us: [i64::MIN; 6],
-            suppressed: [0; 6],
+            last_log_us: [i64::MIN; 7],
+            suppressed: [0; 7],
             fresh_hold: false,
             last_impedance: None,
+            fault: None,
+            recover_requested: false,
             env,
         }
     }
@@ -210,7 +225,9 @@ impl ShimCore {
     fn on_command(&mut self, now_us: i64, c: &Command) -> Verdict {
         // The dead-man first: whatever else the message says, released means halt, now.
         if !c.deadman {
-            if self.mode == Mode::Idle {
+            if self.mode == Mode::Fault {
+                // Already holding, and only a recovery leaves a fault.
+            } else if self.mode == Mode::Idle {
                 // Never commanded yet (a node starting before the teacher): nothing to stop.
                 tracing::info!(utime = now_us, "franka shim: dead-man not held: holding");
                 self.mode = Mode::Halted;
@@ -238,8 +255,22 @@ impl ShimCore {
                 return self.reject(now_us, format!("non-finite value in {name}"));
             }
         }
-        if !(KIND_IMPEDANCE..=KIND_HOLD).contains(&c.kind) {
+        if !(KIND_IMPEDANCE..=KIND_RECOVER).contains(&c.kind) {
             return self.reject(now_us, format!("unknown kind {}", c.kind));
+        }
+        if let Some(why) = &self.fault {
+            if c.kind != KIND_RECOVER {
+                let why = format!("robot fault ({why}): send RECOVER first");
+                return self.reject(now_us, why);
+            }
+            self.recover_requested = true;
+        }
+        if c.kind == KIND_RECOVER {
+            // Outside a fault there is nothing to recover; the command changes nothing.
+            self.counters.commands_accepted += 1;
+            self.counters.command_utime = c.utime;
+            self.last_rx_us = Some(now_us);
+            return Verdict::Accepted;
         }
         let [w, x, y, z] = c.attractor_orientation;
         let q = DQuat::from_xyzw(x, y, z, w);
@@ -360,9 +391,38 @@ impl ShimCore {
         self.log(now_us, Why::Rejected, &format!("command refused: {why}"));
     }
 
+    /// Enters or leaves [`Mode::Fault`] as the robot reports: a fault holds where the robot is
+    /// and names its reason in `last_rejection`; its end holds too, until the next command.
+    fn track_fault(&mut self, now_us: i64, fault: Option<&str>) {
+        match (fault, self.fault.as_deref()) {
+            (Some(why), known) if known != Some(why) => {
+                let first = known.is_none();
+                self.fault = Some(why.to_string());
+                self.counters.last_rejection = format!("robot fault: {why}");
+                if first {
+                    tracing::error!(utime = now_us, "franka shim: robot fault: {why}");
+                    self.mode = Mode::Fault;
+                    self.last_impedance = None;
+                    self.hold_here();
+                } else {
+                    self.log(now_us, Why::Fault, &format!("robot fault: {why}"));
+                }
+            }
+            (None, Some(_)) => {
+                tracing::info!(utime = now_us, "franka shim: robot recovered: holding");
+                self.fault = None;
+                self.recover_requested = false;
+                self.mode = Mode::Hold;
+                self.hold_here();
+            }
+            _ => {}
+        }
+    }
+
     /// One 1 kHz cycle at `now_us`: takes the commands that arrived, then computes the setpoint
     /// for the measured state.
     pub fn step(&mut self, now_us: i64, inputs: Inputs<'_>) -> Outputs {
+        self.track_fault(now_us, inputs.fault);
         let verdicts = inputs
             .commands
             .iter()
@@ -387,6 +447,7 @@ impl ShimCore {
             setpoint,
             verdicts,
             gripper,
+            recover: std::mem::take(&mut self.recover_requested),
         }
     }
 
@@ -462,7 +523,7 @@ impl ShimCore {
         }
         let (lo, hi) = self.workspace();
         match self.mode {
-            Mode::Idle | Mode::Hold | Mode::Halted => {
+            Mode::Idle | Mode::Hold | Mode::Halted | Mode::Fault => {
                 if std::mem::take(&mut self.fresh_hold) {
                     let m = self.measured;
                     self.motion.reset(m.position, m.orientation);

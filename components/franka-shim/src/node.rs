@@ -31,6 +31,8 @@ pub enum NodeError {
 
 /// Takes what arrived on `sub` into `buf` (cleared first), the commands `commander` admits;
 /// the others are refused through the core (counted, named in last_rejection).
+/// `any_commander` marks messages heard from a second commander too (a RECOVER moves nothing,
+/// and the person recovering is rarely the commander); the allowed sources still apply.
 fn admitted<M: fluentpick_lcm::Message>(
     now_us: i64,
     sub: &TypedSubscription<M>,
@@ -38,11 +40,13 @@ fn admitted<M: fluentpick_lcm::Message>(
     buf: &mut Vec<M>,
     core: &mut ShimCore,
     channel: &str,
+    any_commander: impl Fn(&M) -> bool,
 ) {
     buf.clear();
     while let Some((m, sender)) = sub.try_recv_from() {
         match commander.admit(now_us, sender) {
             Admission::Admitted => buf.push(m),
+            Admission::SecondCommander { .. } if any_commander(&m) => buf.push(m),
             refused => core.refuse_command(now_us, &refusal(&refused, channel)),
         }
     }
@@ -135,6 +139,7 @@ impl ShimNode {
     /// publish, let one millisecond pass on the backend.
     pub fn step(&mut self, now_us: i64) -> Result<(), NodeError> {
         let measured = self.backend.read_state(now_us)?;
+        let fault = self.backend.fault();
         admitted(
             now_us,
             &self.commands,
@@ -142,6 +147,7 @@ impl ShimNode {
             &mut self.command_buf,
             &mut self.core,
             "FRANKA_COMMAND",
+            |c| c.kind == crate::core::KIND_RECOVER,
         );
         admitted(
             now_us,
@@ -150,6 +156,7 @@ impl ShimNode {
             &mut self.gripper_buf,
             &mut self.core,
             "FRANKA_GRIPPER_COMMAND",
+            |_| false,
         );
         let out = self.core.step(
             now_us,
@@ -157,8 +164,12 @@ impl ShimNode {
                 measured: &measured,
                 commands: &self.command_buf,
                 gripper_commands: &self.gripper_buf,
+                fault: fault.as_deref(),
             },
         );
+        if out.recover {
+            self.backend.recover()?;
+        }
         for (sequence, c) in &out.gripper {
             self.backend.gripper_command(*sequence, c)?;
         }
@@ -245,5 +256,13 @@ impl Node for ShimNode {
 
     fn step(&mut self, now_us: i64) -> Result<(), fluentpick_node::NodeError> {
         Ok(ShimNode::step(self, now_us)?)
+    }
+
+    /// Ends the robot's control so it stops cleanly (on a Franka: the torque loop finishes
+    /// instead of the robot seeing its commands stop).
+    fn finish(&mut self, _now_us: i64) -> Result<(), fluentpick_node::NodeError> {
+        self.backend
+            .shutdown()
+            .map_err(|e| Box::new(NodeError::from(e)) as fluentpick_node::NodeError)
     }
 }

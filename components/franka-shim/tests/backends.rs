@@ -133,7 +133,7 @@ fn sim_backend_satisfies_the_contract() {
 
 #[test]
 fn franka_backend_satisfies_the_contract_through_its_boundary() {
-    let b = FrankaBackend::new(FakeFrankaIo::new(&scenario()));
+    let b = FrankaBackend::new(FakeFrankaIo::new(&scenario()), 50.0);
     contract(b, |b, now| {
         b.read_state(now).unwrap();
         b.advance(now, 0.001).unwrap();
@@ -142,26 +142,94 @@ fn franka_backend_satisfies_the_contract_through_its_boundary() {
 }
 
 #[test]
-fn franka_backend_retunes_only_on_change_and_converts_wrenches() {
-    let mut b = FrankaBackend::new(FakeFrankaIo::new(&scenario()));
+fn franka_backend_reports_the_force_on_the_end_effector() {
+    let mut b = FrankaBackend::new(FakeFrankaIo::new(&scenario()), 50.0);
     let s = b.read_state(0).unwrap();
-    let a = Actuation {
-        attractor_position: s.position,
-        attractor_orientation: s.orientation,
-        stiffness_translational: DVec3::splat(800.0),
-        stiffness_rotational: DVec3::splat(20.0),
-    };
-    for _ in 0..50 {
-        b.apply(&a).unwrap();
-        b.advance(0, 0.001).unwrap();
-        b.io_mut().run_robot(0.001);
-    }
-    assert_eq!(b.io().stiffness_calls, 1);
+    b.apply(&Actuation::compliant(s.position, s.orientation))
+        .unwrap();
+    // A hand pushes the end effector: the bus carries that push, not libfranka's reaction.
     b.io_mut().world.set_hand_force(DVec3::new(1.0, -2.0, 3.0));
     b.io_mut().run_robot(0.001);
     assert_eq!(
-        b.read_state(0).unwrap().external_force,
+        b.read_state(1000).unwrap().external_force,
         DVec3::new(1.0, -2.0, 3.0)
+    );
+    for i in 0..200 {
+        b.io_mut().run_robot(0.001);
+        b.read_state(2000 + i * 1000).unwrap();
+    }
+    // ... and the compliant arm moves the way it is pushed, at the velocity reported.
+    let s2 = b.read_state(300_000).unwrap();
+    let moved = s2.position - s.position;
+    assert!(moved.dot(DVec3::new(1.0, -2.0, 3.0)) > 0.0, "{moved}");
+    assert!(s2.linear_velocity.dot(DVec3::new(1.0, -2.0, 3.0)) > 0.0);
+}
+
+#[test]
+fn franka_backend_passes_faults_recoveries_and_shutdown_through() {
+    let mut b = FrankaBackend::new(FakeFrankaIo::new(&scenario()), 50.0);
+    b.read_state(0).unwrap();
+    b.read_state(1000).unwrap();
+    assert_eq!(
+        b.io().node_thread_calls,
+        1,
+        "set up once, from the node's thread"
+    );
+    assert_eq!(b.fault(), None);
+    b.io_mut().fault = Some("reflex cartesian_reflex".into());
+    assert_eq!(b.fault().as_deref(), Some("reflex cartesian_reflex"));
+    b.recover().unwrap();
+    assert_eq!((b.io().recoveries, b.fault()), (1, None));
+    b.shutdown().unwrap();
+    assert_eq!(b.io().shutdowns, 1);
+}
+
+#[test]
+fn franka_backend_reports_a_lost_link_when_the_robot_state_stops() {
+    let mut b = FrankaBackend::new(FakeFrankaIo::new(&scenario()), 50.0);
+    // The node reads the start at 0, then steps on the bus's clock: a jump, not silence.
+    b.read_state(0).unwrap();
+    b.read_state(EPOCH_US).unwrap();
+    assert_eq!(b.fault(), None);
+    let mut now = EPOCH_US;
+    for _ in 0..20 {
+        b.io_mut().run_robot(0.001);
+        b.read_state(now).unwrap();
+        now += 1000;
+    }
+    assert_eq!(b.fault(), None);
+    // The robot's clock stops: 50 ms later that is a fault, with its age.
+    for _ in 0..50 {
+        b.read_state(now).unwrap();
+        now += 1000;
+    }
+    assert_eq!(b.fault(), None, "within the timeout");
+    b.read_state(now).unwrap();
+    let why = b.fault().expect("a lost link");
+    assert!(why.contains("no robot state for 51 ms"), "{why}");
+    // A new state clears it.
+    b.io_mut().run_robot(0.001);
+    b.read_state(now + 1000).unwrap();
+    assert_eq!(b.fault(), None);
+}
+
+#[test]
+fn the_end_effector_check_accepts_the_hand_and_refuses_the_flange() {
+    use fluentpick_shim::franka::check_end_effector;
+    use fluentpick_shim::franka::config::EndEffector;
+    let hand = EndEffector::default();
+    // Desk's numbers for the Franka Hand (0.7071, not cos 45° exactly).
+    #[allow(clippy::approx_constant)]
+    let c = 0.7071;
+    let desk = [
+        c, -c, 0.0, 0.0, c, c, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.1034, 1.0,
+    ];
+    check_end_effector(&desk, &hand).unwrap();
+    let flange = compose(DVec3::ZERO, DQuat::IDENTITY);
+    let why = check_end_effector(&flange, &hand).unwrap_err();
+    assert!(
+        why.contains("103.4 mm and 45.0° apart") && why.contains("Desk"),
+        "{why}"
     );
 }
 

@@ -1,5 +1,5 @@
 //! The shim core: Ruckig limits, the safety envelope under hostile input, stale hold, halt.
-use fluentpick_shim::core::{KIND_COMPLIANT, KIND_GO_TO, KIND_HOLD, KIND_IMPEDANCE};
+use fluentpick_shim::core::{KIND_COMPLIANT, KIND_GO_TO, KIND_HOLD, KIND_IMPEDANCE, KIND_RECOVER};
 use fluentpick_shim::motion::{DT, Motion};
 use fluentpick_shim::{Command, Inputs, Limits, Mode, RobotBackend, ShimConfig, ShimCore, Verdict};
 use fluentpick_sim::SimBackend;
@@ -44,6 +44,15 @@ impl Rig {
     }
     /// One cycle: read, (command), tick, apply, advance.
     fn cycle(&mut self, c: Option<&Command>) -> (Actuation, Option<Verdict>) {
+        let (a, v, _) = self.cycle_with_fault(c, None);
+        (a, v)
+    }
+    /// One cycle while the robot reports `fault`; also whether the core asked to recover.
+    fn cycle_with_fault(
+        &mut self,
+        c: Option<&Command>,
+        fault: Option<&str>,
+    ) -> (Actuation, Option<Verdict>, bool) {
         let m = self.sim.read_state(0).unwrap();
         let out = self.core.step(
             self.now,
@@ -51,13 +60,14 @@ impl Rig {
                 measured: &m,
                 commands: c.map(std::slice::from_ref).unwrap_or_default(),
                 gripper_commands: &[],
+                fault,
             },
         );
         let (a, v) = (out.setpoint, out.verdicts.into_iter().next());
         self.sim.apply(&a).unwrap();
         self.sim.advance(0, DT).unwrap();
         self.now += 1000;
-        (a, v)
+        (a, v, out.recover)
     }
     fn ee(&mut self) -> DVec3 {
         self.sim.read_state(0).unwrap().position
@@ -664,9 +674,63 @@ fn a_repeated_gripper_sequence_is_not_restarted() {
             measured: &m,
             commands: &[],
             gripper_commands: &[grasp(5), grasp(5), grasp(6), grasp(6)],
+            fault: None,
         },
     );
     let passed: Vec<i32> = out.gripper.iter().map(|(s, _)| *s).collect();
     assert_eq!(passed, [5, 6]);
     assert_eq!(r.core.counters().gripper_repeats, 2);
+}
+
+#[test]
+fn a_robot_fault_holds_refuses_motion_and_recovers_only_on_command() {
+    let mut r = Rig::new();
+    let p0 = r.ee();
+    for _ in 0..20 {
+        r.cycle(Some(&cmd(
+            KIND_IMPEDANCE,
+            p0 + DVec3::new(0.05, 0.0, 0.0),
+            800.0,
+        )));
+    }
+    assert_eq!(r.core.mode(), Mode::Impedance);
+    let reflex = "reflex cartesian_reflex: motion aborted by reflex";
+    let (a, _, _) = r.cycle_with_fault(None, Some(reflex));
+    assert_eq!(r.core.mode(), Mode::Fault);
+    assert_eq!(
+        r.core.counters().last_rejection,
+        format!("robot fault: {reflex}")
+    );
+    assert!(
+        (a.attractor_position - r.ee()).length() < 2e-3,
+        "a fault holds where the robot is"
+    );
+    // Motion commands are refused, naming the fault; a released dead-man changes nothing.
+    let (_, v, _) = r.cycle_with_fault(
+        Some(&cmd(KIND_IMPEDANCE, p0 + DVec3::new(0.05, 0.0, 0.0), 800.0)),
+        Some(reflex),
+    );
+    assert!(
+        matches!(&v, Some(Verdict::Rejected(why)) if why.contains("send RECOVER")),
+        "{v:?}"
+    );
+    let mut released = cmd(KIND_HOLD, p0, 0.0);
+    released.deadman = false;
+    r.cycle_with_fault(Some(&released), Some(reflex));
+    assert_eq!(r.core.mode(), Mode::Fault);
+    // RECOVER is passed on once; the robot's fault clearing ends the mode, holding.
+    let (_, v, recover) = r.cycle_with_fault(Some(&cmd(KIND_RECOVER, p0, 0.0)), Some(reflex));
+    assert_eq!((v, recover), (Some(Verdict::Accepted), true));
+    let (_, _, again) = r.cycle_with_fault(None, Some(reflex));
+    assert!(!again);
+    r.cycle_with_fault(None, None);
+    assert_eq!(r.core.mode(), Mode::Hold);
+    // Outside a fault RECOVER does nothing.
+    let (_, v, recover) = r.cycle_with_fault(Some(&cmd(KIND_RECOVER, p0, 0.0)), None);
+    assert_eq!(
+        (v, recover, r.core.mode()),
+        (Some(Verdict::Accepted), false, Mode::Hold)
+    );
+    r.cycle(Some(&cmd(KIND_IMPEDANCE, p0, 800.0)));
+    assert_eq!(r.core.mode(), Mode::Impedance);
 }

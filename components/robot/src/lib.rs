@@ -122,6 +122,20 @@ pub trait RobotBackend {
     /// Sends a gripper command (returns at once; the hand carries it out on its own time).
     fn gripper_command(&mut self, sequence: i32, cmd: &GripperCommand) -> Result<(), BackendError>;
     fn gripper_state(&mut self) -> Result<GripperStatus, BackendError>;
+    /// Why the robot is not following the setpoints now (a reflex, a lost link); `None` while
+    /// it is. The simulator never faults.
+    fn fault(&self) -> Option<String> {
+        None
+    }
+    /// Asks the robot to recover from its fault. Returns at once; [`fault`](Self::fault)
+    /// clears when the robot follows again.
+    fn recover(&mut self) -> Result<(), BackendError> {
+        Ok(())
+    }
+    /// Ends the robot's control cleanly: the node is shutting down.
+    fn shutdown(&mut self) -> Result<(), BackendError> {
+        Ok(())
+    }
     /// Channels the backend itself reads and writes besides the shim's (the simulator's
     /// world and its person's hand; none on a robot).
     fn ports(&self) -> Ports {

@@ -281,9 +281,16 @@ pub fn robot_backend(configs: &Configs, lcm: &Lcm) -> Result<Box<dyn RobotBacken
                      Cartesian limit; check the joint torque rate on the robot"
                 );
             }
-            let io = fluentpick_shim::franka::FrankaRsIo::connect(&cfg.franka.address)
+            let hold = (
+                cfg.envelope.hold_stiffness_translational,
+                cfg.envelope.hold_stiffness_rotational,
+            );
+            let io = fluentpick_shim::franka::FrankaRsIo::connect(&cfg.franka, hold)
                 .map_err(WireError::Franka)?;
-            Ok(Box::new(fluentpick_shim::franka::FrankaBackend::new(io)))
+            Ok(Box::new(fluentpick_shim::franka::FrankaBackend::new(
+                io,
+                cfg.franka.link_timeout_ms,
+            )))
         }
         #[cfg(not(feature = "franka"))]
         BackendKind::Franka => Err(WireError::NoFranka),
