@@ -11,7 +11,7 @@ use franka::robot_state::{IDENTITY_TRANSFORM, combine_center_of_mass, combine_in
 use franka::{Frame, Model};
 use nalgebra::{SMatrix, SVector};
 
-use crate::robot::SimRobotConfig;
+use crate::config::SimRobotConfig;
 
 /// Substeps per 1 ms tick.
 const SUBSTEPS: usize = 4;

@@ -12,6 +12,7 @@
 
 mod arm;
 mod clock;
+mod config;
 mod gripper;
 mod net;
 mod robot;
