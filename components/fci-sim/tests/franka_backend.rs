@@ -427,7 +427,7 @@ fn a_reflex_mid_motion_is_a_fault_until_recovered_on_command() {
 }
 
 #[test]
-fn a_dropped_link_is_a_fault_within_the_link_timeout_and_nothing_hangs() {
+fn a_dropped_link_is_a_fault_within_the_link_timeout_and_recovers_by_connecting_anew() {
     let _one = serial();
     let lab = Lab::start(SimRobotConfig::default());
     let mut shim = Shim::new(&lab.shim, lab.connect().unwrap(), true);
@@ -443,11 +443,39 @@ fn a_dropped_link_is_a_fault_within_the_link_timeout_and_nothing_hangs() {
         .expect("a fault within 120 ms");
     eprintln!("the lost link was a fault {first:.0} ms after it dropped");
     assert!(first <= 80.0, "seen {first:.0} ms after the link dropped");
+    // Seen by the backend's clock on the states, or by franka-rs on the closed connection.
+    let why = &shim.last().last_rejection;
     assert!(
-        shim.last().last_rejection.contains("no robot state"),
+        why.contains("no robot state") || why.contains("closed connection"),
+        "{why}"
+    );
+    // franka-rs gives up on the connection; RECOVER connects anew and the arm holds again.
+    let waited = Instant::now();
+    while !shim.last().last_rejection.contains("libfranka") {
+        assert!(
+            waited.elapsed() < Duration::from_secs(3),
+            "{}",
+            shim.last().last_rejection
+        );
+        shim.run(0.05, |_, _| None);
+    }
+    let mut sent = false;
+    shim.run(1.0, |_, m| {
+        (!std::mem::replace(&mut sent, true))
+            .then(|| command(KIND_RECOVER, m.position, m.orientation, 0.0))
+    });
+    assert_eq!(
+        shim.last().mode,
+        Mode::Hold,
         "{}",
         shim.last().last_rejection
     );
+    let sessions = lab
+        .events()
+        .iter()
+        .filter(|e| matches!(e, WireEventKind::Connected { .. }))
+        .count();
+    assert_eq!(sessions, 2, "connected anew");
     let t = Instant::now();
     shim.backend.shutdown().ok();
     assert!(

@@ -303,8 +303,15 @@ fn wait_for_recovery(
         if shared.recover.swap(false, Ordering::Relaxed) {
             tracing::info!("franka: recovering from: {why}");
             if link_lost {
-                match connect(cfg) {
-                    Ok((r, m, _)) => {
+                // A robot that lost its client mid-motion is in a reflex of its own
+                // (communication constraints): recover it on the new connection too.
+                let connected = connect(cfg).and_then(|(r, m, _)| {
+                    r.automatic_error_recovery()
+                        .map_err(|e| format!("recovery after connecting: {e}"))?;
+                    Ok((r, m))
+                });
+                match connected {
+                    Ok((r, m)) => {
                         shared.set_fault(None);
                         return Recovery::Reconnected(Box::new(r), Box::new(m));
                     }
