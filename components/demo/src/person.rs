@@ -17,7 +17,7 @@ mod demonstrate;
 mod judge;
 mod temperament;
 use demonstrate::{demonstration_legs, min_jerk};
-pub use temperament::Temperament;
+pub use temperament::{DEFAULT_TEACHER_MODEL_TOML, Temperament};
 
 /// What the person knows of the scene before starting (they can see the table).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -238,7 +238,7 @@ const HAND_STIFFNESS: f64 = 400.0;
 const HAND_MAX_FORCE: f64 = 40.0;
 impl Person {
     pub fn new(scene: Scene, temper: Temperament, max_rounds: usize, autonomous: usize) -> Self {
-        let legs = demonstration_legs(&scene);
+        let legs = demonstration_legs(&scene, &temper);
         let close_lead_s = temper.close_lead_s;
         let contact_speed = temper.contact_speed;
         Self {

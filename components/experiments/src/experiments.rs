@@ -68,6 +68,8 @@ pub struct Options {
     pub keep_logs: bool,
     /// The held-out set's seed (default [`HELD_OUT_SEED`]).
     pub held_out_seed: Option<u64>,
+    /// The teacher model of every teaching; E5's participants vary it.
+    pub teacher: fluentpick_demo::person::Temperament,
 }
 
 /// The held-out set reported by default. The teacher's corrections were developed on other
@@ -85,6 +87,7 @@ impl Options {
             workers: std::thread::available_parallelism().map_or(1, |n| n.get()),
             keep_logs: false,
             held_out_seed: None,
+            teacher: fluentpick_demo::person::Temperament::default(),
         }
     }
 
@@ -122,6 +125,7 @@ impl Options {
         let mut d = DemoOptions::new(scenario, "");
         d.seed = Some(seed);
         d.autonomous_runs = self.executions();
+        d.temperament = self.teacher.clone();
         d
     }
 }
@@ -302,7 +306,8 @@ fn plan(opts: &Options) -> anyhow::Result<Vec<(ExperimentId, Run)>> {
                 }
             }
             ExperimentId::E5 => {
-                let people = crate::teachers::participants(opts.participants(), opts.seed);
+                let people =
+                    crate::teachers::participants(opts.participants(), opts.seed, &opts.teacher);
                 for (i, p) in people.into_iter().enumerate() {
                     for fast in [false, true] {
                         let mut demo = opts.demo(scenarios::grocery(), opts.seed + i as u64);

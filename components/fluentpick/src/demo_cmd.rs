@@ -42,6 +42,10 @@ pub struct DemoArgs {
     /// scenario, with no demonstration and no teaching: only the autonomous executions.
     #[arg(long, value_name = "DIR")]
     pub taught: Option<PathBuf>,
+    /// The simulated teacher: a teacher model file (default: config/teacher-model.toml's
+    /// patient teacher); every key is optional.
+    #[arg(long, value_name = "FILE")]
+    pub teacher_model: Option<PathBuf>,
 }
 
 /// `drop=P,dup=P,reorder=P` as the bus URL's `fault_*` options take them.
@@ -73,6 +77,9 @@ pub fn run(args: DemoArgs) -> Result<()> {
     opts.anticipation = args.anticipate;
     opts.mirror_url = args.lcm_url.clone();
     opts.taught = args.taught.clone();
+    if let Some(path) = &args.teacher_model {
+        opts.temperament = fluentpick_demo::person::Temperament::from_file(path)?;
+    }
     if let Some(mut f) = args.bus_faults {
         f.seed = args.seed.unwrap_or(opts.scenario.seed);
         opts.bus_faults = f;

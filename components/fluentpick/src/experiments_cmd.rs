@@ -38,6 +38,10 @@ pub struct ExperimentsArgs {
     /// Draw the held-out scenarios from this seed instead of the reported set's.
     #[arg(long)]
     pub held_out_seed: Option<u64>,
+    /// The simulated teacher of every teaching (E5's participants vary it): a teacher model
+    /// file (default: config/teacher-model.toml).
+    #[arg(long, value_name = "FILE")]
+    pub teacher_model: Option<PathBuf>,
 }
 
 pub fn run_experiments(args: ExperimentsArgs, command: &str) -> Result<()> {
@@ -50,6 +54,9 @@ pub fn run_experiments(args: ExperimentsArgs, command: &str) -> Result<()> {
     opts.quick = args.quick;
     opts.keep_logs = args.keep_logs;
     opts.held_out_seed = args.held_out_seed;
+    if let Some(path) = &args.teacher_model {
+        opts.teacher = fluentpick_demo::person::Temperament::from_file(path)?;
+    }
     if let Some(j) = args.jobs {
         opts.workers = j.max(1);
     }

@@ -244,6 +244,57 @@ fn demo_table_reports_the_run_and_a_seed_reproduces_it() {
 }
 
 #[test]
+fn demo_takes_a_teacher_model_file_and_refuses_a_bad_one_by_key() {
+    let dir = tempfile::tempdir().unwrap();
+    let demo_time = |model: Option<&std::path::Path>| {
+        let out_dir = dir.path().join("out");
+        let mut args = vec![
+            "demo",
+            "--max-rounds",
+            "1",
+            "--executions",
+            "0",
+            "--json",
+            "--out",
+            out_dir.to_str().unwrap(),
+        ];
+        if let Some(m) = model {
+            args.extend(["--teacher-model", m.to_str().unwrap()]);
+        }
+        let out = fluentpick(&args);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let json: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        json["demo_time_s"].as_f64().unwrap()
+    };
+    // The shipped model is the default person; a quicker hand demonstrates in less time.
+    let shipped = dir.path().join("teacher-model.toml");
+    std::fs::write(&shipped, workspace_file("config/teacher-model.toml")).unwrap();
+    let quick = dir.path().join("quick.toml");
+    std::fs::write(&quick, "demo_speed = 0.24\n").unwrap();
+    let (default, as_shipped, quicker) = (
+        demo_time(None),
+        demo_time(Some(&shipped)),
+        demo_time(Some(&quick)),
+    );
+    assert_eq!(default, as_shipped);
+    assert!(quicker < 0.8 * default, "{quicker} s against {default} s");
+
+    let bad = dir.path().join("bad-teacher.toml");
+    std::fs::write(&bad, "pause_s = 0.5\ndemo_sped = 0.1\n").unwrap();
+    let out = fluentpick(&["demo", "--teacher-model", bad.to_str().unwrap()]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("bad-teacher.toml") && err.contains("demo_sped"),
+        "{err}"
+    );
+}
+
+#[test]
 fn demo_refuses_a_bad_scenario_with_its_file_and_key() {
     let dir = tempfile::tempdir().unwrap();
     let text =

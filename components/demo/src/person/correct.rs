@@ -16,7 +16,8 @@ impl Person {
         let object = object.unwrap_or(self.scene.object);
         let grasp_point = self.legs[self.leg_of(Arrival::Close)].to;
         let to_object = DVec3::new(grasp_point.x - p.x, grasp_point.y - p.y, 0.0);
-        let touching = (p - object).truncate().length() < self.scene.object_radius + 0.03;
+        let touching =
+            (p - object).truncate().length() < self.scene.object_radius + self.temper.touch_margin;
         // Near the object: by where it was taught, or by where it is now (pushed along, it is
         // still the object, not the transfer, however far it went).
         let near =
@@ -37,15 +38,17 @@ impl Person {
                 && !touching
                 && self.plan.speed_up
                 && !self.plan.slow_down_near_object
-                && v.length() < 0.8 * self.plan.contact_speed;
+                && v.length() < self.temper.creep_fraction * self.plan.contact_speed;
             if rushing || shoving || (near && self.plan.slow_down_near_object) {
                 teleop.gamma_step = -1;
                 self.last_gamma_press_us = now_us;
-            } else if creeping || (!near && self.plan.speed_up && v.length() > 0.02) {
+            } else if creeping
+                || (!near && self.plan.speed_up && v.length() > self.temper.cruise_speed)
+            {
                 teleop.gamma_step = 1;
                 self.last_gamma_press_us = now_us;
             } else if pushing
-                && v.length() < self.temper.stuck_speed * 0.5
+                && v.length() < self.temper.standing_speed
                 && !self.fingers_seen_closing
                 && !self.unstuck_pressed
                 && self.gamma_shown < self.temper.lowest_gamma
@@ -102,7 +105,7 @@ impl Person {
         // Close a fixed time before contact, which moves the closing point out as the motion
         // gets faster: one gesture of `close_presses` steps, once per round.
         let closing_speed = v.truncate().dot(to_object.truncate().normalize_or_zero());
-        let time_to_contact = if closing_speed > 0.02 {
+        let time_to_contact = if closing_speed > self.temper.min_closing_speed {
             to_object.length() / closing_speed
         } else {
             f64::INFINITY
@@ -129,7 +132,9 @@ impl Person {
         {
             return;
         }
-        if time_to_contact < self.plan.close_lead_s || to_object.length() < 0.005 {
+        if time_to_contact < self.plan.close_lead_s
+            || to_object.length() < self.temper.close_distance
+        {
             teleop.gripper_step = -1;
             self.last_gripper_press_us = now_us;
             self.gripper_presses += 1;

@@ -3,14 +3,10 @@
 
 use super::*;
 
-/// How fast the person makes up for a load sagging the arm, 1/s; and at most how much, m.
-const LOAD_RATE: f64 = 4.0;
-pub(super) const MAX_LOAD_LIFT: f64 = 0.05;
-
 impl Person {
     /// Carrying, a person holds the object where they aim it: a 900 g bottle would hang the
     /// compliant arm 2 cm below their hand. They lift by what they see missing (integral
-    /// action, 1/`LOAD_RATE` s), and relax again once the weight has left the hand.
+    /// action, 1/`load_rate` s), and relax again once the weight has left the hand.
     pub(super) fn hold_up_the_load(&mut self, now_us: i64, ee: Option<DVec3>, acts: &mut Acts) {
         let dt = self
             .last_step_us
@@ -23,11 +19,11 @@ impl Person {
         if self.holding {
             if let Some(p) = ee {
                 let missing = hand.target_position[2] - p.z;
-                self.load_lift =
-                    (self.load_lift + LOAD_RATE * missing * dt).clamp(0.0, MAX_LOAD_LIFT);
+                self.load_lift = (self.load_lift + self.temper.load_rate * missing * dt)
+                    .clamp(0.0, self.temper.max_load_lift);
             }
         } else {
-            self.load_lift -= (LOAD_RATE * dt).min(1.0) * self.load_lift;
+            self.load_lift -= (self.temper.load_rate * dt).min(1.0) * self.load_lift;
         }
         hand.target_position[2] += self.load_lift;
     }
@@ -35,7 +31,7 @@ impl Person {
 
 /// The demonstration's waypoints: over the object, down beside it, in to touch it (close),
 /// up, over the goal, down onto it (open).
-pub(super) fn demonstration_legs(scene: &Scene) -> Vec<Leg> {
+pub(super) fn demonstration_legs(scene: &Scene, t: &Temperament) -> Vec<Leg> {
     let grasp_z = scene.object.z + scene.object_height * 0.5;
     let approach = DVec3::new(
         scene.start.x - scene.object.x,
@@ -46,20 +42,24 @@ pub(super) fn demonstration_legs(scene: &Scene) -> Vec<Leg> {
     // Stop just short of touching it, as a careful person does (the object is then between the
     // fingers already).
     let touch = DVec3::new(scene.object.x, scene.object.y, grasp_z)
-        + approach * (scene.object_radius + 0.012);
-    let before = touch + approach * 0.10;
+        + approach * (scene.object_radius + t.grasp_standoff);
+    let before = touch + approach * t.approach_distance;
     // Carry the object clear of the shelf board, rising on the way rather than straight up.
     let shelf = scene.shelf_height();
-    let carry_z = (shelf + scene.object_height * 0.5 + 0.05).max(grasp_z + 0.05);
+    let carry_z =
+        (shelf + scene.object_height * 0.5 + t.carry_clearance).max(grasp_z + t.carry_clearance);
     let lift = touch
-        .lerp(DVec3::new(scene.goal.x, scene.goal.y, touch.z), 0.25)
+        .lerp(
+            DVec3::new(scene.goal.x, scene.goal.y, touch.z),
+            t.lift_fraction,
+        )
         .with_z(carry_z);
     let over_goal = DVec3::new(scene.goal.x, scene.goal.y, carry_z);
     // Let go a little above the shelf: the object settles the last centimetres by itself.
     let place = DVec3::new(
         scene.goal.x,
         scene.goal.y,
-        shelf + scene.object_height * 0.5 + 0.03,
+        shelf + scene.object_height * 0.5 + t.place_height,
     );
     vec![
         Leg {

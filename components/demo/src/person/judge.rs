@@ -13,7 +13,11 @@ impl Person {
             Some(SimWorld::STATE_PLACED) => Outcome::Success,
             Some(SimWorld::STATE_TOPPLED) => Outcome::Toppled,
             Some(SimWorld::STATE_DROPPED) => Outcome::Dropped,
-            _ if !self.grasped_seen && gripper.is_some_and(|g| g.width < 0.01) => Outcome::Missed,
+            _ if !self.grasped_seen
+                && gripper.is_some_and(|g| g.width < self.temper.closed_width) =>
+            {
+                Outcome::Missed
+            }
             _ => Outcome::Stopped,
         };
         let autonomous = !self.teaching();
@@ -98,11 +102,14 @@ impl Person {
         self.plan.slow_down_near_object = outcome == Outcome::Toppled;
         match outcome {
             // Closed on nothing: the fingers came too early.
-            Outcome::Missed => self.plan.close_lead_s = (self.plan.close_lead_s - 0.1).max(0.1),
+            Outcome::Missed => {
+                self.plan.close_lead_s = (self.plan.close_lead_s - self.temper.close_lead_step_s)
+                    .max(self.temper.min_close_lead_s)
+            }
             // The object slipped away before the fingers came: close earlier.
             Outcome::Stopped if !self.grasped_seen => {
-                self.plan.close_lead_s =
-                    (self.plan.close_lead_s + 0.1).min(self.temper.max_close_lead_s)
+                self.plan.close_lead_s = (self.plan.close_lead_s + self.temper.close_lead_step_s)
+                    .min(self.temper.max_close_lead_s)
             }
             _ => {}
         }

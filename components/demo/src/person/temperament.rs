@@ -1,14 +1,36 @@
-//! The person's temperament: every threshold of their demonstrating, correcting and judging,
-//! with its reason.
+//! The person's temperament, the teacher model: every threshold of their demonstrating,
+//! correcting and judging, with its reason. `config/teacher-model.toml` holds the defaults;
+//! another file is a different person (`demo --teacher-model FILE`).
+
+use std::path::Path;
+
+use fluentpick_config::ConfigError;
+use serde::Deserialize;
 
 /// How the person demonstrates and corrects; the defaults are a patient teacher.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
 pub struct Temperament {
     /// Hand speed during the demonstration's transfers, m/s.
     pub demo_speed: f64,
     /// Pause at the object before closing, and how long to wait for the fingers at most.
     pub pause_s: f64,
     pub grasp_wait_s: f64,
+    /// The demonstration stops this far short of touching the object (m), as a careful person
+    /// does: the object is then between the fingers already.
+    pub grasp_standoff: f64,
+    /// It comes down this far before the object (m), then moves in.
+    pub approach_distance: f64,
+    /// It carries the object's base this far above the shelf board and the grasp (m) ...
+    pub carry_clearance: f64,
+    /// ... rising while it covers this fraction of the way to the goal, not straight up.
+    pub lift_fraction: f64,
+    /// It lets go this far above the board (m): the object settles the last bit by itself.
+    pub place_height: f64,
+    /// Carrying, the hand makes up for a load sagging the compliant arm at this rate (1/s) ...
+    pub load_rate: f64,
+    /// ... by at most this much (m).
+    pub max_load_lift: f64,
     /// The execution time to reach, s, and the speed-up over the demonstration.
     pub target_time_s: f64,
     pub target_speedup: f64,
@@ -16,6 +38,13 @@ pub struct Temperament {
     pub gamma_press_period_s: f64,
     /// Keep away from the object by this much when pressing γ (m): the approach stays gentle.
     pub gentle_radius: f64,
+    /// The hand is at the object within its radius plus this (m).
+    pub touch_margin: f64,
+    /// Away from the object, γ+ only on a robot moving faster than this (m/s): a robot at rest
+    /// is not sped up by γ.
+    pub cruise_speed: f64,
+    /// Near the object, slower than this fraction of the contact speed is creeping up to it.
+    pub creep_fraction: f64,
     /// Below this speed near the object the person pushes the stick forward, m/s.
     pub keep_moving_speed: f64,
     pub push_strength: f64,
@@ -26,6 +55,8 @@ pub struct Temperament {
     /// Slower than this (m/s) short of the object, the robot has come to rest on its way there:
     /// the person nudges it on with the stick.
     pub stuck_speed: f64,
+    /// Against the object slower than this (m/s), with γ at its floor: standing there.
+    pub standing_speed: f64,
     /// γ shown below this on the status line is as low as it goes (the policy's floor is
     /// 0.1): standing against the object then, the person presses γ+ once a round.
     pub lowest_gamma: f64,
@@ -42,8 +73,17 @@ pub struct Temperament {
     /// fingers never start before the object is between them. Timing by the time to contact
     /// rather than by distance moves the closing point out as the motion speeds up.
     pub close_lead_s: f64,
-    /// The earliest the person will close, s before contact.
+    /// The earliest the person will close, s before contact ...
     pub max_close_lead_s: f64,
+    /// ... and the latest.
+    pub min_close_lead_s: f64,
+    /// After a grasp that closed on air the person closes this much later (s); after the
+    /// object slipped away before the fingers came, this much earlier.
+    pub close_lead_step_s: f64,
+    /// Approaching the object slower than this (m/s), it is not coming: no time to contact.
+    pub min_closing_speed: f64,
+    /// This near the taught grasp point (m), the person closes whatever the timing.
+    pub close_distance: f64,
     /// Fingers seen closing more than this long (s) before contact are too early: the person
     /// presses open.
     pub early_close_s: f64,
@@ -51,6 +91,8 @@ pub struct Temperament {
     /// threshold. Every press also lowers the taught width around it, so a person holding the
     /// button down until the fingers move would spread "closed" back to the start.
     pub close_presses: u32,
+    /// Fingers narrower than this (m) without having held anything: the grasp closed on air.
+    pub closed_width: f64,
     /// Fraction of the targets a corrected round must reach before the person tries the policy
     /// hands-off: corrections make a round faster than the policy alone.
     pub aim: f64,
@@ -84,14 +126,25 @@ impl Default for Temperament {
             demo_speed: 0.12,
             pause_s: 0.8,
             grasp_wait_s: 3.0,
+            grasp_standoff: 0.012,
+            approach_distance: 0.10,
+            carry_clearance: 0.05,
+            lift_fraction: 0.25,
+            place_height: 0.03,
+            load_rate: 4.0,
+            max_load_lift: 0.05,
             target_time_s: 3.0,
             target_speedup: 4.0,
             gamma_press_period_s: 0.1,
             gentle_radius: 0.08,
+            touch_margin: 0.03,
+            cruise_speed: 0.02,
+            creep_fraction: 0.8,
             keep_moving_speed: 0.03,
             push_strength: 0.35,
             push_speed: 0.05,
             stuck_speed: 0.02,
+            standing_speed: 0.01,
             lowest_gamma: 0.12,
             contact_speed: 0.25,
             topple_margin: 0.8,
@@ -99,8 +152,13 @@ impl Default for Temperament {
             stall_s: 1.5,
             close_lead_s: 0.5,
             max_close_lead_s: 0.8,
+            min_close_lead_s: 0.1,
+            close_lead_step_s: 0.1,
+            min_closing_speed: 0.02,
+            close_distance: 0.005,
             early_close_s: 0.2,
             close_presses: 2,
+            closed_width: 0.01,
             aim: 0.95,
             trial_aim: 0.95,
             trials: 3,
@@ -111,5 +169,147 @@ impl Default for Temperament {
             edge_margin: 0.02,
             steer_full_m: 0.05,
         }
+    }
+}
+
+/// The text of `config/teacher-model.toml` (equal to [`Temperament::default`]).
+pub const DEFAULT_TEACHER_MODEL_TOML: &str = include_str!("../../../../config/teacher-model.toml");
+
+impl Temperament {
+    /// Reads, parses and checks a teacher model file.
+    pub fn from_file(path: &Path) -> Result<Self, ConfigError> {
+        fluentpick_config::load(path)
+    }
+
+    /// Parses and checks; `origin` names the source in errors.
+    pub fn from_toml_str(text: &str, origin: &str) -> Result<Self, ConfigError> {
+        fluentpick_config::from_toml_str(text, origin)
+    }
+
+    /// Every value finite and within what it can mean, naming the key.
+    pub fn validate(&self, origin: &str) -> Result<(), ConfigError> {
+        let bad = |key: &'static str, why: String| Err(ConfigError::invalid(origin, key, why));
+        let positive = [
+            ("demo_speed", self.demo_speed),
+            ("target_time_s", self.target_time_s),
+            ("target_speedup", self.target_speedup),
+            ("gamma_press_period_s", self.gamma_press_period_s),
+            ("topple_margin", self.topple_margin),
+            ("stall_s", self.stall_s),
+            ("steer_full_m", self.steer_full_m),
+            ("load_rate", self.load_rate),
+        ];
+        for (key, v) in positive {
+            if !(v.is_finite() && v > 0.0) {
+                return bad(key, format!("= {v}: must be positive"));
+            }
+        }
+        let non_negative = [
+            ("pause_s", self.pause_s),
+            ("grasp_wait_s", self.grasp_wait_s),
+            ("grasp_standoff", self.grasp_standoff),
+            ("approach_distance", self.approach_distance),
+            ("carry_clearance", self.carry_clearance),
+            ("place_height", self.place_height),
+            ("max_load_lift", self.max_load_lift),
+            ("gentle_radius", self.gentle_radius),
+            ("touch_margin", self.touch_margin),
+            ("cruise_speed", self.cruise_speed),
+            ("keep_moving_speed", self.keep_moving_speed),
+            ("push_strength", self.push_strength),
+            ("push_speed", self.push_speed),
+            ("stuck_speed", self.stuck_speed),
+            ("standing_speed", self.standing_speed),
+            ("lowest_gamma", self.lowest_gamma),
+            ("contact_speed", self.contact_speed),
+            ("min_contact_speed", self.min_contact_speed),
+            ("close_lead_step_s", self.close_lead_step_s),
+            ("early_close_s", self.early_close_s),
+            ("min_closing_speed", self.min_closing_speed),
+            ("close_distance", self.close_distance),
+            ("closed_width", self.closed_width),
+            ("sag_rest_s", self.sag_rest_s),
+            ("release_height", self.release_height),
+            ("steer_radius", self.steer_radius),
+            ("board_clearance", self.board_clearance),
+            ("edge_margin", self.edge_margin),
+        ];
+        for (key, v) in non_negative {
+            if !(v.is_finite() && v >= 0.0) {
+                return bad(key, format!("= {v}: must be finite and not negative"));
+            }
+        }
+        let fractions = [
+            ("lift_fraction", self.lift_fraction),
+            ("creep_fraction", self.creep_fraction),
+            ("topple_margin", self.topple_margin),
+            ("aim", self.aim),
+            ("trial_aim", self.trial_aim),
+            ("push_strength", self.push_strength),
+        ];
+        for (key, v) in fractions {
+            if !(0.0..=1.0).contains(&v) {
+                return bad(key, format!("= {v}: must be a fraction in [0, 1]"));
+            }
+        }
+        if !(self.min_close_lead_s <= self.close_lead_s
+            && self.close_lead_s <= self.max_close_lead_s)
+        {
+            return bad(
+                "close_lead_s",
+                "must lie within [min_close_lead_s, max_close_lead_s]".into(),
+            );
+        }
+        if self.close_presses == 0 || self.trials == 0 {
+            return bad(
+                "close_presses",
+                "close_presses and trials must be at least 1".into(),
+            );
+        }
+        Ok(())
+    }
+}
+
+impl fluentpick_config::NodeConfig for Temperament {
+    type Error = ConfigError;
+    fn validate(&self, origin: &str) -> Result<(), ConfigError> {
+        Temperament::validate(self, origin)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_shipped_teacher_model_is_the_default() {
+        let t = Temperament::from_toml_str(DEFAULT_TEACHER_MODEL_TOML, "teacher-model.toml");
+        assert_eq!(t.unwrap(), Temperament::default());
+        Temperament::default().validate("<default>").unwrap();
+    }
+
+    #[test]
+    fn a_bad_teacher_model_is_refused_naming_the_key() {
+        let why = Temperament::from_toml_str("demo_sped = 0.1", "me.toml").unwrap_err();
+        let why = why.to_string();
+        assert!(
+            why.contains("me.toml") && why.contains("demo_sped"),
+            "{why}"
+        );
+        let why = Temperament::from_toml_str("close_lead_s = 2.0", "me.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            why.contains("close_lead_s") && why.contains("max_close_lead_s"),
+            "{why}"
+        );
+        let why = Temperament::from_toml_str("push_speed = -1.0", "me.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(why.contains("`push_speed`"), "{why}");
+        // A partial file is the default person with those values changed.
+        let t = Temperament::from_toml_str("demo_speed = 0.2", "me.toml").unwrap();
+        assert_eq!(t.demo_speed, 0.2);
+        assert_eq!(t.pause_s, Temperament::default().pause_s);
     }
 }

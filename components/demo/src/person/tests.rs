@@ -1,6 +1,5 @@
 //! The teacher's rules one at a time, on hand-made sights.
 
-use super::demonstrate::MAX_LOAD_LIFT;
 use super::*;
 
 fn scene() -> Scene {
@@ -265,7 +264,7 @@ fn demonstrate(p: &mut Person, sag: f64, steps: i64) -> Vec<DVec3> {
 
 #[test]
 fn a_demonstration_goes_on_when_a_heavy_object_sags_the_arm_below_the_aim() {
-    let legs = demonstration_legs(&scene());
+    let legs = demonstration_legs(&scene(), &Temperament::default());
     let (first_leg_end, touch) = (legs[0].to, legs[1].to);
     // On the second leg the aim heads from the first waypoint to the touch point.
     let left_first_leg = |aims: &[DVec3]| {
@@ -324,7 +323,10 @@ fn carrying_a_heavy_object_the_person_lifts_by_what_is_missing() {
     // Nobody lifts without bound.
     let mut p = person();
     let capped = carry(&mut p, 0.20, SimWorld::STATE_GRASPED, 0, 5.0);
-    assert!((capped - aim.z - MAX_LOAD_LIFT).abs() < 1e-9, "{capped}");
+    assert!(
+        (capped - aim.z - Temperament::default().max_load_lift).abs() < 1e-9,
+        "{capped}"
+    );
 }
 
 #[test]
