@@ -516,6 +516,7 @@ mod tests {
             autonomous,
             exec_time_s: t,
             feedback_s: fb,
+            feedback_by_aspect_s: [fb, 0.0, 0.0],
             outcome,
         }
     }

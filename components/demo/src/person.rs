@@ -64,6 +64,9 @@ pub struct RoundRecord {
     pub autonomous: bool,
     pub exec_time_s: f64,
     pub feedback_s: f64,
+    /// The person's own count of the time they corrected each aspect: the attractor (the
+    /// stick), γ and the gripper, s (10 ms steps with that correction in the pad's message).
+    pub feedback_by_aspect_s: [f64; 3],
     pub outcome: Outcome,
 }
 
@@ -160,6 +163,27 @@ struct Plan {
     steer_near: Option<DVec3>,
 }
 
+/// What the person has seen and done in one round: all of it starts afresh at each execute.
+#[derive(Debug, Default, Clone, PartialEq)]
+struct ThisRound {
+    /// Gripper presses given: close, and open against an early closing.
+    gripper_presses: u32,
+    open_presses: u32,
+    /// The fingers were seen moving closed.
+    fingers_seen_closing: bool,
+    grasped_seen: bool,
+    /// Where the hand let the object go.
+    released_at: Option<DVec3>,
+    /// The one γ+ against standing at the object has been given.
+    unstuck_pressed: bool,
+    toppled_seen: bool,
+    stop_pressed: bool,
+    still_since_us: Option<i64>,
+    /// Time spent correcting, per aspect: the attractor (the stick), γ, the gripper, µs.
+    feedback_us: [i64; 3],
+    last_correction_us: Option<i64>,
+}
+
 pub struct Person {
     scene: Scene,
     temper: Temperament,
@@ -184,35 +208,25 @@ pub struct Person {
     records: Vec<RoundRecord>,
     last_gamma_press_us: i64,
     last_gripper_press_us: i64,
-    /// Gripper presses given this round: close, and open against an early closing.
-    gripper_presses: u32,
-    open_presses: u32,
-    /// The fingers were seen moving closed this round.
-    fingers_seen_closing: bool,
     round: i32,
-    grasped_seen: bool,
+    /// What the person has seen and done in the current round, replaced at each execute.
+    this_round: ThisRound,
     /// The object is in the hand now.
     holding: bool,
     /// The next execution starts where the robot stands, without going to the taught start.
     stay_put: bool,
     /// Simulated time (µs) after which no teaching round starts.
     budget_us: Option<i64>,
-    /// Where the object last was in the hand, and where the hand let it go this round.
+    /// Where the object last was in the hand.
     held_at: Option<DVec3>,
-    released_at: Option<DVec3>,
     /// The object has been pushed from where it stood (and not yet held, fallen or put back).
     sliding: bool,
     /// γ as the status line shows it, and whether γ presses change anything (not with the
     /// unbounded attractor alone).
     gamma_shown: f64,
     gamma_works: bool,
-    /// This round's one γ+ against standing at the object has been given.
-    unstuck_pressed: bool,
-    toppled_seen: bool,
     release_seen_us: Option<i64>,
     open_pressed: bool,
-    stop_pressed: bool,
-    still_since_us: Option<i64>,
     /// When the robot came to rest at the end of the current demonstration leg.
     leg_rest_since_us: Option<i64>,
     /// How much higher than their aim the person holds the hand to carry the object's weight.
@@ -235,6 +249,8 @@ const RESET_REPEAT_US: i64 = 200_000;
 /// default hold.
 const REPEAT_US: i64 = 200_000;
 const HAND_STIFFNESS: f64 = 400.0;
+/// The pad's message period, µs (the teacher's 100 Hz).
+const TELEOP_PERIOD_US: i64 = 10_000;
 const HAND_MAX_FORCE: f64 = 40.0;
 impl Person {
     pub fn new(scene: Scene, temper: Temperament, max_rounds: usize, autonomous: usize) -> Self {
@@ -271,25 +287,17 @@ impl Person {
             records: Vec::new(),
             last_gamma_press_us: i64::MIN / 2,
             last_gripper_press_us: i64::MIN / 2,
-            gripper_presses: 0,
-            open_presses: 0,
-            fingers_seen_closing: false,
             round: 0,
-            grasped_seen: false,
+            this_round: ThisRound::default(),
             holding: false,
             stay_put: false,
             budget_us: None,
             held_at: None,
-            released_at: None,
             sliding: false,
             gamma_shown: 1.0,
             gamma_works: true,
-            unstuck_pressed: false,
-            toppled_seen: false,
             release_seen_us: None,
             open_pressed: false,
-            stop_pressed: false,
-            still_since_us: None,
             leg_rest_since_us: None,
             load_lift: 0.0,
             last_step_us: None,
@@ -398,7 +406,7 @@ impl Person {
             self.held_at = object_pos;
         } else if was_holding && matches!(self.stage, Stage::Execute { .. }) {
             // Where it was in the hand, not where it came to rest.
-            self.released_at = self.held_at;
+            self.this_round.released_at = self.held_at;
         }
         self.sliding = object_state == Some(SimWorld::STATE_PUSHED);
         if let Some(st) = sight.status {
@@ -406,11 +414,11 @@ impl Person {
             self.gamma_works = st.correction_style != MudsStatus::STYLE_ATTRACTOR_ONLY;
         }
         if self.holding {
-            self.grasped_seen = true;
+            self.this_round.grasped_seen = true;
         }
         if object_state == Some(SimWorld::STATE_TOPPLED) {
-            if !self.toppled_seen
-                && !self.grasped_seen
+            if !self.this_round.toppled_seen
+                && !self.this_round.grasped_seen
                 && matches!(self.stage, Stage::Execute { .. })
             {
                 // Knocked over on the way in: this object wants a gentler approach.
@@ -419,10 +427,10 @@ impl Person {
                     self.learn_topple_speed(v.truncate().length());
                 }
             }
-            self.toppled_seen = true;
+            self.this_round.toppled_seen = true;
         }
         if sight.gripper.is_some_and(|g| g.moving && g.width < 0.079) {
-            self.fingers_seen_closing = true;
+            self.this_round.fingers_seen_closing = true;
         }
         let mut teleop = self.teleop(now_us, true);
         match self.stage {
@@ -584,15 +592,7 @@ impl Person {
                     });
                 } else if home && object_ready && reset_us.is_some_and(|t| now_us - t > 300_000) {
                     self.press(Teleop::CMD_EXECUTE);
-                    self.fingers_seen_closing = false;
-                    self.gripper_presses = 0;
-                    self.open_presses = 0;
-                    self.unstuck_pressed = false;
-                    self.grasped_seen = false;
-                    self.released_at = None;
-                    self.toppled_seen = false;
-                    self.stop_pressed = false;
-                    self.still_since_us = None;
+                    self.this_round = ThisRound::default();
                     self.stage = Stage::Execute { since_us: now_us };
                 }
                 teleop = self.teleop(now_us, true);
@@ -604,15 +604,16 @@ impl Person {
                     Some(SimWorld::STATE_TOPPLED | SimWorld::STATE_DROPPED)
                 );
                 let moving = ee.is_some_and(|(_, v)| v.length() > 0.01);
-                if moving || self.still_since_us.is_none() {
-                    self.still_since_us = Some(now_us);
+                if moving || self.this_round.still_since_us.is_none() {
+                    self.this_round.still_since_us = Some(now_us);
                 }
                 let stalled = self
+                    .this_round
                     .still_since_us
                     .is_some_and(|t| now_us - t > (self.temper.stall_s * 1e6) as i64);
-                if (failed || stalled) && !self.stop_pressed {
+                if (failed || stalled) && !self.this_round.stop_pressed {
                     self.press(Teleop::CMD_STOP);
-                    self.stop_pressed = true;
+                    self.this_round.stop_pressed = true;
                 }
                 teleop = self.teleop(now_us, true);
                 if let Some(e) = sight
@@ -627,6 +628,7 @@ impl Person {
                 } else if self.teaching() && !self.plan.trial && now_us - since_us > 300_000 {
                     if let Some((p, v)) = ee {
                         self.correct(now_us, p, v, object_pos, &mut teleop);
+                        self.count_feedback(now_us, &teleop);
                     }
                 }
             }
@@ -687,6 +689,25 @@ impl Person {
                 leg_start_us: now_us,
                 from,
             };
+        }
+    }
+
+    /// Adds this step to the time spent on each aspect the pad message corrects.
+    fn count_feedback(&mut self, now_us: i64, teleop: &Teleop) {
+        let r = &mut self.this_round;
+        let dt = r.last_correction_us.map_or(TELEOP_PERIOD_US, |t| {
+            (now_us - t).clamp(0, 2 * TELEOP_PERIOD_US)
+        });
+        r.last_correction_us = Some(now_us);
+        let active = [
+            teleop.attractor_correction != [0.0; 3],
+            teleop.gamma_step != 0,
+            teleop.gripper_step != 0,
+        ];
+        for (t, on) in r.feedback_us.iter_mut().zip(active) {
+            if on {
+                *t += dt;
+            }
         }
     }
 

@@ -136,6 +136,8 @@ pub struct E1 {
     pub teachings: Teachings,
     /// Fig. 2: the mean correction time in teaching round k (over the teachings that had one).
     pub feedback_per_round_s: Vec<f64>,
+    /// ... and by aspect (the attractor, γ, the gripper), as the teacher counted it.
+    pub feedback_per_round_by_aspect_s: Vec<[f64; 3]>,
     pub runs: Vec<RunResult>,
 }
 
@@ -708,9 +710,21 @@ pub fn run(
                 .mean
             })
             .collect();
+        let feedback_per_round_by_aspect_s = (0..longest)
+            .map(|k| {
+                std::array::from_fn(|a| {
+                    Spread::of(
+                        runs.iter()
+                            .filter_map(|r| r.round_feedback_by_aspect_s.get(k).map(|s| s[a])),
+                    )
+                    .mean
+                })
+            })
+            .collect();
         E1 {
             teachings: teachings(&runs),
             feedback_per_round_s,
+            feedback_per_round_by_aspect_s,
             runs,
         }
     });

@@ -8,10 +8,11 @@
 //! E3 (Table II, new demonstrations and the source policy adapted), E4 (new object positions
 //! for policies taught once), E6 (the gripper scheduler's anticipation under the paper's and
 //! wider delays), E5 (a simulated user study) and H (held out). Not built yet, and said so in
-//! the report: E2 (the DMP baseline).
+//! the report: E2 (the DMP baseline). The report's pictures (`pictures`): Fig. 2 by aspect and E4's positions.
 
 pub mod experiments;
 pub mod paths;
+pub mod pictures;
 pub mod report;
 pub mod runner;
 pub mod scenarios;

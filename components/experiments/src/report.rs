@@ -133,19 +133,29 @@ pub fn markdown(r: &Report, command: &str) -> String {
             "| paper, 5 teachings (real robot) | {} | {} | {} | {} | ≤ 3 | {} % |\n",
             p[0], p[1], p[2], p[3], p[4]
         );
-        let per_round: Vec<String> = e1
-            .feedback_per_round_s
-            .iter()
-            .enumerate()
-            .map(|(k, s)| format!("{}: {s:.2}", k + 1))
-            .collect();
         let _ = writeln!(
             m,
-            "Fig. 2, correction time per round [s] (mean over the teachings that had the round): \
-             {}. The teacher's corrections are not split by aspect (attractor, γ, gripper) in \
-             what a run reports, so Fig. 2's split is not given here.\n",
-            per_round.join(", ")
+            "Fig. 2, correction time per round (`fig2_corrections.svg`; the mean over the \
+             teachings that had the round; the split by aspect is the teacher's own count of \
+             the 10 ms pad messages carrying each correction, the total the attractor's):\n\n\
+             | round | total [s] | attractor [s] | γ [s] | gripper [s] |\n|---:|---:|---:|---:|---:|"
         );
+        for (k, (total, by)) in e1
+            .feedback_per_round_s
+            .iter()
+            .zip(&e1.feedback_per_round_by_aspect_s)
+            .enumerate()
+        {
+            let _ = writeln!(
+                m,
+                "| {} | {total:.2} | {:.2} | {:.2} | {:.2} |",
+                k + 1,
+                by[0],
+                by[1],
+                by[2]
+            );
+        }
+        let _ = writeln!(m);
     }
     if let Some(e1b) = &r.e1b {
         let _ = writeln!(
@@ -229,7 +239,8 @@ pub fn markdown(r: &Report, command: &str) -> String {
         );
         let _ = writeln!(
             m,
-            "| offset x [m] | offset y [m] | outcome |\n|---:|---:|---|"
+            "The positions by outcome: `e4_positions.svg`.\n\n\
+             | offset x [m] | offset y [m] | outcome |\n|---:|---:|---|"
         );
         for (d, outcome) in &e4.positions {
             let _ = writeln!(m, "| {:+.3} | {:+.3} | {outcome} |", d[0], d[1]);

@@ -53,6 +53,8 @@ pub struct RunResult {
     pub on_the_move: usize,
     /// The teacher's correction time in each teaching round (Fig. 2).
     pub round_feedback_s: Vec<f64>,
+    /// ... split by aspect as the teacher counted it: the attractor, γ, the gripper.
+    pub round_feedback_by_aspect_s: Vec<[f64; 3]>,
     /// Why the run did not finish, if it did not (counted as no success).
     pub error: Option<String>,
     /// Mean over the autonomous executions of their average distance to the reference
@@ -76,6 +78,7 @@ impl RunResult {
             outcomes: BTreeMap::new(),
             on_the_move: 0,
             round_feedback_s: Vec::new(),
+            round_feedback_by_aspect_s: Vec::new(),
             error: Some(error),
             ade_m: None,
         }
@@ -126,6 +129,12 @@ pub fn run_one(run: &Run, dir: &Path, keep_log: bool) -> RunResult {
             .iter()
             .filter(|r| !r.autonomous)
             .map(|r| r.feedback_s)
+            .collect(),
+        round_feedback_by_aspect_s: report
+            .records
+            .iter()
+            .filter(|r| !r.autonomous)
+            .map(|r| r.feedback_by_aspect_s)
             .collect(),
         error: None,
         ade_m,

@@ -91,6 +91,7 @@ mod tests {
             outcomes: BTreeMap::from([("success".to_string(), (success * 10.0) as usize)]),
             on_the_move: 10,
             round_feedback_s: vec![],
+            round_feedback_by_aspect_s: vec![],
             error: error.then(|| "did not finish".to_string()),
             ade_m: None,
         }

@@ -99,6 +99,8 @@ pub fn run_experiments(args: ExperimentsArgs, command: &str) -> Result<()> {
     let json_path = args.out.join("report.json");
     std::fs::write(&json_path, &json)
         .with_context(|| format!("writing {}", json_path.display()))?;
+    fluentpick_experiments::pictures::write(&report, &args.out)
+        .with_context(|| format!("writing the pictures into {}", args.out.display()))?;
     if args.json {
         println!("{}", serde_json::to_string(&report)?);
     } else {

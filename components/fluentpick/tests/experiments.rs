@@ -158,6 +158,28 @@ fn the_quick_experiments_run_every_built_experiment_and_match_the_demo() {
     ] {
         assert!(md.contains(needle), "REPORT.md lacks {needle:?}:\n{md}");
     }
+    // Fig. 2 by aspect, in the report and as a picture: three bars a round.
+    assert!(
+        md.contains("| round | total [s] | attractor [s] | γ [s] | gripper [s] |"),
+        "{md}"
+    );
+    let by_aspect = r["E1"]["feedback_per_round_by_aspect_s"]
+        .as_array()
+        .unwrap();
+    assert!(!by_aspect.is_empty());
+    let gamma: f64 = by_aspect.iter().map(|a| a[1].as_f64().unwrap_or(0.0)).sum();
+    assert!(gamma > 0.0, "the teacher pressed γ: {by_aspect:?}");
+    let fig2 = std::fs::read_to_string(out_dir.join("fig2_corrections.svg")).unwrap();
+    // The background, three bars a round, three legend swatches.
+    assert_eq!(
+        fig2.matches("<rect").count(),
+        1 + 3 * by_aspect.len() + 3,
+        "{fig2}"
+    );
+    let e4 = std::fs::read_to_string(out_dir.join("e4_positions.svg")).unwrap();
+    let positions = r["E4"]["positions"].as_array().unwrap().len();
+    // A dot a position, and the taught one.
+    assert_eq!(e4.matches("<circle").count(), positions + 1, "{e4}");
     let json: Value =
         serde_json::from_str(&std::fs::read_to_string(out_dir.join("report.json")).unwrap())
             .unwrap();

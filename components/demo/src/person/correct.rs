@@ -20,8 +20,8 @@ impl Person {
             (p - object).truncate().length() < self.scene.object_radius + self.temper.touch_margin;
         // Near the object: by where it was taught, or by where it is now (pushed along, it is
         // still the object, not the transfer, however far it went).
-        let near =
-            (to_object.length() < self.temper.gentle_radius || touching) && !self.grasped_seen;
+        let near = (to_object.length() < self.temper.gentle_radius || touching)
+            && !self.this_round.grasped_seen;
         let press_due =
             now_us - self.last_gamma_press_us >= (self.temper.gamma_press_period_s * 1e6) as i64;
         if press_due {
@@ -29,7 +29,7 @@ impl Person {
             let rushing = near && v.length() > self.plan.contact_speed;
             // Pushing it along (touching an object already pushed from its place) faster than
             // the fingers can follow: it goes off past its place.
-            let pushing = touching && self.sliding && !self.grasped_seen;
+            let pushing = touching && self.sliding && !self.this_round.grasped_seen;
             // (No γ+ while pushing, but for the one below: it spreads back along the approach,
             // and the next hands-off approach knocks a light object over.)
             let shoving = pushing && v.length() > self.temper.push_speed;
@@ -49,15 +49,15 @@ impl Person {
                 self.last_gamma_press_us = now_us;
             } else if pushing
                 && v.length() < self.temper.standing_speed
-                && !self.fingers_seen_closing
-                && !self.unstuck_pressed
+                && !self.this_round.fingers_seen_closing
+                && !self.this_round.unstuck_pressed
                 && self.gamma_shown < self.temper.lowest_gamma
             {
                 // Standing against the object with γ as low as it goes: the stick cannot push
                 // harder, so one γ+ a round (more would spread back along the approach).
                 teleop.gamma_step = 1;
                 self.last_gamma_press_us = now_us;
-                self.unstuck_pressed = true;
+                self.this_round.unstuck_pressed = true;
             }
         }
         // Where γ does nothing (the attractor alone, unbounded), speed is corrected with the
@@ -69,11 +69,11 @@ impl Person {
         }
         // Keep moving through the object rather than stopping at it (the demonstration stopped),
         // and nudge on a robot that came to rest on its way there.
-        if touching && !self.grasped_seen && v.length() < self.temper.keep_moving_speed {
+        if touching && !self.this_round.grasped_seen && v.length() < self.temper.keep_moving_speed {
             let dir = self.approach_direction();
             teleop.attractor_correction = (dir * self.temper.push_strength).to_array();
         } else if !near
-            && !self.grasped_seen
+            && !self.this_round.grasped_seen
             && v.length() < self.temper.stuck_speed
             && (grasp_point - p).dot(self.approach_direction()) > 0.0
         {
@@ -113,22 +113,22 @@ impl Person {
         // The fingers already closing while the object is still well off: they will be
         // narrower than it by the time it comes. Press open (one gesture per round), which
         // moves the closing towards the object in the rounds after this one.
-        if self.fingers_seen_closing
-            && !self.grasped_seen
+        if self.this_round.fingers_seen_closing
+            && !self.this_round.grasped_seen
             && !touching
             && gripper_due
-            && self.open_presses < self.temper.close_presses
+            && self.this_round.open_presses < self.temper.close_presses
             && time_to_contact > self.temper.early_close_s
         {
             teleop.gripper_step = 1;
             self.last_gripper_press_us = now_us;
-            self.open_presses += 1;
+            self.this_round.open_presses += 1;
             return;
         }
-        if self.grasped_seen
-            || self.fingers_seen_closing
+        if self.this_round.grasped_seen
+            || self.this_round.fingers_seen_closing
             || !gripper_due
-            || self.gripper_presses >= self.temper.close_presses
+            || self.this_round.gripper_presses >= self.temper.close_presses
         {
             return;
         }
@@ -137,7 +137,7 @@ impl Person {
         {
             teleop.gripper_step = -1;
             self.last_gripper_press_us = now_us;
-            self.gripper_presses += 1;
+            self.this_round.gripper_presses += 1;
         }
     }
 

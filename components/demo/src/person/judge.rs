@@ -13,7 +13,7 @@ impl Person {
             Some(SimWorld::STATE_PLACED) => Outcome::Success,
             Some(SimWorld::STATE_TOPPLED) => Outcome::Toppled,
             Some(SimWorld::STATE_DROPPED) => Outcome::Dropped,
-            _ if !self.grasped_seen
+            _ if !self.this_round.grasped_seen
                 && gripper.is_some_and(|g| g.width < self.temper.closed_width) =>
             {
                 Outcome::Missed
@@ -27,6 +27,7 @@ impl Person {
             autonomous,
             exec_time_s,
             feedback_s,
+            feedback_by_aspect_s: self.this_round.feedback_us.map(|us| us as f64 * 1e-6),
             outcome,
         });
         tracing::info!(
@@ -92,7 +93,7 @@ impl Person {
         }
         // Adjust the plan for the next round (the paper's order: speed, then gripper timing).
         // Where the object was let go decides whether it is steered next round.
-        self.plan.steer_near = match (outcome, self.released_at) {
+        self.plan.steer_near = match (outcome, self.this_round.released_at) {
             (Outcome::Dropped | Outcome::Success, Some(at)) => {
                 (self.miss(at).length() > 1e-3).then_some(at)
             }
@@ -107,7 +108,7 @@ impl Person {
                     .max(self.temper.min_close_lead_s)
             }
             // The object slipped away before the fingers came: close earlier.
-            Outcome::Stopped if !self.grasped_seen => {
+            Outcome::Stopped if !self.this_round.grasped_seen => {
                 self.plan.close_lead_s = (self.plan.close_lead_s + self.temper.close_lead_step_s)
                     .min(self.temper.max_close_lead_s)
             }

@@ -334,7 +334,7 @@ fn holding_the_object_down_at_the_shelf_the_person_presses_open() {
     let shelf = scene().shelf_height();
     let open_pressed = |base_above_shelf: f64| {
         let mut p = person();
-        p.grasped_seen = true;
+        p.this_round.grasped_seen = true;
         p.holding = true;
         let object = scene().goal.with_z(shelf + base_above_shelf);
         let mut teleop = p.teleop(1_000_000, true);
@@ -351,7 +351,7 @@ fn holding_the_object_down_at_the_shelf_the_person_presses_open() {
 #[test]
 fn an_object_knocked_over_on_the_way_in_teaches_a_gentler_approach() {
     let see_it_fall = |p: &mut Person, speed: f64| {
-        p.toppled_seen = false;
+        p.this_round.toppled_seen = false;
         p.stage = Stage::Execute { since_us: 0 };
         // Still descending a little: only the speed along the table pushes the object.
         let r = robot(scene().object, DVec3::new(speed, 0.0, -0.1));
@@ -380,11 +380,11 @@ fn an_object_knocked_over_on_the_way_in_teaches_a_gentler_approach() {
     assert_eq!(gamma_near(&mut p, 0.16), -1, "now 0.16 m/s is rushing");
     assert_eq!(gamma_near(&mut p, 0.10), 1, "and 0.10 m/s creeping");
     // Falling after the grasp (set down badly) says nothing about the approach.
-    p.grasped_seen = true;
+    p.this_round.grasped_seen = true;
     see_it_fall(&mut p, 0.06);
     assert!((p.plan.contact_speed - 0.8 * 0.18).abs() < 1e-12);
     // Never slower than the slowest approach the person will make.
-    p.grasped_seen = false;
+    p.this_round.grasped_seen = false;
     see_it_fall(&mut p, 0.01);
     assert_eq!(
         p.plan.contact_speed,
@@ -475,7 +475,7 @@ fn pushing_the_object_along_the_person_keeps_the_push_slow() {
     assert_eq!(t.gamma_step, 0);
     assert!(t.attractor_correction[0] > 0.3, "{t:?}");
     // Held: this is the transfer now, sped up rather than held back.
-    p.grasped_seen = true;
+    p.this_round.grasped_seen = true;
     let t = push(&mut p, 5, 0.08);
     assert_eq!((t.gamma_step, t.attractor_correction), (1, [0.0; 3]));
 }
@@ -524,8 +524,8 @@ fn standing_against_the_object_with_gamma_at_its_floor_earns_one_gamma_press() {
     assert_eq!(stand(&mut p, 2), 1);
     assert_eq!(stand(&mut p, 3), 0);
     // Not once the fingers are closing: the pick is about to happen.
-    p.unstuck_pressed = false;
-    p.fingers_seen_closing = true;
+    p.this_round.unstuck_pressed = false;
+    p.this_round.fingers_seen_closing = true;
     assert_eq!(stand(&mut p, 4), 0);
 }
 
@@ -558,7 +558,7 @@ fn a_release_off_the_board_is_steered_near_there_next_round_and_only_then() {
     // 4 cm past the edge: 6 cm outside the region shrunk by the margin.
     let released = g.with_z(board + 0.03) + DVec3::Y * (h.y + 0.04);
     let correction_at = |p: &mut Person, object: DVec3| {
-        p.grasped_seen = true;
+        p.this_round.grasped_seen = true;
         p.holding = true;
         let mut teleop = p.teleop(1_000_000, true);
         p.correct(
@@ -572,7 +572,7 @@ fn a_release_off_the_board_is_steered_near_there_next_round_and_only_then() {
     };
     // Let go past the edge: dropped. Next round, carried near there, it is pushed back over.
     let mut p = person();
-    p.released_at = Some(released);
+    p.this_round.released_at = Some(released);
     p.judge(Some(SimWorld::STATE_DROPPED), (3.5, 1.0), None);
     assert_eq!(p.plan.steer_near, Some(released));
     let push = correction_at(&mut p, released);
@@ -592,7 +592,7 @@ fn a_release_off_the_board_is_steered_near_there_next_round_and_only_then() {
         DVec3::ZERO
     );
     // A round that let it go well over the board ends the steering.
-    p.released_at = Some(g.with_z(board + 0.03));
+    p.this_round.released_at = Some(g.with_z(board + 0.03));
     p.judge(Some(SimWorld::STATE_PLACED), (3.5, 1.0), None);
     assert_eq!(p.plan.steer_near, None);
     // Without a bad release, a carried object is never steered.
