@@ -256,6 +256,10 @@ pub struct DemoOptions {
     /// The policy's stabilising term −α∇σ² (the uncertainty minimisation); off for the
     /// paper's ablation.
     pub stabilize: bool,
+    /// Where the demonstration passed: the person guides a robot the status line shows
+    /// uncertain there by hand, instead of the frame switcher stopping it (E4). None: they do
+    /// not.
+    pub guide_back: Option<crate::person::GuideBack>,
 }
 
 impl DemoOptions {
@@ -277,6 +281,7 @@ impl DemoOptions {
             correction_style: None,
             teaching_budget_s: None,
             stabilize: true,
+            guide_back: None,
         }
     }
 }
@@ -346,6 +351,11 @@ pub fn demo_configs(opts: &DemoOptions) -> anyhow::Result<Configs> {
     // fault draws of a lossy demo) is what it was before the simulator had one.
     c.shim.rates.goal_frame_hz = 0.0;
     c.gripper_scheduler.anticipation.enabled = opts.anticipation;
+    if opts.guide_back.is_some() {
+        // The person watching takes the arm back where the policies are unsure; the switcher
+        // need not stop the execution for them.
+        c.frame_switcher.confidence.max_normalised_variance = 1.0;
+    }
     c.scenario = Some(scenario);
     Ok(c)
 }
@@ -410,7 +420,9 @@ pub fn run_demo(
             opts.stay_put,
         ),
     };
-    let person = person.with_teaching_budget(opts.teaching_budget_s);
+    let person = person
+        .with_teaching_budget(opts.teaching_budget_s)
+        .guiding_back_to(opts.guide_back);
     let mut person = PersonNode::new(person, &lcm)?;
 
     let attractor = |sys: &System| {
@@ -517,6 +529,7 @@ mod tests {
             exec_time_s: t,
             feedback_s: fb,
             feedback_by_aspect_s: [fb, 0.0, 0.0],
+            guided: false,
             outcome,
         }
     }

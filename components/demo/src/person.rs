@@ -67,6 +67,9 @@ pub struct RoundRecord {
     /// The person's own count of the time they corrected each aspect: the attractor (the
     /// stick), γ and the gripper, s (10 ms steps with that correction in the pad's message).
     pub feedback_by_aspect_s: [f64; 3],
+    /// The person guided the robot back into the region the policy is certain in (after it
+    /// stopped for uncertainty) during this round.
+    pub guided: bool,
     pub outcome: Outcome,
 }
 
@@ -181,6 +184,9 @@ struct ThisRound {
     still_since_us: Option<i64>,
     /// Time spent correcting, per aspect: the attractor (the stick), γ, the gripper, µs.
     feedback_us: [i64; 3],
+    /// The hand guided the robot back this round, and is guiding it now.
+    guided: bool,
+    guiding: bool,
     last_correction_us: Option<i64>,
 }
 
@@ -215,6 +221,9 @@ pub struct Person {
     holding: bool,
     /// The next execution starts where the robot stands, without going to the taught start.
     stay_put: bool,
+    /// Where the demonstration passed: a robot the status line shows uncertain is guided there
+    /// by hand.
+    guide_back: Option<GuideBack>,
     /// Simulated time (µs) after which no teaching round starts.
     budget_us: Option<i64>,
     /// Where the object last was in the hand.
@@ -252,6 +261,31 @@ const HAND_STIFFNESS: f64 = 400.0;
 /// The pad's message period, µs (the teacher's 100 Hz).
 const TELEOP_PERIOD_US: i64 = 10_000;
 const HAND_MAX_FORCE: f64 = 40.0;
+/// Where a demonstration passed, relative to the object and to the goal: points of the
+/// regions the object and goal policies are certain in.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GuideBack {
+    /// Where it came down before moving in to the object, from the object.
+    pub from_object: DVec3,
+    /// Where it rose with the object on the way to the goal, from the goal.
+    pub from_goal: DVec3,
+}
+
+impl GuideBack {
+    /// The points of the demonstration this person would give in `scene`.
+    pub fn of_demonstration(scene: &Scene, t: &Temperament) -> Self {
+        let legs = demonstration_legs(scene, t);
+        let after = |arrival: Arrival| {
+            let i = legs.iter().position(|l| l.then == arrival).unwrap_or(0);
+            legs[(i + 1).min(legs.len() - 1)].to
+        };
+        GuideBack {
+            from_object: legs[0].to - scene.object,
+            from_goal: after(Arrival::Close) - scene.goal,
+        }
+    }
+}
+
 impl Person {
     pub fn new(scene: Scene, temper: Temperament, max_rounds: usize, autonomous: usize) -> Self {
         let legs = demonstration_legs(&scene, &temper);
@@ -291,6 +325,7 @@ impl Person {
             this_round: ThisRound::default(),
             holding: false,
             stay_put: false,
+            guide_back: None,
             budget_us: None,
             held_at: None,
             sliding: false,
@@ -335,6 +370,13 @@ impl Person {
         p.demo_time_s = demo_time_s;
         p.start_round(0);
         p
+    }
+
+    /// Guides a robot the status line shows uncertain back to where the demonstration passed
+    /// (the paper's E4: the teacher guided the arm back into the certain region).
+    pub fn guiding_back_to(mut self, to: Option<GuideBack>) -> Self {
+        self.guide_back = to;
+        self
     }
 
     /// Teaching for at most `budget_s` of simulated time (from the start of the run).
@@ -603,6 +645,34 @@ impl Person {
                     object_state,
                     Some(SimWorld::STATE_TOPPLED | SimWorld::STATE_DROPPED)
                 );
+                // The person takes the arm back when it stops for uncertainty, or stands still
+                // where the status line shows the policy unsure, and leads it until the policy
+                // is sure again.
+                let arrested = sight.status.is_some_and(|s| s.arrested);
+                let unsure = arrested
+                    || sight
+                        .status
+                        .is_some_and(|s| s.normalised_variance > self.temper.guide_variance);
+                let still_s = self
+                    .this_round
+                    .still_since_us
+                    .map_or(0.0, |t| (now_us - t) as f64 * 1e-6);
+                let uncertain = arrested
+                    || (unsure
+                        && (self.this_round.guiding || still_s >= self.temper.guide_still_s));
+                if let (Some(g), Some((p, _))) = (self.guide_back, ee) {
+                    // Where the demonstration passed: by the object before the pick, on the way
+                    // to the goal while carrying it.
+                    let to = if self.holding {
+                        Some(self.scene.goal + g.from_goal)
+                    } else if !self.this_round.grasped_seen {
+                        Some(object_pos.unwrap_or(self.scene.object) + g.from_object)
+                    } else {
+                        None
+                    };
+                    let p_to = to.unwrap_or(p);
+                    acts.hand = self.guide(now_us, p, p_to, uncertain && to.is_some());
+                }
                 let moving = ee.is_some_and(|(_, v)| v.length() > 0.01);
                 if moving || self.this_round.still_since_us.is_none() {
                     self.this_round.still_since_us = Some(now_us);
@@ -690,6 +760,19 @@ impl Person {
                 from,
             };
         }
+    }
+
+    /// The hand while guiding an arrested robot: it leads the end effector toward `to` at the
+    /// demonstration's pace and lets go once the policy is certain again.
+    fn guide(&mut self, now_us: i64, p: DVec3, to: DVec3, arrested: bool) -> Option<SimHand> {
+        let r = &mut self.this_round;
+        if arrested {
+            r.guided = true;
+            r.guiding = true;
+            let lead = (to - p).clamp_length_max(self.temper.guide_lead);
+            return Some(self.hand(now_us, Some(p + lead)));
+        }
+        std::mem::take(&mut r.guiding).then(|| self.hand(now_us, None))
     }
 
     /// Adds this step to the time spent on each aspect the pad message corrects.

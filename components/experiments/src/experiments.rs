@@ -235,7 +235,11 @@ pub struct E4 {
     pub taught: RunResult,
     /// (offset of the object from where it was taught (m), outcome)
     pub positions: Vec<([f64; 3], String)>,
+    /// Successes without help ...
     pub successes: usize,
+    /// ... and after the person guided the robot back to where they demonstrated, when it
+    /// had stopped for uncertainty.
+    pub after_guidance: usize,
     pub failures: usize,
     pub runs: Vec<RunResult>,
 }
@@ -398,8 +402,18 @@ fn e4_offsets(n: usize, seed: u64) -> Vec<[f64; 3]> {
     out
 }
 
+/// Where the grocery demonstration passed, relative to the object and the goal: where the
+/// person guides a robot the policies are unsure about.
+fn e4_guide_back(
+    teacher: &fluentpick_demo::person::Temperament,
+) -> fluentpick_demo::person::GuideBack {
+    let taught = scenarios::grocery();
+    let scene = fluentpick_demo::flow::scene_of(&taught).expect("the grocery scene");
+    fluentpick_demo::person::GuideBack::of_demonstration(&scene, teacher)
+}
+
 /// One hands-off execution of the policies in `taught` with the object at each of E4's
-/// positions.
+/// positions, the person guiding it back where it stops for uncertainty.
 fn e4_executions(opts: &Options, taught: &std::path::Path) -> Vec<(ExperimentId, Run)> {
     e4_offsets(opts.positions(), opts.seed)
         .into_iter()
@@ -412,6 +426,7 @@ fn e4_executions(opts: &Options, taught: &std::path::Path) -> Vec<(ExperimentId,
             let mut demo = opts.demo(scenario, opts.seed);
             demo.autonomous_runs = 1;
             demo.taught = Some(taught.to_path_buf());
+            demo.guide_back = Some(e4_guide_back(&opts.teacher));
             (
                 ExperimentId::E4,
                 Run::new(format!("E4/position-{i}/seed-{}", opts.seed), demo),
@@ -665,19 +680,29 @@ pub fn run(
         let offsets = e4_offsets(opts.positions(), opts.seed);
         let outcome = |r: &RunResult| match &r.error {
             Some(_) => "unfinished".to_string(),
-            None => r
-                .outcomes
-                .keys()
-                .next()
-                .cloned()
-                .unwrap_or_else(|| "none".into()),
+            None => {
+                let o = r.outcomes.keys().next().cloned();
+                let o = o.unwrap_or_else(|| "none".into());
+                if r.guided > 0 {
+                    format!("{o} after guidance")
+                } else {
+                    o
+                }
+            }
         };
-        let successes = runs.iter().filter(|r| r.success >= 1.0).count();
+        let success = |r: &&RunResult| r.success >= 1.0;
+        let successes = runs
+            .iter()
+            .filter(success)
+            .filter(|r| r.guided == 0)
+            .count();
+        let after_guidance = runs.iter().filter(success).filter(|r| r.guided > 0).count();
         E4 {
             taught: taught.clone(),
             positions: offsets.into_iter().zip(runs.iter().map(outcome)).collect(),
             successes,
-            failures: runs.len() - successes,
+            after_guidance,
+            failures: runs.len() - successes - after_guidance,
             runs: runs.to_vec(),
         }
     });

@@ -155,6 +155,7 @@ pub fn fig2_svg(e1: &E1) -> String {
 fn outcome_colour(outcome: &str) -> &'static str {
     match outcome {
         "success" => "#2ca02c",
+        "success after guidance" => "#98df8a",
         "missed" => "#ff7f0e",
         "toppled" | "dropped" => "#d62728",
         _ => "#7f7f7f",

@@ -233,9 +233,9 @@ pub fn markdown(r: &Report, command: &str) -> String {
              not varied: the simulated table has nothing to stand the object on). The frame \
              switcher follows the tracked object, so the object policy moves with it.\n\n\
              | | successes alone | after guidance back | failures |\n|---|---:|---:|---:|\n\
-             | fluentpick, {n} positions | {} | not modelled | {} |\n\
+             | fluentpick, {n} positions | {} | {} | {} |\n\
              | paper, 20 positions | 13 | 3 | 4 |\n",
-            e4.taught.label, e4.taught.rounds, e4.successes, e4.failures
+            e4.taught.label, e4.taught.rounds, e4.successes, e4.after_guidance, e4.failures
         );
         let _ = writeln!(
             m,
@@ -247,9 +247,10 @@ pub fn markdown(r: &Report, command: &str) -> String {
         }
         let _ = writeln!(
             m,
-            "\nThe paper's teacher guided the robot back into the region where the policy is \
-             certain when it stopped (the uncertainty arrest); the simulated person does not, so \
-             a failure here counts what the paper's last two columns share.\n"
+            "\nAs the paper's teacher did, the simulated person guides a robot that stopped for \
+             uncertainty before the pick back by hand, toward where their demonstration came \
+             down before moving in (relative to the object), and lets go once the policy is \
+             certain again; the execution then goes on hands-off.\n"
         );
     }
     if let Some(e5) = &r.e5 {

@@ -51,6 +51,9 @@ pub struct RunResult {
     pub outcomes: BTreeMap<String, usize>,
     /// Executions whose pick was made without the hand stopping (from the run's log).
     pub on_the_move: usize,
+    /// Autonomous executions in which the person guided the robot back into the certain
+    /// region.
+    pub guided: usize,
     /// The teacher's correction time in each teaching round (Fig. 2).
     pub round_feedback_s: Vec<f64>,
     /// ... split by aspect as the teacher counted it: the attractor, γ, the gripper.
@@ -79,6 +82,7 @@ impl RunResult {
             on_the_move: 0,
             round_feedback_s: Vec::new(),
             round_feedback_by_aspect_s: Vec::new(),
+            guided: 0,
             error: Some(error),
             ade_m: None,
         }
@@ -124,6 +128,11 @@ pub fn run_one(run: &Run, dir: &Path, keep_log: bool) -> RunResult {
         executions: report.picks.executions,
         outcomes,
         on_the_move: report.picks.on_the_move,
+        guided: report
+            .records
+            .iter()
+            .filter(|r| r.autonomous && r.guided)
+            .count(),
         round_feedback_s: report
             .records
             .iter()

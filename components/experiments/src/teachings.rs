@@ -92,6 +92,7 @@ mod tests {
             on_the_move: 10,
             round_feedback_s: vec![],
             round_feedback_by_aspect_s: vec![],
+            guided: 0,
             error: error.then(|| "did not finish".to_string()),
             ade_m: None,
         }

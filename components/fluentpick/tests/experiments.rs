@@ -101,10 +101,9 @@ fn the_quick_experiments_run_every_built_experiment_and_match_the_demo() {
     let e4 = &r["E4"];
     assert_eq!(e4["taught"]["rounds"], r["E1"]["runs"][0]["rounds"]);
     assert_eq!(e4["positions"].as_array().unwrap().len(), 3);
-    assert_eq!(
-        e4["successes"].as_u64().unwrap() + e4["failures"].as_u64().unwrap(),
-        3
-    );
+    // Each a success alone, after the person guided the arm back, or a failure.
+    let e4_counts = ["successes", "after_guidance", "failures"].map(|k| e4[k].as_u64().unwrap());
+    assert_eq!(e4_counts.iter().sum::<u64>(), 3, "{e4_counts:?}");
     for run in e4["runs"].as_array().unwrap() {
         assert_eq!(run["executions"], 1, "{run}");
         assert_eq!(run["rounds"], 0, "no teaching: {run}");

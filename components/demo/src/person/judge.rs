@@ -28,6 +28,7 @@ impl Person {
             exec_time_s,
             feedback_s,
             feedback_by_aspect_s: self.this_round.feedback_us.map(|us| us as f64 * 1e-6),
+            guided: self.this_round.guided,
             outcome,
         });
         tracing::info!(

@@ -118,6 +118,13 @@ pub struct Temperament {
     pub edge_margin: f64,
     /// ... pushing the stick fully when it is this far (m) off, less when nearer.
     pub steer_full_m: f64,
+    /// Guiding a robot that stopped for uncertainty back to where they demonstrated, the hand
+    /// leads the end effector by at most this much (m): a firm, steady pull ...
+    pub guide_lead: f64,
+    /// ... when it stopped for uncertainty, or stood still this long (s) ...
+    pub guide_still_s: f64,
+    /// ... where the status line shows the policy this unsure (normalised variance).
+    pub guide_variance: f64,
 }
 
 impl Default for Temperament {
@@ -168,6 +175,9 @@ impl Default for Temperament {
             board_clearance: 0.015,
             edge_margin: 0.02,
             steer_full_m: 0.05,
+            guide_lead: 0.05,
+            guide_still_s: 0.3,
+            guide_variance: 0.9,
         }
     }
 }
@@ -197,6 +207,8 @@ impl Temperament {
             ("topple_margin", self.topple_margin),
             ("stall_s", self.stall_s),
             ("steer_full_m", self.steer_full_m),
+            ("guide_lead", self.guide_lead),
+            ("guide_still_s", self.guide_still_s),
             ("load_rate", self.load_rate),
         ];
         for (key, v) in positive {
@@ -242,6 +254,7 @@ impl Temperament {
         let fractions = [
             ("lift_fraction", self.lift_fraction),
             ("creep_fraction", self.creep_fraction),
+            ("guide_variance", self.guide_variance),
             ("topple_margin", self.topple_margin),
             ("aim", self.aim),
             ("trial_aim", self.trial_aim),

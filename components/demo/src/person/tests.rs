@@ -661,3 +661,66 @@ fn where_gamma_does_nothing_the_stick_slows_the_motion_instead() {
         "against the motion: {stick}"
     );
 }
+
+/// The person's step in an execution, seeing the status line.
+fn step_executing(p: &mut Person, now_us: i64, at: DVec3, status: &MudsStatus) -> Acts {
+    p.step(
+        now_us,
+        &Sight {
+            robot: Some(&robot(at, DVec3::ZERO)),
+            world: Some(&world(SimWorld::STATE_UPRIGHT)),
+            gripper: Some(&open_hand()),
+            status: Some(status),
+            episodes: &[],
+        },
+    )
+}
+
+#[test]
+fn a_robot_stopped_for_uncertainty_is_guided_back_to_where_the_demonstration_passed() {
+    let guide = GuideBack::of_demonstration(&scene(), &Temperament::default());
+    let mut p = person().guiding_back_to(Some(guide));
+    p.stage = Stage::Execute { since_us: 0 };
+    let far = scene().object + DVec3::new(-0.2, 0.2, 0.2);
+    let sure = MudsStatus {
+        phase: MudsStatus::PHASE_EXECUTING,
+        normalised_variance: 0.2,
+        ..Default::default()
+    };
+    let arrested = MudsStatus {
+        arrested: true,
+        normalised_variance: 0.995,
+        ..sure.clone()
+    };
+    // Sure: hands off.
+    assert_eq!(step_executing(&mut p, 10_000, far, &sure).hand, None);
+    // Stopped for uncertainty: the hand leads the arm toward the demonstration's approach,
+    // by at most `guide_lead`.
+    let acts = step_executing(&mut p, 20_000, far, &arrested);
+    let hand = acts.hand.expect("the hand takes the arm");
+    assert!(hand.active);
+    let target = DVec3::from_array(hand.target_position);
+    let to = scene().object + guide.from_object;
+    let lead = Temperament::default().guide_lead;
+    assert!(((target - far).length() - lead).abs() < 1e-9);
+    assert!((target - far).dot(to - far) > 0.0, "toward the approach");
+    // Unsure but not stopped and still moving on its own: not yet ...
+    let mut q = person().guiding_back_to(Some(guide));
+    q.stage = Stage::Execute { since_us: 0 };
+    let unsure = MudsStatus {
+        normalised_variance: 0.95,
+        ..sure.clone()
+    };
+    assert_eq!(step_executing(&mut q, 10_000, far, &unsure).hand, None);
+    // ... but standing still there for `guide_still_s`, it is.
+    let acts = step_executing(&mut q, 10_000 + 400_000, far, &unsure);
+    assert!(acts.hand.as_ref().is_some_and(|h| h.active), "{acts:?}");
+    // Sure again: the hand lets go, and the round counts as guided.
+    let acts = step_executing(&mut p, 30_000, to, &sure);
+    assert!(acts.hand.is_some_and(|h| !h.active));
+    assert!(p.this_round.guided);
+    // A person who does not guide leaves it alone.
+    let mut r = person();
+    r.stage = Stage::Execute { since_us: 0 };
+    assert_eq!(step_executing(&mut r, 20_000, far, &arrested).hand, None);
+}
