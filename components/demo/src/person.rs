@@ -172,8 +172,10 @@ struct ThisRound {
     /// Gripper presses given: close, and open against an early closing.
     gripper_presses: u32,
     open_presses: u32,
-    /// The fingers were seen moving closed.
+    /// The fingers were seen moving closed ...
     fingers_seen_closing: bool,
+    /// ... with the object this far ahead of the hand along the approach, m.
+    object_ahead_at_closing: Option<f64>,
     grasped_seen: bool,
     /// Where the hand let the object go.
     released_at: Option<DVec3>,
@@ -472,6 +474,14 @@ impl Person {
             self.this_round.toppled_seen = true;
         }
         if sight.gripper.is_some_and(|g| g.moving && g.width < 0.079) {
+            if !self.this_round.fingers_seen_closing {
+                // Where the object was when the fingers started: still ahead of them (early),
+                // or already at or past them (late).
+                if let (Some((p, _)), Some(o)) = (ee, object_pos) {
+                    let ahead = (o - p).truncate().dot(self.approach_direction().truncate());
+                    self.this_round.object_ahead_at_closing = Some(ahead);
+                }
+            }
             self.this_round.fingers_seen_closing = true;
         }
         let mut teleop = self.teleop(now_us, true);

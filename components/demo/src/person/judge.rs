@@ -103,7 +103,13 @@ impl Person {
         self.plan.speed_up = !fast_enough;
         self.plan.slow_down_near_object = outcome == Outcome::Toppled;
         match outcome {
-            // Closed on nothing: the fingers came too early.
+            // Closed on nothing: too early if the object was still ahead of the fingers when
+            // they started (close later), too late if it was already between or past them and
+            // got away (close earlier).
+            Outcome::Missed if self.closed_too_late() => {
+                self.plan.close_lead_s = (self.plan.close_lead_s + self.temper.close_lead_step_s)
+                    .min(self.temper.max_close_lead_s)
+            }
             Outcome::Missed => {
                 self.plan.close_lead_s = (self.plan.close_lead_s - self.temper.close_lead_step_s)
                     .max(self.temper.min_close_lead_s)
@@ -136,5 +142,13 @@ impl Person {
         if self.autonomous_runs == 0 {
             self.stage = Stage::Finished;
         }
+    }
+
+    /// The fingers started closing with the object already at or past them (not ahead by
+    /// more than its radius and the touch margin): a miss then came from closing too late.
+    fn closed_too_late(&self) -> bool {
+        self.this_round
+            .object_ahead_at_closing
+            .is_some_and(|ahead| ahead < self.scene.object_radius + self.temper.touch_margin)
     }
 }

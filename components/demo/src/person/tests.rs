@@ -724,3 +724,26 @@ fn a_robot_stopped_for_uncertainty_is_guided_back_to_where_the_demonstration_pas
     r.stage = Stage::Execute { since_us: 0 };
     assert_eq!(step_executing(&mut r, 20_000, far, &arrested).hand, None);
 }
+
+#[test]
+fn a_grasp_on_air_moves_the_closing_the_way_the_object_was_seen() {
+    let closed = GripperState {
+        width: 0.0,
+        max_width: 0.08,
+        ..Default::default()
+    };
+    let standing = Some(SimWorld::STATE_UPRIGHT);
+    let step = Temperament::default().close_lead_step_s;
+    // The object still well ahead of the fingers when they started: too early, close later.
+    let mut p = person();
+    let lead = p.plan.close_lead_s;
+    p.this_round.object_ahead_at_closing = Some(0.10);
+    p.judge(standing, (3.0, 1.0), Some(&closed));
+    assert!((p.plan.close_lead_s - (lead - step)).abs() < 1e-12);
+    // Already between them (and got away): too late, close earlier.
+    let mut p = person();
+    p.this_round.object_ahead_at_closing = Some(0.0);
+    p.judge(standing, (3.0, 1.0), Some(&closed));
+    assert!((p.plan.close_lead_s - (lead + step)).abs() < 1e-12);
+    assert_eq!(p.records.last().map(|r| r.outcome), Some(Outcome::Missed));
+}
