@@ -162,6 +162,11 @@ impl ChildGuard {
         self.0.as_mut()?.stdout.as_mut()
     }
 
+    /// Its exit status if it has exited, without waiting.
+    pub fn try_wait(&mut self) -> Option<std::process::ExitStatus> {
+        self.0.as_mut()?.try_wait().ok().flatten()
+    }
+
     /// Sends SIGINT (tools flush and exit on it) and waits.
     pub fn interrupt_and_wait(mut self) -> std::process::ExitStatus {
         let mut c = self.0.take().expect("child present");

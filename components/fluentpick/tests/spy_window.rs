@@ -15,9 +15,10 @@
 use fluentpick_lcm::Lcm;
 use fluentpick_lcm::netns::NetNs;
 use fluentpick_msgs::channels::ALL;
+use fluentpick_tests::ChildGuard;
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
+use std::process::{Command, Stdio};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
@@ -32,20 +33,6 @@ const INJECTED_HZ: f64 = 5.0;
 /// last whole second; its first update after a channel appears is partial), and its readings.
 const SETTLE_S: &str = "2.5";
 const READINGS: usize = 3;
-
-fn workspace() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
-
-/// A child process killed and reaped however the test ends.
-struct Reaped(Child);
-
-impl Drop for Reaped {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
-}
 
 /// The reference tools: the venv and the directory of lcm.jar and lcm-spy's other jars.
 struct Reference {
@@ -78,7 +65,7 @@ fn missing() -> Option<String> {
 fn reference() -> Option<Reference> {
     let venv = std::env::var_os("FLUENTPICK_VENV")
         .map(PathBuf::from)
-        .unwrap_or_else(|| workspace().join(".venv"));
+        .unwrap_or_else(|| fluentpick_tests::workspace_root().join(".venv"));
     let java_dir =
         find(&venv.join("lib"), "lcm.jar").and_then(|j| j.parent().map(Path::to_path_buf));
     let why = match (&java_dir, missing()) {
@@ -94,12 +81,7 @@ fn reference() -> Option<Reference> {
             });
         }
     };
-    assert!(
-        std::env::var("FLUENTPICK_REQUIRE_REFERENCE").as_deref() != Ok("1"),
-        "FLUENTPICK_REQUIRE_REFERENCE=1 but {why}"
-    );
-    eprintln!("skipped: {why}");
-    None
+    fluentpick_tests::skip("spy_window", &why)
 }
 
 fn find(dir: &Path, file: &str) -> Option<PathBuf> {
@@ -180,10 +162,12 @@ fn lcm_spy_lists_every_channel_with_its_type_its_rate_and_nothing_undecodable() 
 
     // The type jar exactly as a user builds it, and the table reader.
     let types_jar = tmp.path().join("fluentpick-types.jar");
-    run(Command::new(workspace().join("lcmtypes/spy.sh"))
-        .args(["--build-only", "--jar"])
-        .arg(&types_jar)
-        .env("FLUENTPICK_VENV", &reference.venv));
+    run(
+        Command::new(fluentpick_tests::workspace_root().join("lcmtypes/spy.sh"))
+            .args(["--build-only", "--jar"])
+            .arg(&types_jar)
+            .env("FLUENTPICK_VENV", &reference.venv),
+    );
     let classes = tmp.path().join("classes");
     let lcm_jar = reference.java_dir.join("lcm.jar");
     run(Command::new("javac")
@@ -197,7 +181,7 @@ fn lcm_spy_lists_every_channel_with_its_type_its_rate_and_nothing_undecodable() 
         .arg(&lcm_jar)
         .arg("-d")
         .arg(&classes)
-        .arg(workspace().join("lcmtypes/spy/SpyTable.java")));
+        .arg(fluentpick_tests::workspace_root().join("lcmtypes/spy/SpyTable.java")));
     // lcm-spy's classpath as its launcher makes it (lcm.jar and the chart jars beside it), then
     // the types, as CLASSPATH would add them.
     let mut jars: Vec<PathBuf> = std::fs::read_dir(&reference.java_dir)
@@ -216,7 +200,7 @@ fn lcm_spy_lists_every_channel_with_its_type_its_rate_and_nothing_undecodable() 
 
     let ns = NetNs::create("spywin").unwrap();
     // Xvfb prints its display number once it accepts clients.
-    let mut xvfb = Reaped(
+    let mut xvfb = ChildGuard::new(
         ns.command("Xvfb")
             .args([
                 "-displayfd",
@@ -234,7 +218,7 @@ fn lcm_spy_lists_every_channel_with_its_type_its_rate_and_nothing_undecodable() 
     );
     let mut display = String::new();
     std::io::BufRead::read_line(
-        &mut std::io::BufReader::new(xvfb.0.stdout.take().unwrap()),
+        &mut std::io::BufReader::new(xvfb.stdout().unwrap()),
         &mut display,
     )
     .unwrap();
@@ -242,7 +226,7 @@ fn lcm_spy_lists_every_channel_with_its_type_its_rate_and_nothing_undecodable() 
     assert!(display.len() > 1, "Xvfb gave no display");
 
     let up_log = tmp.path().join("up.log");
-    let _up = Reaped(
+    let _up = ChildGuard::new(
         ns.command(env!("CARGO_BIN_EXE_fluentpick"))
             .args(["up", "--lcm-url", URL])
             .stdout(Stdio::null())
@@ -271,7 +255,7 @@ fn lcm_spy_lists_every_channel_with_its_type_its_rate_and_nothing_undecodable() 
     let png = tmp.path().join("lcm-spy.png");
     let spy_out = tmp.path().join("spy.out");
     let spy_err = tmp.path().join("spy.err");
-    let mut spy = Reaped(
+    let mut spy = ChildGuard::new(
         ns.command("java")
             .env("DISPLAY", &display)
             .args([
@@ -291,7 +275,7 @@ fn lcm_spy_lists_every_channel_with_its_type_its_rate_and_nothing_undecodable() 
     );
     let deadline = Instant::now() + Duration::from_secs(40);
     let status = loop {
-        if let Some(s) = spy.0.try_wait().unwrap() {
+        if let Some(s) = spy.try_wait() {
             break Some(s);
         }
         if Instant::now() > deadline {

@@ -245,6 +245,21 @@ impl System {
     }
 }
 
+/// The simulator's own channels and rates, as the shim's configuration names them.
+pub fn sim_channels(cfg: &fluentpick_shim::ShimConfig) -> SimChannels {
+    let ch = &cfg.channels;
+    SimChannels {
+        world: ch.sim_world.clone(),
+        hand: ch.sim_hand.clone(),
+        reset: ch.sim_reset.clone(),
+        object_frame: ch.object_frame.clone(),
+        goal_frame: ch.goal_frame.clone(),
+        world_hz: cfg.rates.sim_world_hz,
+        object_frame_hz: cfg.rates.object_frame_hz,
+        goal_frame_hz: cfg.rates.goal_frame_hz,
+    }
+}
+
 /// The robot the shim's configuration names: the simulator (with the scenario of `configs`)
 /// or, in a build with the `franka` feature, the arm at the configured address.
 pub fn robot_backend(configs: &Configs, lcm: &Lcm) -> Result<Box<dyn RobotBackend>, WireError> {
@@ -256,18 +271,11 @@ pub fn robot_backend(configs: &Configs, lcm: &Lcm) -> Result<Box<dyn RobotBacken
                 (None, true) => Scenario::grocery(),
                 (None, false) => Scenario::from_file(Path::new(&cfg.scenario))?,
             };
-            let ch = &cfg.channels;
-            let channels = SimChannels {
-                world: ch.sim_world.clone(),
-                hand: ch.sim_hand.clone(),
-                reset: ch.sim_reset.clone(),
-                object_frame: ch.object_frame.clone(),
-                goal_frame: ch.goal_frame.clone(),
-                world_hz: cfg.rates.sim_world_hz,
-                object_frame_hz: cfg.rates.object_frame_hz,
-                goal_frame_hz: cfg.rates.goal_frame_hz,
-            };
-            Ok(Box::new(SimBackend::on_bus(&scenario, lcm, channels)?))
+            Ok(Box::new(SimBackend::on_bus(
+                &scenario,
+                lcm,
+                sim_channels(cfg),
+            )?))
         }
         #[cfg(feature = "franka")]
         BackendKind::Franka => {
