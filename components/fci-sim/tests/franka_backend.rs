@@ -726,3 +726,44 @@ fn enforcing_real_time_without_a_real_time_kernel_is_refused() {
         "no motion starts"
     );
 }
+
+fn position_of(pose: &[f64; 16]) -> DVec3 {
+    DVec3::new(pose[12], pose[13], pose[14])
+}
+
+#[test]
+fn a_silent_node_leaves_the_arm_held_where_it_is() {
+    let _one = serial();
+    let lab = Lab::start(SimRobotConfig::default());
+    let mut shim = Shim::new(&lab.shim, lab.connect().unwrap(), true);
+    shim.run(0.1, |_, _| None);
+    let start = shim.last().state;
+    let target = start.position + DVec3::new(0.0, 0.08, 0.0);
+    let q = start.orientation;
+    // The equilibrium races ahead of the arm toward the target ...
+    shim.run(0.05, |_, _| {
+        Some(command(KIND_IMPEDANCE, target, q, 2000.0))
+    });
+    let last_eq = shim.core.output().attractor_position;
+    // ... then nobody steps the shim: after `node_timeout_ms` the callback holds the arm where
+    // it is instead of pulling it on to an equilibrium no one updates.
+    std::thread::sleep(Duration::from_millis(400));
+    let a = position_of(&lab.robot.ee_pose());
+    std::thread::sleep(Duration::from_millis(50));
+    let b = position_of(&lab.robot.ee_pose());
+    assert!(
+        (b - a).length() < 1e-3,
+        "at rest: moved {} m",
+        (b - a).length()
+    );
+    let short = (last_eq - b).length();
+    eprintln!("held {short:.4} m short of the last equilibrium");
+    assert!(
+        short > 0.01,
+        "held short of the last equilibrium: {short} m"
+    );
+    assert!((b - start.position).length() < 0.05);
+    // The node back: it follows again.
+    shim.run(0.8, |_, _| Some(command(KIND_IMPEDANCE, target, q, 2000.0)));
+    assert!((shim.last().state.position - target).length() < 0.01);
+}
