@@ -164,6 +164,9 @@ struct Plan {
     /// Where the last round let the object go where it could not stand: the person steers
     /// it near there this round.
     steer_near: Option<DVec3>,
+    /// How far to the side of the fingers the object was when the last round's grasp closed
+    /// beside it (horizontal, across the approach): the person steers the approach over by it.
+    steer_approach: Option<DVec3>,
 }
 
 /// What the person has seen and done in one round: all of it starts afresh at each execute.
@@ -174,8 +177,10 @@ struct ThisRound {
     open_presses: u32,
     /// The fingers were seen moving closed ...
     fingers_seen_closing: bool,
-    /// ... with the object this far ahead of the hand along the approach, m.
+    /// ... with the object this far ahead of the hand along the approach, m, and this far to
+    /// its side (horizontal, across the approach).
     object_ahead_at_closing: Option<f64>,
+    object_beside_at_closing: Option<DVec3>,
     grasped_seen: bool,
     /// Where the hand let the object go.
     released_at: Option<DVec3>,
@@ -316,6 +321,7 @@ impl Person {
                 trial: false,
                 trial_times_s: Vec::new(),
                 steer_near: None,
+                steer_approach: None,
             },
             max_rounds,
             autonomous_runs: autonomous,
@@ -478,8 +484,11 @@ impl Person {
                 // Where the object was when the fingers started: still ahead of them (early),
                 // or already at or past them (late).
                 if let (Some((p, _)), Some(o)) = (ee, object_pos) {
-                    let ahead = (o - p).truncate().dot(self.approach_direction().truncate());
+                    let along = self.approach_direction().with_z(0.0).normalize_or_zero();
+                    let off = (o - p).with_z(0.0);
+                    let ahead = off.dot(along);
                     self.this_round.object_ahead_at_closing = Some(ahead);
+                    self.this_round.object_beside_at_closing = Some(off - along * ahead);
                 }
             }
             self.this_round.fingers_seen_closing = true;

@@ -80,6 +80,20 @@ impl Person {
             let dir = (grasp_point - p).normalize_or_zero();
             teleop.attractor_correction = (dir * self.temper.push_strength).to_array();
         }
+        // Coming in where the last grasp closed beside the object: steer the approach over to
+        // the side it was on, before the fingers close (full strength from `steer_full_m` off).
+        if let Some(side) = self
+            .plan
+            .steer_approach
+            .filter(|_| !self.this_round.grasped_seen && !self.this_round.fingers_seen_closing)
+        {
+            if (object - p).truncate().length() < self.temper.steer_radius {
+                let strength = (side.length() / self.temper.steer_full_m).min(1.0);
+                let push = side.normalize_or_zero() * strength * self.temper.push_strength;
+                let c = DVec3::from_array(teleop.attractor_correction) + push;
+                teleop.attractor_correction = c.to_array();
+            }
+        }
         // Carrying it in where the last round let it go off the board: steer it over, by what
         // is still missing (full strength from `steer_full_m` off).
         if let Some(near) = self.plan.steer_near.filter(|_| self.holding) {

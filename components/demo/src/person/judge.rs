@@ -100,6 +100,17 @@ impl Person {
             }
             _ => self.plan.steer_near,
         };
+        // A grasp that closed beside the object: steer the next approach over by as much. Once
+        // a grasp holds, the correction is in the policy and the steering ends.
+        self.plan.steer_approach = match outcome {
+            Outcome::Missed | Outcome::Stopped if !self.this_round.grasped_seen => self
+                .this_round
+                .object_beside_at_closing
+                .filter(|b| b.length() > self.temper.beside_margin)
+                .or(self.plan.steer_approach),
+            _ if self.this_round.grasped_seen => None,
+            _ => self.plan.steer_approach,
+        };
         self.plan.speed_up = !fast_enough;
         self.plan.slow_down_near_object = outcome == Outcome::Toppled;
         match outcome {

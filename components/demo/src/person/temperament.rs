@@ -118,6 +118,10 @@ pub struct Temperament {
     pub edge_margin: f64,
     /// ... pushing the stick fully when it is this far (m) off, less when nearer.
     pub steer_full_m: f64,
+    /// Fingers that closed with the object this far (m) to their side, across the approach,
+    /// closed beside it: the next approach is steered over (fingers 8 cm apart take an object
+    /// a little off their centre).
+    pub beside_margin: f64,
     /// Guiding a robot that stopped for uncertainty back to where they demonstrated, the hand
     /// leads the end effector by at most this much (m): a firm, steady pull ...
     pub guide_lead: f64,
@@ -175,6 +179,7 @@ impl Default for Temperament {
             board_clearance: 0.015,
             edge_margin: 0.02,
             steer_full_m: 0.05,
+            beside_margin: 0.02,
             guide_lead: 0.05,
             guide_still_s: 0.3,
             guide_variance: 0.9,
@@ -208,6 +213,7 @@ impl Temperament {
             ("stall_s", self.stall_s),
             ("steer_full_m", self.steer_full_m),
             ("guide_lead", self.guide_lead),
+            ("beside_margin", self.beside_margin),
             ("guide_still_s", self.guide_still_s),
             ("load_rate", self.load_rate),
         ];

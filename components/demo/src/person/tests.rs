@@ -747,3 +747,45 @@ fn a_grasp_on_air_moves_the_closing_the_way_the_object_was_seen() {
     assert!((p.plan.close_lead_s - (lead + step)).abs() < 1e-12);
     assert_eq!(p.records.last().map(|r| r.outcome), Some(Outcome::Missed));
 }
+
+#[test]
+fn a_grasp_that_closed_beside_the_object_steers_the_next_approach_over() {
+    let closed = GripperState {
+        width: 0.0,
+        max_width: 0.08,
+        ..Default::default()
+    };
+    let mut p = person();
+    // The object 3 cm to the left of the fingers (+y) as they closed, at their depth.
+    let side = DVec3::new(0.0, 0.03, 0.0);
+    p.this_round.object_ahead_at_closing = Some(0.0);
+    p.this_round.object_beside_at_closing = Some(side);
+    p.judge(Some(SimWorld::STATE_UPRIGHT), (3.0, 1.0), Some(&closed));
+    assert_eq!(p.plan.steer_approach, Some(side));
+    // The next approach: near the object, the stick goes to the left as well.
+    let steps = approach(&mut p, 0.2);
+    let near: Vec<_> = steps.iter().filter(|(_, x, _)| *x > 0.45).collect();
+    assert!(!near.is_empty());
+    assert!(
+        near.iter().all(|(_, _, t)| t.attractor_correction[1] > 0.0),
+        "{:?}",
+        near.iter()
+            .map(|s| s.2.attractor_correction)
+            .collect::<Vec<_>>()
+    );
+    // Far from it, no steering.
+    assert!(
+        steps
+            .iter()
+            .filter(|(_, x, _)| *x < 0.40)
+            .all(|(_, _, t)| t.attractor_correction[1] == 0.0)
+    );
+    // A grasp that held ends the steering; one a little off centre starts none.
+    p.this_round.grasped_seen = true;
+    p.judge(Some(SimWorld::STATE_PLACED), (3.0, 1.0), Some(&closed));
+    assert_eq!(p.plan.steer_approach, None);
+    let mut q = person();
+    q.this_round.object_beside_at_closing = Some(DVec3::new(0.0, 0.01, 0.0));
+    q.judge(Some(SimWorld::STATE_UPRIGHT), (3.0, 1.0), Some(&closed));
+    assert_eq!(q.plan.steer_approach, None);
+}
