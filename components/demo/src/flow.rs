@@ -260,6 +260,9 @@ pub struct DemoOptions {
     /// uncertain there by hand, instead of the frame switcher stopping it (E4). None: they do
     /// not.
     pub guide_back: Option<crate::person::GuideBack>,
+    /// The object frame stays here (m, base frame), untracked: the policy must be reshaped
+    /// to an object that moved (E2). None: it follows the object.
+    pub object_frame_at: Option<DVec3>,
 }
 
 impl DemoOptions {
@@ -282,6 +285,7 @@ impl DemoOptions {
             teaching_budget_s: None,
             stabilize: true,
             guide_back: None,
+            object_frame_at: None,
         }
     }
 }
@@ -351,6 +355,10 @@ pub fn demo_configs(opts: &DemoOptions) -> anyhow::Result<Configs> {
     // fault draws of a lossy demo) is what it was before the simulator had one.
     c.shim.rates.goal_frame_hz = 0.0;
     c.gripper_scheduler.anticipation.enabled = opts.anticipation;
+    if let Some(at) = opts.object_frame_at {
+        c.frame_switcher.object.position = at.to_array();
+        c.shim.rates.object_frame_hz = 0.0;
+    }
     if opts.guide_back.is_some() {
         // The person watching takes the arm back where the policies are unsure; the switcher
         // need not stop the execution for them.

@@ -13,6 +13,7 @@ use std::path::PathBuf;
 pub enum ExperimentId {
     E1,
     E1b,
+    E2,
     E3,
     E4,
     E5,
@@ -21,9 +22,10 @@ pub enum ExperimentId {
 }
 
 impl ExperimentId {
-    pub const BUILT: [ExperimentId; 7] = [
+    pub const BUILT: [ExperimentId; 8] = [
         ExperimentId::E1,
         ExperimentId::E1b,
+        ExperimentId::E2,
         ExperimentId::E3,
         ExperimentId::E4,
         ExperimentId::E5,
@@ -31,23 +33,18 @@ impl ExperimentId {
         ExperimentId::H,
     ];
 
-    /// E2: named by the paper, not built yet.
-    pub const NOT_BUILT: [&'static str; 1] = ["E2"];
-
     pub fn parse(name: &str) -> Result<ExperimentId, String> {
         match name.trim().to_ascii_uppercase().as_str() {
             "E1" => Ok(ExperimentId::E1),
             "E1B" => Ok(ExperimentId::E1b),
+            "E2" => Ok(ExperimentId::E2),
             "E3" => Ok(ExperimentId::E3),
             "E4" => Ok(ExperimentId::E4),
             "E5" => Ok(ExperimentId::E5),
             "E6" => Ok(ExperimentId::E6),
             "H" => Ok(ExperimentId::H),
-            n if Self::NOT_BUILT.iter().any(|b| b.eq_ignore_ascii_case(n)) => Err(format!(
-                "{n}: not built yet (built: E1, E1b, E3, E4, E5, E6, H)"
-            )),
             n => Err(format!(
-                "{n}: no such experiment (E1, E1b, E3, E4, E5, E6, H)"
+                "{n}: no such experiment (E1, E1b, E2, E3, E4, E5, E6, H)"
             )),
         }
     }
@@ -138,6 +135,15 @@ pub struct E1 {
     pub feedback_per_round_s: Vec<f64>,
     /// ... and by aspect (the attractor, γ, the gripper), as the teacher counted it.
     pub feedback_per_round_by_aspect_s: Vec<[f64; 3]>,
+    pub runs: Vec<RunResult>,
+}
+
+/// E2: one demonstration, then the object moved across it; the policy reshaped and sped up
+/// with corrections, per variant of MUDS.
+#[derive(Debug, Clone, Serialize)]
+pub struct E2 {
+    /// (variant, the teachings after the move, their speed-up over the demonstration)
+    pub variants: Vec<(String, Teachings, crate::stats::Spread)>,
     pub runs: Vec<RunResult>,
 }
 
@@ -276,6 +282,8 @@ pub struct Report {
     pub e1: Option<E1>,
     #[serde(rename = "E1b", skip_serializing_if = "Option::is_none")]
     pub e1b: Option<E1b>,
+    #[serde(rename = "E2", skip_serializing_if = "Option::is_none")]
+    pub e2: Option<E2>,
     #[serde(rename = "E3", skip_serializing_if = "Option::is_none")]
     pub e3: Option<E3>,
     #[serde(rename = "E4", skip_serializing_if = "Option::is_none")]
@@ -329,6 +337,19 @@ fn plan(opts: &Options) -> anyhow::Result<Vec<(ExperimentId, Run)>> {
                                 Some(fluentpick_attractor::CorrectionStyle::AttractorOnly);
                         }
                         add(id, &format!("{}-{}", study_trial(fast), p.name), demo);
+                    }
+                }
+            }
+            ExperimentId::E2 => {
+                // One demonstration each, no teaching; the corrections for the moved object
+                // come after them (`e2_adaptations`).
+                for (variant, style) in E2_VARIANTS {
+                    for s in seeds() {
+                        let mut demo = opts.demo(scenarios::grocery(), s);
+                        demo.correction_style = Some(style);
+                        demo.teaching_budget_s = Some(0.0);
+                        demo.autonomous_runs = 0;
+                        add(id, &format!("demonstration-{variant}"), demo);
                     }
                 }
             }
@@ -435,6 +456,15 @@ fn e4_executions(opts: &Options, taught: &std::path::Path) -> Vec<(ExperimentId,
         .collect()
 }
 
+/// E2's variants of MUDS: with γ (V1) and the attractor alone (V2).
+pub const E2_VARIANTS: [(&str, fluentpick_attractor::CorrectionStyle); 2] = [
+    ("V1", fluentpick_attractor::CorrectionStyle::GammaBounded),
+    ("V2", fluentpick_attractor::CorrectionStyle::AttractorOnly),
+];
+
+/// How far E2 moves the object across the demonstrated approach (m): the paper's 7 cm.
+pub const E2_SHIFT_M: f64 = 0.07;
+
 /// E3's set-up name of Table II's object `i`.
 fn e3_setup(i: usize) -> String {
     TABLE2[i].0.replace(' ', "-")
@@ -528,6 +558,8 @@ fn same_teaching(a: &DemoOptions, b: &DemoOptions) -> bool {
         && a.adapt_from_demo_s == b.adapt_from_demo_s
         && a.correction_style == b.correction_style
         && a.teaching_budget_s == b.teaching_budget_s
+        && a.guide_back == b.guide_back
+        && a.object_frame_at == b.object_frame_at
 }
 
 fn held_out_seed(opts: &Options) -> u64 {
@@ -564,6 +596,11 @@ pub fn run(
         }
         + if opts.only.contains(&ExperimentId::E3) {
             opts.reps() * (TABLE2.len() - 1)
+        } else {
+            0
+        }
+        + if opts.only.contains(&ExperimentId::E2) {
+            opts.reps() * E2_VARIANTS.len()
         } else {
             0
         };
@@ -603,6 +640,29 @@ pub fn run(
                 later.push((
                     ExperimentId::E3,
                     Run::new(format!("E3/{}-adapted/seed-{seed}", e3_setup(i)), demo),
+                ));
+            }
+        }
+    }
+    if opts.only.contains(&ExperimentId::E2) {
+        for (variant, style) in E2_VARIANTS {
+            for k in 0..opts.reps() as u64 {
+                let seed = opts.seed + k;
+                let setup = format!("demonstration-{variant}");
+                let (dir, source) = teaching(ExperimentId::E2, &setup, Some(seed));
+                // The object moved across the approach; the object frame stays where it was
+                // demonstrated, so the motion itself must be reshaped.
+                let taught = scenarios::grocery();
+                let mut moved = taught.clone();
+                moved.objects[0].position[1] += E2_SHIFT_M;
+                let mut demo = opts.demo(moved, seed);
+                demo.taught = Some(dir.join("policies"));
+                demo.adapt_from_demo_s = Some(source.demo_s);
+                demo.correction_style = Some(style);
+                demo.object_frame_at = Some(glam::DVec3::from_array(taught.objects[0].position));
+                later.push((
+                    ExperimentId::E2,
+                    Run::new(format!("E2/{variant}-moved/seed-{seed}"), demo),
                 ));
             }
         }
@@ -753,6 +813,23 @@ pub fn run(
             runs,
         }
     });
+    let e2 = wanted(ExperimentId::E2).then(|| {
+        let runs = of(ExperimentId::E2);
+        let variants = E2_VARIANTS
+            .iter()
+            .map(|(variant, _)| {
+                let moved = format!("{variant}-moved");
+                let rs: Vec<RunResult> = runs
+                    .iter()
+                    .filter(|r| r.label.split('/').nth(1) == Some(moved.as_str()))
+                    .cloned()
+                    .collect();
+                let speedup = crate::stats::Spread::of(rs.iter().map(|r| r.speedup));
+                (variant.to_string(), teachings(&rs), speedup)
+            })
+            .collect();
+        E2 { variants, runs }
+    });
     let e3 = wanted(ExperimentId::E3).then(|| {
         let runs = of(ExperimentId::E3);
         let of_setup = |setup: String| -> Vec<RunResult> {
@@ -858,6 +935,7 @@ pub fn run(
         wall_s: started.elapsed().as_secs_f64(),
         e1,
         e1b,
+        e2,
         e3,
         e4,
         e5,

@@ -1,7 +1,7 @@
 //! REPORT.md: every table beside the paper's figures, with the seed, the command and the wall
 //! time, and what the simulation cannot say.
 
-use crate::experiments::{ExperimentId, Report};
+use crate::experiments::Report;
 use crate::teachings::Teachings;
 use std::fmt::Write;
 
@@ -200,6 +200,43 @@ pub fn markdown(r: &Report, command: &str) -> String {
              The paper does not give its perturbation's size; 5 cm is this report's choice.\n"
         );
     }
+    if let Some(e2) = &r.e2 {
+        let _ = writeln!(
+            m,
+            "## E2: the baseline comparison, the object moved across the demonstration\n\n\
+             One demonstration of the grocery pick (no teaching), then the object moved {:.0} cm \
+             across the approach and the object frame left where it was demonstrated, so the \
+             motion itself must be reshaped to the object, and sped up, with corrections: MUDS \
+             with γ and the bounded attractor (V1), and with the attractor alone (V2). The \
+             speed-up is over the demonstration.\n\n\
+             | variant | rounds | training [s] | execution [s] | speed-up | success |\n\
+             |---|---:|---:|---:|---:|---:|",
+            100.0 * crate::experiments::E2_SHIFT_M
+        );
+        for (variant, t, speedup) in &e2.variants {
+            let _ = writeln!(
+                m,
+                "| {variant}, {} teachings{} | {} | {} | {} | {} | {} |",
+                t.teachings,
+                limits(t),
+                t.rounds.text(1),
+                t.training_s.text(1),
+                t.execution_s.text(2),
+                speedup.text(2),
+                t.success_text()
+            );
+        }
+        let _ = writeln!(
+            m,
+            "| paper, DMP with τ adaptation | | 197 | 8.43 | 1.17 | |\n\
+             | paper, V1 | | 48 | 2.67 | 3.71 | |\n\
+             | paper, V2 | | 46 | 2.24 | 4.41 | |\n\n\
+             Execution time and speed-up are over every execution, failures included (a grasp \
+             on air ends an execution early). The DMP baseline is not built as a style of the \
+             attractor yet (`fluentpick_policy::dmp` holds the primitive with its τ coupling); \
+             its row is the paper's alone.\n"
+        );
+    }
     if let Some(e3) = &r.e3 {
         let _ = writeln!(
             m,
@@ -387,10 +424,9 @@ pub fn markdown(r: &Report, command: &str) -> String {
     }
     let _ = writeln!(
         m,
-        "## Not measured\n\nNot built yet: {} (the DMP baseline). What the simulation cannot \
-         say is left out rather than invented: a person's comfort and workload, a real gripper's \
-         unreliability beyond its delay distribution.",
-        ExperimentId::NOT_BUILT.join(", ")
+        "## Not measured\n\nNot built yet: E2's DMP baseline (a style of the attractor). What \
+         the simulation cannot say is left out rather than invented: a person's comfort and \
+         workload, a real gripper's unreliability beyond its delay distribution."
     );
     m
 }

@@ -5,13 +5,14 @@ use anyhow::{Context, Result};
 use fluentpick_experiments::{ExperimentId, Options, report, run};
 use std::path::PathBuf;
 
-/// Runs the paper's experiments (Sec. V) in simulation: E1 (Table I), E1b (the ablation), E3
+/// Runs the paper's experiments (Sec. V) in simulation: E1 (Table I), E1b (the ablation), E2
+/// (the object moved across one demonstration, MUDS V1 and V2), E3
 /// (Table II), E4 (new object positions), E5 (a simulated user study), E6 (the gripper
 /// anticipation) and H (scenarios held out from tuning).
 /// Deterministic for a seed.
 #[derive(Debug, clap::Args)]
 pub struct ExperimentsArgs {
-    /// Comma-separated: E1, E1b, E3, E4, E5, E6, H (default all).
+    /// Comma-separated: E1, E1b, E2, E3, E4, E5, E6, H (default all).
     #[arg(long, value_delimiter = ',', value_parser = ExperimentId::parse)]
     pub only: Option<Vec<ExperimentId>>,
     /// Teachings per set-up (default 5, as Table I; 2 with --quick).
@@ -26,7 +27,7 @@ pub struct ExperimentsArgs {
     /// Where REPORT.md, report.json and the runs' pictures go.
     #[arg(long, default_value = "out/experiments")]
     pub out: PathBuf,
-    /// Print the report as one JSON object keyed E1, E1b, E3, E4, E5, E6, H.
+    /// Print the report as one JSON object keyed E1, E1b, E2, E3, E4, E5, E6, H.
     #[arg(long)]
     pub json: bool,
     /// Teachings run at once (default: one per core).

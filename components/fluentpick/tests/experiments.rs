@@ -97,6 +97,17 @@ fn the_quick_experiments_run_every_built_experiment_and_match_the_demo() {
             "{t}"
         );
     }
+    // E2: a demonstration each, then corrections for the object moved across it, per variant.
+    let variants = r["E2"]["variants"].as_array().unwrap();
+    let names: Vec<&str> = variants.iter().map(|v| v[0].as_str().unwrap()).collect();
+    assert_eq!(names, ["V1", "V2"]);
+    for v in variants {
+        assert_eq!(v[1]["teachings"], 2, "{v}");
+        assert!(
+            v[1]["rounds"]["mean"].as_f64().unwrap() >= 1.0,
+            "corrected: {v}"
+        );
+    }
     // E4: the taught policies (E1's first teaching, run once) executed at 3 new positions.
     let e4 = &r["E4"];
     assert_eq!(e4["taught"]["rounds"], r["E1"]["runs"][0]["rounds"]);
@@ -153,7 +164,9 @@ fn the_quick_experiments_run_every_built_experiment_and_match_the_demo() {
         "## E1b: the ablation",
         "| paper, without | | | 45 % | 0.051 | 50 % | 0.090 |",
         "## E5: Table III",
-        "Not built yet: E2 (",
+        "## E2: the baseline comparison",
+        "| paper, V1 | | 48 | 2.67 | 3.71 | |",
+        "Not built yet: E2's DMP baseline",
     ] {
         assert!(md.contains(needle), "REPORT.md lacks {needle:?}:\n{md}");
     }
@@ -193,9 +206,9 @@ fn the_quick_experiments_run_every_built_experiment_and_match_the_demo() {
 }
 
 #[test]
-fn an_experiment_not_built_is_refused_by_name() {
-    let out = fluentpick(&["experiments", "--only", "E1,E2"]);
+fn an_unknown_experiment_is_refused_by_name() {
+    let out = fluentpick(&["experiments", "--only", "E1,E7"]);
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("E2: not built yet"), "{err}");
+    assert!(err.contains("E7: no such experiment"), "{err}");
 }

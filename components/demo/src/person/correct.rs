@@ -80,16 +80,20 @@ impl Person {
             let dir = (grasp_point - p).normalize_or_zero();
             teleop.attractor_correction = (dir * self.temper.push_strength).to_array();
         }
-        // Coming in where the last grasp closed beside the object: steer the approach over to
-        // the side it was on, before the fingers close (full strength from `steer_full_m` off).
-        if let Some(side) = self
-            .plan
-            .steer_approach
-            .filter(|_| !self.this_round.grasped_seen && !self.this_round.fingers_seen_closing)
+        // Coming in after a grasp closed beside the object: steer the approach over by what
+        // the person sees is still off to the side, before the fingers close (full strength
+        // from `steer_full_m` off).
+        if self.plan.steer_approach.is_some()
+            && !self.this_round.grasped_seen
+            && !self.this_round.fingers_seen_closing
+            && (object - p).truncate().length() < self.temper.steer_radius
         {
-            if (object - p).truncate().length() < self.temper.steer_radius {
+            let along = self.approach_direction().with_z(0.0).normalize_or_zero();
+            let off = (object - p).with_z(0.0);
+            let side = off - along * off.dot(along);
+            if side.length() > 1e-3 {
                 let strength = (side.length() / self.temper.steer_full_m).min(1.0);
-                let push = side.normalize_or_zero() * strength * self.temper.push_strength;
+                let push = side.normalize() * strength * self.temper.push_strength;
                 let c = DVec3::from_array(teleop.attractor_correction) + push;
                 teleop.attractor_correction = c.to_array();
             }

@@ -762,24 +762,37 @@ fn a_grasp_that_closed_beside_the_object_steers_the_next_approach_over() {
     p.this_round.object_beside_at_closing = Some(side);
     p.judge(Some(SimWorld::STATE_UPRIGHT), (3.0, 1.0), Some(&closed));
     assert_eq!(p.plan.steer_approach, Some(side));
-    // The next approach: near the object, the stick goes to the left as well.
-    let steps = approach(&mut p, 0.2);
-    let near: Vec<_> = steps.iter().filter(|(_, x, _)| *x > 0.45).collect();
+    // The next approach, the object still 3 cm to the left of where the hand comes in: near
+    // it, the stick goes left by what the person sees is off, and not once it is in line.
+    let mut w = world(SimWorld::STATE_UPRIGHT);
+    w.positions[0][1] += 0.03;
+    p.stage = Stage::Execute { since_us: 0 };
+    let mut steps = Vec::new();
+    for k in 0..100 {
+        let t_us = 400_000 + k * 10_000;
+        let x = 0.30 + 0.2 * (t_us - 400_000) as f64 * 1e-6;
+        let r = robot(DVec3::new(x, -0.30, 0.10), DVec3::new(0.2, 0.0, 0.0));
+        let acts = step_seeing(&mut p, t_us, &r, &w, &open_hand());
+        steps.push((x, acts.teleop.unwrap().attractor_correction));
+    }
+    let near: Vec<_> = steps.iter().filter(|(x, _)| *x > 0.45).collect();
     assert!(!near.is_empty());
-    assert!(
-        near.iter().all(|(_, _, t)| t.attractor_correction[1] > 0.0),
-        "{:?}",
-        near.iter()
-            .map(|s| s.2.attractor_correction)
-            .collect::<Vec<_>>()
-    );
-    // Far from it, no steering.
+    assert!(near.iter().all(|(_, c)| c[1] > 0.0), "{near:?}");
+    // Far from it, no steering; in line with it, none either.
     assert!(
         steps
             .iter()
-            .filter(|(_, x, _)| *x < 0.40)
-            .all(|(_, _, t)| t.attractor_correction[1] == 0.0)
+            .filter(|(x, _)| *x < 0.40)
+            .all(|(_, c)| c[1] == 0.0)
     );
+    let in_line = step_seeing(
+        &mut p,
+        2_000_000,
+        &robot(DVec3::new(0.50, -0.27, 0.10), DVec3::new(0.2, 0.0, 0.0)),
+        &w,
+        &open_hand(),
+    );
+    assert_eq!(in_line.teleop.unwrap().attractor_correction[1], 0.0);
     // A grasp that held ends the steering; one a little off centre starts none.
     p.this_round.grasped_seen = true;
     p.judge(Some(SimWorld::STATE_PLACED), (3.0, 1.0), Some(&closed));
