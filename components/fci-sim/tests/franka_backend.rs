@@ -56,6 +56,14 @@ impl Lab {
     }
 }
 
+/// The robot connected, the shim's core over it holding the start for 100 ms.
+fn holding(robot: SimRobotConfig) -> (Lab, Shim<FrankaBackend<FrankaRsIo>>) {
+    let lab = Lab::start(robot);
+    let mut shim = Shim::new(&lab.shim, lab.connect().unwrap(), true);
+    shim.run(0.1, |_, _| None);
+    (lab, shim)
+}
+
 /// One cycle's record.
 #[derive(Debug, Clone)]
 struct Cycle {
@@ -366,9 +374,7 @@ fn the_arm_follows_the_shims_equilibrium_as_the_simulator_does() {
 #[test]
 fn a_reflex_mid_motion_is_a_fault_until_recovered_on_command() {
     let _one = serial();
-    let lab = Lab::start(SimRobotConfig::default());
-    let mut shim = Shim::new(&lab.shim, lab.connect().unwrap(), true);
-    shim.run(0.1, |_, _| None);
+    let (lab, mut shim) = holding(SimRobotConfig::default());
     let start = shim.last().state;
     let target = start.position + DVec3::new(0.0, 0.08, 0.0);
     let q = start.orientation;
@@ -429,9 +435,7 @@ fn a_reflex_mid_motion_is_a_fault_until_recovered_on_command() {
 #[test]
 fn a_dropped_link_is_a_fault_within_the_link_timeout_and_recovers_by_connecting_anew() {
     let _one = serial();
-    let lab = Lab::start(SimRobotConfig::default());
-    let mut shim = Shim::new(&lab.shim, lab.connect().unwrap(), true);
-    shim.run(0.1, |_, _| None);
+    let (lab, mut shim) = holding(SimRobotConfig::default());
     let dropped = shim.t_s;
     lab.robot.drop_link();
     shim.run(0.12, |_, _| None);
@@ -488,9 +492,7 @@ fn a_dropped_link_is_a_fault_within_the_link_timeout_and_recovers_by_connecting_
 #[test]
 fn late_and_lost_state_packets_are_ridden_out() {
     let _one = serial();
-    let lab = Lab::start(SimRobotConfig::default());
-    let mut shim = Shim::new(&lab.shim, lab.connect().unwrap(), true);
-    shim.run(0.1, |_, _| None);
+    let (lab, mut shim) = holding(SimRobotConfig::default());
     let p0 = shim.last().state.position;
     lab.robot.set_state_faults(StateFaults {
         drop_every: 7,
@@ -512,12 +514,10 @@ fn late_and_lost_state_packets_are_ridden_out() {
 #[test]
 fn velocity_and_wrench_are_measured_with_the_bus_conventions_under_clock_skew() {
     let _one = serial();
-    let lab = Lab::start(SimRobotConfig {
+    let (lab, mut shim) = holding(SimRobotConfig {
         clock_skew_ppm: 200.0,
         ..SimRobotConfig::default()
     });
-    let mut shim = Shim::new(&lab.shim, lab.connect().unwrap(), true);
-    shim.run(0.1, |_, _| None);
     // Compliant, and a person pushes the hand with 5 N along +x.
     lab.robot.set_external_force([5.0, 0.0, 0.0]);
     shim.run(0.4, |_, m| {
@@ -734,9 +734,7 @@ fn position_of(pose: &[f64; 16]) -> DVec3 {
 #[test]
 fn a_silent_node_leaves_the_arm_held_where_it_is() {
     let _one = serial();
-    let lab = Lab::start(SimRobotConfig::default());
-    let mut shim = Shim::new(&lab.shim, lab.connect().unwrap(), true);
-    shim.run(0.1, |_, _| None);
+    let (lab, mut shim) = holding(SimRobotConfig::default());
     let start = shim.last().state;
     let target = start.position + DVec3::new(0.0, 0.08, 0.0);
     let q = start.orientation;
