@@ -430,12 +430,29 @@ fn a_reflex_mid_motion_is_a_fault_until_recovered_on_command() {
     // ... and follows commands again.
     shim.run(0.8, go);
     assert!((shim.last().state.position - target).length() < 0.01);
+    // A RECOVER asked for while nothing was wrong does not recover the next reflex.
+    shim.backend.recover().unwrap();
+    lab.robot.inject_reflex("joint_reflex");
+    shim.run(0.3, go);
+    assert_eq!(
+        shim.last().mode,
+        Mode::Fault,
+        "{}",
+        shim.last().last_rejection
+    );
 }
 
 #[test]
 fn a_dropped_link_is_a_fault_within_the_link_timeout_and_recovers_by_connecting_anew() {
     let _one = serial();
     let (lab, mut shim) = holding(SimRobotConfig::default());
+    // The link drops while the arm moves: it stops beyond the last state the shim saw.
+    let start = shim.last().state;
+    let target = start.position + DVec3::new(0.0, 0.08, 0.0);
+    let q = start.orientation;
+    shim.run(0.06, |_, _| {
+        Some(command(KIND_IMPEDANCE, target, q, 2000.0))
+    });
     let dropped = shim.t_s;
     lab.robot.drop_link();
     shim.run(0.12, |_, _| None);
@@ -463,6 +480,7 @@ fn a_dropped_link_is_a_fault_within_the_link_timeout_and_recovers_by_connecting_
         );
         shim.run(0.05, |_, _| None);
     }
+    let at_recovery = position_of(&lab.robot.ee_pose());
     let mut sent = false;
     shim.run(1.0, |_, m| {
         (!std::mem::replace(&mut sent, true))
@@ -474,6 +492,10 @@ fn a_dropped_link_is_a_fault_within_the_link_timeout_and_recovers_by_connecting_
         "{}",
         shim.last().last_rejection
     );
+    // It holds where the arm stopped, not where the shim last saw it before the link went.
+    let jump = (position_of(&lab.robot.ee_pose()) - at_recovery).length();
+    eprintln!("after reconnecting, the arm moved {jump:.4} m");
+    assert!(jump < 3e-3, "the arm moved {jump} m after the recovery");
     let sessions = lab
         .events()
         .iter()

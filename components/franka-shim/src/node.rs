@@ -84,6 +84,8 @@ pub struct ShimNode {
     gripper_commander: Commander,
     gripper_schedule: Schedule,
     steps: u64,
+    /// Gripper states that could not be read (a lost hand).
+    gripper_errors: u64,
     /// When the previous step ran: the backend advances by the time that really passed.
     last_step_us: Option<i64>,
     state: msg::FrankaState,
@@ -120,6 +122,7 @@ impl ShimNode {
             backend,
             gripper_schedule: Schedule::new(cfg.rates.gripper_state_hz),
             steps: 0,
+            gripper_errors: 0,
             last_step_us: None,
             state: msg::FrankaState::default(),
         })
@@ -202,19 +205,16 @@ impl ShimNode {
         self.lcm.publish(&self.cfg.channels.state, &self.state)?;
 
         if self.gripper_schedule.due(now_us) {
-            let g = self.backend.gripper_state()?;
-            let m = msg::GripperState {
-                utime: now_us,
-                width: g.width,
-                max_width: g.max_width,
-                is_grasped: g.is_grasped,
-                busy: g.busy,
-                moving: g.moving,
-                last_sequence: g.last_sequence,
-                last_command_utime: g.last_command_utime,
-                motion_start_utime: g.motion_start_utime,
-            };
-            self.lcm.publish(&self.cfg.channels.gripper_state, &m)?;
+            // A hand that cannot be read is reported and skipped: it does not stop the arm.
+            match self.backend.gripper_state() {
+                Ok(g) => self.publish_gripper(now_us, &g)?,
+                Err(e) => {
+                    self.gripper_errors += 1;
+                    if self.gripper_errors % 100 == 1 {
+                        tracing::warn!(errors = self.gripper_errors, "franka shim: {e}");
+                    }
+                }
+            }
         }
         // A live step that came late (a loaded machine) lets that much more time pass on the
         // robot side, as it does for a real robot; lockstep steps are exactly DT apart.
@@ -224,6 +224,26 @@ impl ShimNode {
         self.last_step_us = Some(now_us);
         self.backend.advance(now_us, dt)?;
         self.steps += 1;
+        Ok(())
+    }
+
+    fn publish_gripper(
+        &self,
+        now_us: i64,
+        g: &fluentpick_robot::GripperStatus,
+    ) -> Result<(), NodeError> {
+        let m = msg::GripperState {
+            utime: now_us,
+            width: g.width,
+            max_width: g.max_width,
+            is_grasped: g.is_grasped,
+            busy: g.busy,
+            moving: g.moving,
+            last_sequence: g.last_sequence,
+            last_command_utime: g.last_command_utime,
+            motion_start_utime: g.motion_start_utime,
+        };
+        self.lcm.publish(&self.cfg.channels.gripper_state, &m)?;
         Ok(())
     }
 }

@@ -245,3 +245,46 @@ fn pose_conversions_round_trip() {
         assert!((p2 - p).length() < 1e-12 && q2.angle_between(q) < 1e-9);
     }
 }
+
+#[test]
+fn after_a_fault_the_backend_waits_for_the_restarted_loops_first_state() {
+    let mut b = FrankaBackend::new(FakeFrankaIo::new(&scenario()), 50.0);
+    for t in 0..5 {
+        b.io_mut().run_robot(0.001);
+        b.read_state(EPOCH_US + t * 1000).unwrap();
+    }
+    b.io_mut().fault = Some("reflex cartesian_reflex".into());
+    assert!(b.fault().is_some());
+    // Recovered, but the new loop has not run yet: still a fault for the core ...
+    b.io_mut().fault = None;
+    b.io_mut().loop_started_ms = u64::MAX;
+    assert!(b.fault().is_some_and(|w| w.contains("recovering")));
+    // ... nor while the states are older than the new loop's first ...
+    b.io_mut().loop_started_ms = 8;
+    b.io_mut().run_robot(0.001);
+    b.read_state(EPOCH_US + 6000).unwrap();
+    assert!(b.fault().is_some(), "state 6 is from before the loop");
+    // ... and none once the shim has read one of its own.
+    for t in 7..10 {
+        b.io_mut().run_robot(0.001);
+        b.read_state(EPOCH_US + t * 1000).unwrap();
+    }
+    assert_eq!(b.fault(), None);
+    // The equilibria say which state they were planned from.
+    let s = b.read_state(EPOCH_US + 10_000).unwrap();
+    b.apply(&Actuation::compliant(s.position, s.orientation))
+        .unwrap();
+    assert_eq!(b.io().eq.map(|e| e.based_on_ms), Some(9));
+}
+
+#[test]
+fn a_hand_that_cannot_be_read_does_not_stop_the_arm() {
+    let mut b = FrankaBackend::new(FakeFrankaIo::new(&scenario()), 50.0);
+    b.io_mut().hand_lost = true;
+    b.io_mut().run_robot(0.001);
+    assert!(
+        b.read_state(EPOCH_US).is_ok(),
+        "the arm's state still reads"
+    );
+    assert!(b.gripper_state().is_err(), "the hand's error is the hand's");
+}

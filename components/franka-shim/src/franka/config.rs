@@ -172,7 +172,8 @@ impl FrankaConfig {
                 10.0,
                 1000.0,
             ),
-            ("franka.link_timeout_ms", self.link_timeout_ms, 2.0, 1000.0),
+            // Below 20 ms a late packet or two (libfranka rides them out) would be a fault.
+            ("franka.link_timeout_ms", self.link_timeout_ms, 20.0, 1000.0),
             ("franka.node_timeout_ms", self.node_timeout_ms, 2.0, 1000.0),
             ("franka.load.mass", self.load.mass, 0.0, 3.0),
             (

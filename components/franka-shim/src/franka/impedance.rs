@@ -3,7 +3,7 @@
 //! and rotational K, D = 2ζ√K, a quaternion orientation error and a nullspace pull toward the
 //! start's joint angles. Pure: arrays in (franka-rs's layouts), torques out.
 
-use nalgebra::{Matrix3, Matrix6, SMatrix, SVector, UnitQuaternion, Vector3, Vector6};
+use nalgebra::{Matrix3, Matrix6, Rotation3, SMatrix, SVector, UnitQuaternion, Vector3, Vector6};
 
 type Jacobian = SMatrix<f64, 6, 7>;
 type Joints = SVector<f64, 7>;
@@ -26,6 +26,9 @@ pub struct Equilibrium {
     pub stiffness_translational: [f64; 3],
     /// N m/rad per base axis.
     pub stiffness_rotational: [f64; 3],
+    /// The robot time (ms) of the state it was planned from: after a restart the callback
+    /// takes none planned before it.
+    pub based_on_ms: u64,
 }
 
 /// What one robot state contributes to the law.
@@ -63,7 +66,8 @@ fn pose_error(o_t_ee: &[f64; 16], eq: &Equilibrium) -> Vector6<f64> {
     let t = o_t_ee;
     let r = Matrix3::new(t[0], t[4], t[8], t[1], t[5], t[9], t[2], t[6], t[10]);
     let position = Vector3::new(t[12], t[13], t[14]);
-    let q = UnitQuaternion::from_matrix(&r);
+    // The direct conversion (as Eigen's): bounded time in the 1 kHz callback.
+    let q = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(r));
     let [x, y, z, w] = eq.orientation_xyzw;
     let q_d = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, x, y, z));
     // The shorter way round.
@@ -145,6 +149,7 @@ mod tests {
             orientation_xyzw: [0.0, 0.0, s, c],
             stiffness_translational: [k; 3],
             stiffness_rotational: [kr; 3],
+            based_on_ms: 0,
         }
     }
 

@@ -52,6 +52,11 @@ pub trait FrankaIo {
     fn set_equilibrium(&mut self, eq: &Equilibrium);
     /// Why the torque loop is not running (a reflex, a lost link, a failed recovery).
     fn fault(&self) -> Option<String>;
+    /// The robot time (ms) of the torque loop's first state; `u64::MAX` while a recovered
+    /// loop has not started yet.
+    fn loop_started_ms(&self) -> u64 {
+        0
+    }
     /// Asks for an automatic error recovery and a new torque loop; returns at once.
     fn recover(&mut self);
     /// Ends the torque loop cleanly and waits for it.
@@ -72,6 +77,9 @@ pub struct FrankaBackend<Io: FrankaIo> {
     fresh_at_us: i64,
     last_call_us: Option<i64>,
     stale_fault: Option<String>,
+    /// A fault was seen and the new loop's first state not yet: still a fault for the core,
+    /// so its hold anchors on a state the new loop measured.
+    recovering: std::cell::Cell<bool>,
     sequence: i32,
     command_us: i64,
     now_us: i64,
@@ -97,6 +105,7 @@ impl<Io: FrankaIo> FrankaBackend<Io> {
             fresh_at_us: 0,
             last_call_us: None,
             stale_fault: None,
+            recovering: std::cell::Cell::new(false),
             sequence: -1,
             command_us: 0,
             now_us: 0,
@@ -183,6 +192,8 @@ impl<Io: FrankaIo> RobotBackend for FrankaBackend<Io> {
         }
         // The gripper's times are on the clock the shim steps on (the bus's).
         self.now_us = now_us;
+        // The hand's state is its own business: a lost hand does not stop the arm.
+        let _ = self.watch_fingers();
         let s = self.io.sample();
         // A clock that went back or jumped by more than a second (the first read at 0, then
         // the bus's epoch time) starts the count anew: it measures silence, not the jump.
@@ -212,7 +223,6 @@ impl<Io: FrankaIo> RobotBackend for FrankaBackend<Io> {
         {
             return Err(BackendError::Robot("non-finite robot state".into()));
         }
-        self.watch_fingers()?;
         let (p, q) = decompose(&s.o_t_ee);
         let [vx, vy, vz, wx, wy, wz] = s.twist;
         let w = s.o_f_ext_hat_k;
@@ -234,6 +244,7 @@ impl<Io: FrankaIo> RobotBackend for FrankaBackend<Io> {
             orientation_xyzw: [q.x, q.y, q.z, q.w],
             stiffness_translational: s.stiffness_translational.to_array(),
             stiffness_rotational: s.stiffness_rotational.to_array(),
+            based_on_ms: self.last_robot_ms.unwrap_or(0),
         });
         Ok(())
     }
@@ -270,7 +281,20 @@ impl<Io: FrankaIo> RobotBackend for FrankaBackend<Io> {
     }
 
     fn fault(&self) -> Option<String> {
-        self.io.fault().or_else(|| self.stale_fault.clone())
+        if let Some(why) = self.io.fault().or_else(|| self.stale_fault.clone()) {
+            self.recovering.set(true);
+            return Some(why);
+        }
+        if self.recovering.get() {
+            let fresh = self
+                .last_robot_ms
+                .is_some_and(|t| t >= self.io.loop_started_ms());
+            if !fresh {
+                return Some("recovering: waiting for the restarted loop's first state".into());
+            }
+            self.recovering.set(false);
+        }
+        None
     }
 
     fn recover(&mut self) -> Result<(), BackendError> {

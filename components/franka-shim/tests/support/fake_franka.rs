@@ -10,12 +10,15 @@ use glam::{DQuat, DVec3};
 #[derive(Debug)]
 pub struct FakeFrankaIo {
     pub world: fluentpick_sim::World,
-    eq: Option<Equilibrium>,
+    pub eq: Option<Equilibrium>,
     robot_time_ms: u64,
     pub fault: Option<String>,
     pub recoveries: usize,
     pub shutdowns: usize,
     pub node_thread_calls: usize,
+    pub loop_started_ms: u64,
+    /// The hand cannot be read (a lost hand).
+    pub hand_lost: bool,
 }
 
 impl FakeFrankaIo {
@@ -28,6 +31,8 @@ impl FakeFrankaIo {
             recoveries: 0,
             shutdowns: 0,
             node_thread_calls: 0,
+            loop_started_ms: 0,
+            hand_lost: false,
         }
     }
     /// The robot side of one millisecond (on a real Franka, the torque callback).
@@ -74,6 +79,9 @@ impl FrankaIo for FakeFrankaIo {
         self.recoveries += 1;
         self.fault = None;
     }
+    fn loop_started_ms(&self) -> u64 {
+        self.loop_started_ms
+    }
     fn shutdown(&mut self) -> Result<(), String> {
         self.shutdowns += 1;
         Ok(())
@@ -84,6 +92,9 @@ impl FrankaIo for FakeFrankaIo {
         Ok(())
     }
     fn gripper_state(&mut self) -> Result<RawGripper, String> {
+        if self.hand_lost {
+            return Err("UDP receive: Timeout".into());
+        }
         let g = self.world.gripper();
         Ok(RawGripper {
             width: g.width,

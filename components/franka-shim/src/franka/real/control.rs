@@ -6,7 +6,7 @@
 //! `node_timeout_ms` (the node stalled or died) and after every (re)start until the node
 //! hands over a new one.
 
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex, mpsc};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
@@ -32,6 +32,9 @@ struct Shared {
     stop: AtomicBool,
     recover: AtomicBool,
     fault: Mutex<Option<String>>,
+    /// The robot time of the running loop's first state (`u64::MAX` before a recovered
+    /// loop's first state).
+    loop_start_ms: AtomicU64,
 }
 
 impl Shared {
@@ -94,7 +97,16 @@ impl Control {
     }
 
     pub(super) fn fault(&self) -> Option<String> {
+        if self.thread.as_ref().is_some_and(|t| t.is_finished())
+            && !self.shared.stop.load(Ordering::Relaxed)
+        {
+            return Some("the torque loop's thread ended (see the log)".into());
+        }
         self.shared.fault.lock().ok().and_then(|f| f.clone())
+    }
+
+    pub(super) fn loop_started_ms(&self) -> u64 {
+        self.shared.loop_start_ms.load(Ordering::Relaxed)
     }
 
     pub(super) fn recover(&self) {
@@ -172,6 +184,7 @@ fn hold_at(o_t_ee: &[f64; 16], (kt, kr): (f64, f64)) -> Equilibrium {
         orientation_xyzw: [q.x, q.y, q.z, q.w],
         stiffness_translational: [kt; 3],
         stiffness_rotational: [kr; 3],
+        based_on_ms: 0,
     }
 }
 
@@ -225,19 +238,22 @@ fn run(cfg: &FrankaConfig, hold: (f64, f64), shared: &Shared, ready: mpsc::Sende
         let mut holding: Option<Equilibrium> = None;
         let mut since_update_ms = 0u64;
         let mut first = true;
+        let mut start_ms = 0u64;
         let result = robot.control_torques(
             |s: &RobotState, period: franka::Duration| {
                 if first {
-                    // Each (re)start holds where the arm is until the node speaks, and keeps
-                    // the elbow where it is now.
+                    // Each (re)start holds where the arm is until the node speaks from a
+                    // state of this loop, and keeps the elbow where it is now.
                     first = false;
+                    start_ms = s.time.as_millis();
                     gains.q_nullspace = s.q;
                     holding = Some(hold_at(&s.O_T_EE, hold));
                 }
                 let jacobian = model.zero_jacobian(Frame::EndEffector, s);
                 let coriolis = model.coriolis(s);
                 samples.write(sample_of(s, impedance::twist(&jacobian, &s.dq)));
-                if equilibria.update() {
+                shared.loop_start_ms.store(start_ms, Ordering::Relaxed);
+                if equilibria.update() && equilibria.peek_output_buffer().based_on_ms >= start_ms {
                     since_update_ms = 0;
                     holding = None;
                 } else {
@@ -267,6 +283,8 @@ fn run(cfg: &FrankaConfig, hold: (f64, f64), shared: &Shared, ready: mpsc::Sende
         };
         let why = describe(&e);
         tracing::error!("franka: the torque loop ended: {why}");
+        // A RECOVER asked for before this fault is not one for it.
+        shared.recover.store(false, Ordering::Relaxed);
         // A lost link leaves franka-rs's connection closed: recovering is connecting anew.
         let link_lost = matches!(e, FrankaError::Network(_));
         shared.set_fault(Some(why.clone()));
@@ -312,6 +330,7 @@ fn wait_for_recovery(
                 });
                 match connected {
                     Ok((r, m)) => {
+                        shared.loop_start_ms.store(u64::MAX, Ordering::Relaxed);
                         shared.set_fault(None);
                         return Recovery::Reconnected(Box::new(r), Box::new(m));
                     }
@@ -320,6 +339,7 @@ fn wait_for_recovery(
             } else {
                 match robot.automatic_error_recovery() {
                     Ok(()) => {
+                        shared.loop_start_ms.store(u64::MAX, Ordering::Relaxed);
                         shared.set_fault(None);
                         return Recovery::Recovered;
                     }

@@ -112,6 +112,9 @@ impl FrankaIo for FrankaRsIo {
     fn fault(&self) -> Option<String> {
         self.control.fault()
     }
+    fn loop_started_ms(&self) -> u64 {
+        self.control.loop_started_ms()
+    }
     fn recover(&mut self) {
         self.control.recover();
     }
