@@ -24,6 +24,8 @@ pub(super) struct Hand {
     stops: Option<mpsc::Sender<()>>,
     shared: Arc<Shared>,
     threads: Vec<JoinHandle<()>>,
+    /// The last reading taken from `shared.state`.
+    last: Result<RawGripper, String>,
 }
 
 struct Shared {
@@ -40,13 +42,14 @@ impl Hand {
         let gripper = Arc::new(Gripper::new(address).map_err(|e| e.to_string())?);
         let stopper = Gripper::new(address).map_err(|e| format!("a second connection: {e}"))?;
         let first = gripper.read_once().map_err(|e| e.to_string())?;
+        let first_state = RawGripper {
+            width: first.width,
+            max_width: first.max_width,
+            is_grasped: first.is_grasped,
+            busy: false,
+        };
         let shared = Arc::new(Shared {
-            state: Mutex::new(Ok(RawGripper {
-                width: first.width,
-                max_width: first.max_width,
-                is_grasped: first.is_grasped,
-                busy: false,
-            })),
+            state: Mutex::new(Ok(first_state)),
             pending: AtomicUsize::new(0),
             running: AtomicBool::new(false),
             quit: AtomicBool::new(false),
@@ -85,6 +88,7 @@ impl Hand {
         Ok(Hand {
             motions: Some(motion_tx),
             stops: Some(stop_tx),
+            last: Ok(first_state),
             shared,
             threads,
         })
@@ -115,13 +119,18 @@ impl Hand {
             .map_err(|_| gone())
     }
 
-    pub(super) fn state(&self) -> Result<RawGripper, String> {
-        let s = self
-            .shared
-            .state
-            .lock()
-            .map_err(|_| "the hand's state is poisoned".to_string())?;
-        let mut g = s.clone()?;
+    /// The newest reading without waiting: the node's 1 kHz cycle never waits on the
+    /// thread that reads the hand (it runs at normal priority); while that thread writes, the
+    /// reading before serves.
+    pub(super) fn state(&mut self) -> Result<RawGripper, String> {
+        match self.shared.state.try_lock() {
+            Ok(s) => self.last = s.clone(),
+            Err(std::sync::TryLockError::WouldBlock) => {}
+            Err(std::sync::TryLockError::Poisoned(_)) => {
+                return Err("the hand's state is poisoned".to_string());
+            }
+        }
+        let mut g = self.last.clone()?;
         g.busy = self.shared.pending.load(Ordering::Acquire) > 0;
         Ok(g)
     }
