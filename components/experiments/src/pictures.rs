@@ -109,12 +109,15 @@ impl Canvas {
             self.text(x0 - 6.0, y + 4.0, "end", &tick(v));
         }
         self.text((x0 + x1) / 2.0, HEIGHT - 12.0, "middle", x_label);
+        self.y_label(y_label);
+    }
+    /// The y axis's label, turned along the axis at the left edge.
+    fn y_label(&mut self, s: &str) {
+        let mid = (MARGIN.1 + HEIGHT - MARGIN.3) / 2.0;
         let _ = write!(
             self.svg,
-            r#"<text x="16" y="{:.1}" text-anchor="middle" transform="rotate(-90 16 {:.1})">{}</text>"#,
-            (t + y0) / 2.0,
-            (t + y0) / 2.0,
-            esc(y_label)
+            r#"<text x="16" y="{mid:.1}" text-anchor="middle" transform="rotate(-90 16 {mid:.1})">{}</text>"#,
+            esc(s)
         );
     }
     fn finish(mut self) -> String {
@@ -192,12 +195,7 @@ pub fn e4_svg(e4: &E4) -> String {
         "middle",
         "x offset from the taught object [cm]",
     );
-    let _ = write!(
-        c.svg,
-        r#"<text x="16" y="{:.1}" text-anchor="middle" transform="rotate(-90 16 {:.1})">y offset [cm]</text>"#,
-        (t + y0) / 2.0,
-        (t + y0) / 2.0
-    );
+    c.y_label("y offset [cm]");
     let mut seen: Vec<&str> = Vec::new();
     for (p, outcome) in &e4.positions {
         let x = (x0 + x1) / 2.0 + p[0] * 100.0 * sx;

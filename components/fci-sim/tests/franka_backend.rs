@@ -447,12 +447,7 @@ fn a_dropped_link_is_a_fault_within_the_link_timeout_and_recovers_by_connecting_
     let _one = serial();
     let (lab, mut shim) = holding(SimRobotConfig::default());
     // The link drops while the arm moves: it stops beyond the last state the shim saw.
-    let start = shim.last().state;
-    let target = start.position + DVec3::new(0.0, 0.08, 0.0);
-    let q = start.orientation;
-    shim.run(0.06, |_, _| {
-        Some(command(KIND_IMPEDANCE, target, q, 2000.0))
-    });
+    step_along_y(&mut shim, 0.06);
     let dropped = shim.t_s;
     lab.robot.drop_link();
     shim.run(0.12, |_, _| None);
@@ -758,12 +753,9 @@ fn a_silent_node_leaves_the_arm_held_where_it_is() {
     let _one = serial();
     let (lab, mut shim) = holding(SimRobotConfig::default());
     let start = shim.last().state;
-    let target = start.position + DVec3::new(0.0, 0.08, 0.0);
-    let q = start.orientation;
     // The equilibrium races ahead of the arm toward the target ...
-    shim.run(0.05, |_, _| {
-        Some(command(KIND_IMPEDANCE, target, q, 2000.0))
-    });
+    let target = step_along_y(&mut shim, 0.05);
+    let q = start.orientation;
     let last_eq = shim.core.output().attractor_position;
     // ... then nobody steps the shim: after `node_timeout_ms` the callback holds the arm where
     // it is instead of pulling it on to an equilibrium no one updates.

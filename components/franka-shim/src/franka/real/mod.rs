@@ -33,15 +33,15 @@ impl std::fmt::Debug for FrankaRsIo {
     }
 }
 
-/// How long connecting and configuring may take before the backend gives up.
-const CONNECT_TIMEOUT: Duration = Duration::from_secs(10);
+/// How long connecting and configuring, or stopping, may take before the backend gives up.
+const TIMEOUT: Duration = Duration::from_secs(10);
 
 impl FrankaRsIo {
     /// Connects to the arm and the hand, configures the arm (collision behaviour, load),
     /// checks its end-effector frame and starts the torque loop, holding where the arm is with
     /// `hold` stiffness (translational, rotational) until the first equilibrium arrives.
     pub fn connect(cfg: &FrankaConfig, hold: (f64, f64)) -> Result<Self, String> {
-        let control = control::Control::start(cfg, hold, CONNECT_TIMEOUT)?;
+        let control = control::Control::start(cfg, hold, TIMEOUT)?;
         let gripper_address = if cfg.gripper_address.is_empty() {
             host_of(&cfg.address).to_string()
         } else {
@@ -51,7 +51,7 @@ impl FrankaRsIo {
             Ok(h) => h,
             Err(e) => {
                 let mut control = control;
-                let _ = control.shutdown(CONNECT_TIMEOUT);
+                let _ = control.shutdown(TIMEOUT);
                 return Err(format!("gripper at {gripper_address}: {e}"));
             }
         };
@@ -119,8 +119,8 @@ impl FrankaIo for FrankaRsIo {
         self.control.recover();
     }
     fn shutdown(&mut self) -> Result<(), String> {
-        let deadline = Instant::now() + CONNECT_TIMEOUT;
-        let arm = self.control.shutdown(CONNECT_TIMEOUT);
+        let deadline = Instant::now() + TIMEOUT;
+        let arm = self.control.shutdown(TIMEOUT);
         self.hand
             .shutdown(deadline.saturating_duration_since(Instant::now()));
         arm
