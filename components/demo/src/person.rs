@@ -167,6 +167,34 @@ struct Plan {
     /// How far to the side of the fingers the object was when the last round's grasp closed
     /// beside it (horizontal, across the approach): the person steers the approach over by it.
     steer_approach: Option<DVec3>,
+    /// The fastest successful corrected round so far, s, and the successful corrected rounds
+    /// since that were not faster than it by `plateau_gain_s`.
+    best_s: Option<f64>,
+    plateau_s: Vec<f64>,
+    /// The person takes this (the mean of a plateau's rounds, s) as the speed the set-up allows.
+    settled_s: Option<f64>,
+    /// The mean of the last successful set of hands-off trials since settling, s.
+    last_set_mean_s: Option<f64>,
+}
+
+impl Plan {
+    /// A successful corrected round of `t` s: is the policy still getting faster?
+    fn note_speed(&mut self, t: f64, temper: &Temperament) {
+        match self.best_s {
+            Some(best) if t > best - temper.plateau_gain_s => {
+                self.best_s = Some(best.min(t));
+                self.plateau_s.push(t);
+            }
+            _ => {
+                self.best_s = Some(t);
+                self.plateau_s.clear();
+            }
+        }
+        if self.plateau_s.len() >= temper.plateau_rounds as usize {
+            let n = self.plateau_s.len() as f64;
+            self.settled_s = Some(self.plateau_s.iter().sum::<f64>() / n);
+        }
+    }
 }
 
 /// What the person has seen and done in one round: all of it starts afresh at each execute.
@@ -322,6 +350,10 @@ impl Person {
                 trial_times_s: Vec::new(),
                 steer_near: None,
                 steer_approach: None,
+                best_s: None,
+                plateau_s: Vec::new(),
+                settled_s: None,
+                last_set_mean_s: None,
             },
             max_rounds,
             autonomous_runs: autonomous,
@@ -574,7 +606,7 @@ impl Person {
             Stage::WaitRelease { since_us } => {
                 // Once the fingers have opened, draw the hand back out of the shelf, the way the
                 // object came in (lifting would retrace the descent, where it was still closed).
-                let place = self.legs[self.legs.len() - 1].to;
+                let place = self.place();
                 let open = sight.gripper.is_some_and(|g| g.width > 0.075 && !g.busy);
                 let opened_for = if open { now_us - since_us } else { 0 };
                 if open && self.release_seen_us.is_none() {
@@ -583,10 +615,8 @@ impl Person {
                 let back = self
                     .release_seen_us
                     .map_or(0.0, |t| min_jerk((now_us - t) as f64 * 1e-6));
-                let retreat = DVec3::new(self.scene.start.x - place.x, 0.0, 0.0)
-                    .normalize_or(DVec3::NEG_X)
-                    * 0.06;
-                acts.hand = Some(self.hand(now_us, Some(place + retreat * back)));
+                acts.hand =
+                    Some(self.hand(now_us, Some(place.lerp(self.demonstration_end(), back))));
                 // Then hold still a moment before stopping: the motion is taught to end here.
                 let lifted = self.release_seen_us.is_some_and(|t| now_us - t > 2_300_000);
                 if lifted || (opened_for == 0 && now_us - since_us > 4_000_000) {

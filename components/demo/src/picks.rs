@@ -33,6 +33,9 @@ pub struct Grasped {
     pub speed_at_grasp: f64,
     /// Its slowest speed from the fingers' start to the grasp, m/s.
     pub min_speed_while_closing: f64,
+    /// When the command that moved the fingers was sent, s (NaN when the hand does not say):
+    /// from it to `closing_start_s` is the gripper's delay.
+    pub close_command_s: f64,
 }
 
 impl Grasped {
@@ -59,6 +62,8 @@ pub struct EpisodePick {
 struct Grasp {
     utime: i64,
     closing_start: i64,
+    /// When the hand's last command was sent (0: not said).
+    command: i64,
     speed: f64,
     min_speed: f64,
 }
@@ -120,6 +125,7 @@ impl PickAnalyzer {
                 self.grasps.push(Grasp {
                     utime: state.utime,
                     closing_start: start,
+                    command: state.last_command_utime,
                     speed,
                     min_speed,
                 });
@@ -147,6 +153,11 @@ impl PickAnalyzer {
                     grasp_s: (g.utime - e.start_utime) as f64 * 1e-6,
                     speed_at_grasp: g.speed,
                     min_speed_while_closing: g.min_speed,
+                    close_command_s: if g.command > 0 {
+                        (g.command - e.start_utime) as f64 * 1e-6
+                    } else {
+                        f64::NAN
+                    },
                 });
                 EpisodePick {
                     round: e.round,
@@ -187,18 +198,39 @@ impl PickAnalyzer {
             grasped: 0,
             on_the_move: 0,
             mean_speed_at_grasp: f64::NAN,
+            mean_close_command_s: f64::NAN,
+            mean_delay_s: f64::NAN,
+            mean_grasp_s: f64::NAN,
+            mean_after_grasp_s: f64::NAN,
         };
-        let mut speed_sum = 0.0;
+        // Sums of speed, grasp time, time after it; and of the close command and the delay
+        // over the grasps whose hand said when its command was sent.
+        let (mut speed, mut grasp, mut after) = (0.0, 0.0, 0.0);
+        let (mut command, mut delay, mut commanded) = (0.0, 0.0, 0usize);
         for e in episodes {
             s.executions += 1;
             if let Some(g) = e.grasp {
                 s.grasped += 1;
                 s.on_the_move += usize::from(g.on_the_move());
-                speed_sum += g.speed_at_grasp;
+                speed += g.speed_at_grasp;
+                grasp += g.grasp_s;
+                after += e.duration_s - g.grasp_s;
+                if g.close_command_s.is_finite() {
+                    commanded += 1;
+                    command += g.close_command_s;
+                    delay += g.closing_start_s - g.close_command_s;
+                }
             }
         }
         if s.grasped > 0 {
-            s.mean_speed_at_grasp = speed_sum / s.grasped as f64;
+            let n = s.grasped as f64;
+            s.mean_speed_at_grasp = speed / n;
+            s.mean_grasp_s = grasp / n;
+            s.mean_after_grasp_s = after / n;
+        }
+        if commanded > 0 {
+            s.mean_close_command_s = command / commanded as f64;
+            s.mean_delay_s = delay / commanded as f64;
         }
         s
     }
@@ -211,8 +243,15 @@ pub struct PickSummary {
     pub grasped: usize,
     /// ... and never stopped while the fingers closed.
     pub on_the_move: usize,
-    /// NaN when nothing was grasped.
+    /// NaN when nothing was grasped (and the times below too).
     pub mean_speed_at_grasp: f64,
+    /// When the close command went out, and the gripper's delay after it, s (NaN when no hand
+    /// said when its command was sent).
+    pub mean_close_command_s: f64,
+    pub mean_delay_s: f64,
+    /// When the fingers held, and how long the execution took after that, s.
+    pub mean_grasp_s: f64,
+    pub mean_after_grasp_s: f64,
 }
 
 impl PickSummary {
@@ -384,6 +423,36 @@ mod tests {
         let s = a.executions();
         assert_eq!((s.executions, s.grasped, s.on_the_move), (1, 1, 1));
         assert_eq!(s.mean_speed_text(), "mean speed at grasp 0.300 m/s");
+    }
+
+    #[test]
+    fn the_close_command_the_delay_and_the_time_after_the_grasp_are_summed_up() {
+        // Two executions of 1 s: close sent at 0.1 s, fingers from 0.4 s (a 0.3 s delay), held
+        // at 0.6 s; then one whose hand does not say when its command went.
+        let mut a = PickAnalyzer::new();
+        for (k, command) in [100_000, 0].into_iter().enumerate() {
+            let t0 = k as i64 * 1_000_000;
+            for i in 0..100i64 {
+                let t = t0 + i * 10_000;
+                a.robot(&robot(t, 0.2));
+                let mut h = hand(t, (40..60).contains(&i), i >= 60, t0 + 400_000);
+                h.last_command_utime = if command > 0 { t0 + command } else { 0 };
+                a.gripper(&h);
+            }
+            a.gripper(&hand(t0 + 999_000, false, false, 0));
+            let mut e = episode(k as i32, Episode::KIND_EXECUTION, t0, t0 + 1_000_000);
+            e.duration_s = 1.0;
+            a.episode(&e);
+        }
+        let g = grasp(&a, 0);
+        assert!((g.close_command_s - 0.1).abs() < 1e-9, "{g:?}");
+        assert!(grasp(&a, 1).close_command_s.is_nan());
+        let s = a.summary(|_| true);
+        assert_eq!(s.grasped, 2);
+        assert!((s.mean_close_command_s - 0.1).abs() < 1e-9, "{s:?}");
+        assert!((s.mean_delay_s - 0.3).abs() < 1e-9, "{s:?}");
+        assert!((s.mean_grasp_s - 0.6).abs() < 1e-9, "{s:?}");
+        assert!((s.mean_after_grasp_s - 0.4).abs() < 1e-9, "{s:?}");
     }
 
     #[test]

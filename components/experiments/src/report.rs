@@ -6,6 +6,14 @@ use crate::teachings::Teachings;
 use std::fmt::Write;
 
 /// The paper's Table I (5 teachings on the real robot): max, mean, min.
+/// The paper's execution-time goal, s.
+const TARGET_EXECUTION_S: f64 = 3.0;
+/// A close command sent this soon (s) after an execution started went as early as it could.
+const PROMPT_CLOSE_S: f64 = 0.1;
+/// Fingers that held this soon (s) after they started closed on an object already between
+/// them (the simulated hand's travel onto one takes 0.15-0.2 s).
+const FINGER_TRAVEL_S: f64 = 0.3;
+
 const TABLE1: [(&str, [f64; 3]); 5] = [
     ("demo [s]", [11.70, 10.94, 10.10]),
     ("feedback [s]", [10.324, 6.796, 4.560]),
@@ -401,7 +409,14 @@ pub fn markdown(r: &Report, command: &str) -> String {
                 .filter(|(k, _)| *k != "success")
                 .map(|(k, v)| format!("{v} {k}"))
                 .collect();
-            let note = run.error.clone().unwrap_or_else(|| outcomes.join(", "));
+            let mut notes = outcomes;
+            notes.extend(run.timing.over_target(
+                run.execution_s,
+                TARGET_EXECUTION_S,
+                PROMPT_CLOSE_S,
+                FINGER_TRAVEL_S,
+            ));
+            let note = run.error.clone().unwrap_or_else(|| notes.join("; "));
             let _ = writeln!(
                 m,
                 "| {d} | {} | {:.2} | {:.0} % | {note} |",
@@ -412,7 +427,10 @@ pub fn markdown(r: &Report, command: &str) -> String {
         }
         let _ = writeln!(
             m,
-            "\nGoal: every teaching ≥ 95 % successful: {} ({} of {} scenarios short of it).\n",
+            "\nGoal: every teaching ≥ 95 % successful: {} ({} of {} scenarios short of it). \
+             For executions over {TARGET_EXECUTION_S:.0} s the note gives, from the run's log, where \
+             their time went (means over the hands-off executions), and says when the grasp \
+             waited for nothing but the gripper's delay.\n",
             if h.off_target.is_empty() {
                 "met"
             } else {

@@ -80,6 +80,20 @@ impl Person {
             let dir = (grasp_point - p).normalize_or_zero();
             teleop.attractor_correction = (dir * self.temper.push_strength).to_array();
         }
+        // After the grasp, come to rest short of where it should go on to (where the
+        // demonstration ended; still holding the object away from the shelf, where it was let
+        // go): push it on there. The push takes the rest point out of the field.
+        if self.this_round.grasped_seen && v.length() < self.temper.stuck_speed {
+            let to = if self.holding {
+                (!self.at_the_shelf(object)).then(|| self.place())
+            } else {
+                Some(self.demonstration_end())
+            };
+            if let Some(to) = to.filter(|to| to.distance(p) > self.temper.short_of_end) {
+                teleop.attractor_correction =
+                    ((to - p).normalize_or_zero() * self.temper.push_strength).to_array();
+            }
+        }
         // Coming in after a grasp closed beside the object: steer the approach over by what
         // the person sees is still off to the side, before the fingers close (full strength
         // from `steer_full_m` off).

@@ -29,6 +29,24 @@ impl Person {
     }
 }
 
+impl Person {
+    /// Where the hand let the object go in the demonstration.
+    pub(super) fn place(&self) -> DVec3 {
+        self.legs[self.legs.len() - 1].to
+    }
+
+    /// Where the demonstration ended: drawn back from the place, out of the shelf the way the
+    /// object came in.
+    pub(super) fn demonstration_end(&self) -> DVec3 {
+        let place = self.place();
+        let back = DVec3::new(self.scene.start.x - place.x, 0.0, 0.0).normalize_or(DVec3::NEG_X);
+        place + back * RETREAT_M
+    }
+}
+
+/// How far the hand draws back out of the shelf after letting go, m.
+const RETREAT_M: f64 = 0.06;
+
 /// The demonstration's waypoints: over the object, down beside it, in to touch it (close),
 /// up, over the goal, down onto it (open).
 pub(super) fn demonstration_legs(scene: &Scene, t: &Temperament) -> Vec<Leg> {

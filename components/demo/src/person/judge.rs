@@ -56,24 +56,47 @@ impl Person {
         } else {
             self.temper.aim
         };
-        let meets = |t: f64, aim: f64| {
-            t <= self.temper.target_time_s * aim
-                && t * self.temper.target_speedup <= self.demo_time_s * aim
-        };
         let success = outcome == Outcome::Success;
+        if success && !trial && !autonomous {
+            self.plan.note_speed(exec_time_s, &self.temper);
+        }
+        // The targets, or, once the rounds stopped getting faster, the speed they settled at.
+        let settled = self
+            .plan
+            .settled_s
+            .map(|s| s * (1.0 + self.temper.plateau_slack));
+        let meets = |t: f64, aim: f64| {
+            (t <= self.temper.target_time_s * aim
+                && t * self.temper.target_speedup <= self.demo_time_s * aim)
+                || settled.is_some_and(|s| t <= s)
+        };
         let mut fast_enough = meets(exec_time_s, aim);
         let mut more_trials = false;
         if trial && success {
             self.plan.trial_times_s.push(exec_time_s);
             let n = self.plan.trial_times_s.len();
-            if n >= self.temper.trials as usize {
+            // One trial clearly slower than the targets ends the trials before settling: the
+            // person sees the policy is not there yet.
+            let clearly_slow =
+                settled.is_none() && !meets(exec_time_s / (1.0 + self.temper.trial_slack), aim);
+            if n >= self.temper.trials as usize || clearly_slow {
                 let mean = self.plan.trial_times_s.iter().sum::<f64>() / n as f64;
-                if meets(mean, aim) {
+                // Settled, hands-off no faster than the last hands-off set: the corrections
+                // in between did not speed the policy up either, so this is as fast as it gets.
+                let no_faster = self.plan.settled_s.is_some()
+                    && self
+                        .plan
+                        .last_set_mean_s
+                        .is_some_and(|m| mean > m - self.temper.plateau_gain_s);
+                if meets(mean, aim) || no_faster {
                     self.begin_autonomous();
                     return;
                 }
                 fast_enough = false;
                 self.plan.trial_times_s.clear();
+                if self.plan.settled_s.is_some() {
+                    self.plan.last_set_mean_s = Some(mean);
+                }
             } else {
                 more_trials = true;
             }

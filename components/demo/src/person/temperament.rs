@@ -68,6 +68,11 @@ pub struct Temperament {
     pub min_contact_speed: f64,
     /// A robot standing still this long (s), away from the goal, has stalled: stop the round.
     pub stall_s: f64,
+    /// After the grasp, a robot at rest farther than this (m) from where the demonstration
+    /// ended (or, still holding the object, from where it was let go) has not finished: the
+    /// person pushes it on there with the stick, which takes the rest point the corrections
+    /// left in the field out of it.
+    pub short_of_end: f64,
     /// How long before the object reaches the hand the person presses close, s: a little under
     /// the shortest gripper delay they have seen (the paper measured 0.56-1.54 s), so the
     /// fingers never start before the object is between them. Timing by the time to contact
@@ -102,6 +107,18 @@ pub struct Temperament {
     /// How many trials: one trial is one draw of the gripper's delay, and a lucky draw would
     /// end the teaching on a policy slower than it looked.
     pub trials: u32,
+    /// A hands-off trial slower than the targets by more than this fraction ends the trials
+    /// (before the person has settled): the policy is plainly not there yet.
+    pub trial_slack: f64,
+    /// After this many successful corrected rounds in a row that were not faster, by
+    /// `plateau_gain_s`, than the best before them, the person takes the speed as what this
+    /// set-up allows (a slower gripper sets it) ...
+    pub plateau_rounds: u32,
+    pub plateau_gain_s: f64,
+    /// ... and ends the teaching on hands-off trials whose mean is within this fraction above
+    /// the mean of those rounds, or on a second set of trials no faster than the first: the
+    /// corrections in between did not speed the policy up either.
+    pub plateau_slack: f64,
     /// A demonstration leg ends once the robot has rested this long (s) at the hand's aim,
     /// even if it hangs lower than aimed (a heavy object on the compliant arm).
     pub sag_rest_s: f64,
@@ -161,6 +178,7 @@ impl Default for Temperament {
             topple_margin: 0.8,
             min_contact_speed: 0.05,
             stall_s: 1.5,
+            short_of_end: 0.03,
             close_lead_s: 0.5,
             max_close_lead_s: 0.8,
             min_close_lead_s: 0.1,
@@ -173,6 +191,10 @@ impl Default for Temperament {
             aim: 0.95,
             trial_aim: 0.95,
             trials: 3,
+            trial_slack: 0.1,
+            plateau_rounds: 3,
+            plateau_gain_s: 0.1,
+            plateau_slack: 0.1,
             sag_rest_s: 0.5,
             release_height: 0.01,
             steer_radius: 0.12,
@@ -211,6 +233,8 @@ impl Temperament {
             ("gamma_press_period_s", self.gamma_press_period_s),
             ("topple_margin", self.topple_margin),
             ("stall_s", self.stall_s),
+            ("short_of_end", self.short_of_end),
+            ("plateau_gain_s", self.plateau_gain_s),
             ("steer_full_m", self.steer_full_m),
             ("guide_lead", self.guide_lead),
             ("beside_margin", self.beside_margin),
@@ -265,6 +289,8 @@ impl Temperament {
             ("aim", self.aim),
             ("trial_aim", self.trial_aim),
             ("push_strength", self.push_strength),
+            ("plateau_slack", self.plateau_slack),
+            ("trial_slack", self.trial_slack),
         ];
         for (key, v) in fractions {
             if !(0.0..=1.0).contains(&v) {
@@ -279,10 +305,10 @@ impl Temperament {
                 "must lie within [min_close_lead_s, max_close_lead_s]".into(),
             );
         }
-        if self.close_presses == 0 || self.trials == 0 {
+        if self.close_presses == 0 || self.trials == 0 || self.plateau_rounds == 0 {
             return bad(
                 "close_presses",
-                "close_presses and trials must be at least 1".into(),
+                "close_presses, trials and plateau_rounds must be at least 1".into(),
             );
         }
         Ok(())

@@ -500,6 +500,110 @@ fn a_robot_at_rest_short_of_the_object_is_nudged_on() {
 }
 
 #[test]
+fn after_the_grasp_a_robot_at_rest_short_of_the_end_is_pushed_on_there() {
+    let mut p = person();
+    p.this_round.grasped_seen = true;
+    let correct = |p: &mut Person, at: DVec3, v: DVec3, object: DVec3| {
+        let mut teleop = p.teleop(1_000_000, true);
+        p.correct(1_000_000, at, v, Some(object), &mut teleop);
+        DVec3::from_array(teleop.attractor_correction)
+    };
+    // Let go, resting 6 cm short of where the demonstration ended: pushed on toward it.
+    let end = p.demonstration_end();
+    let short = end - DVec3::X * 0.06;
+    let u = correct(&mut p, short, DVec3::ZERO, short + DVec3::X * 0.05);
+    assert!(
+        (u - DVec3::X * p.temper.push_strength).length() < 1e-12,
+        "{u}"
+    );
+    // Within `short_of_end` of it, or still moving: left alone.
+    let near = end - DVec3::X * 0.02;
+    assert_eq!(correct(&mut p, near, DVec3::ZERO, near), DVec3::ZERO);
+    assert_eq!(correct(&mut p, short, DVec3::X * 0.1, short), DVec3::ZERO);
+    // Still holding the object, at rest before the shelf: pushed on to where it was let go.
+    p.holding = true;
+    let before = p.place() - DVec3::Y * 0.1;
+    let u = correct(&mut p, before, DVec3::ZERO, before);
+    assert!(
+        u.y > 0.0 && (u.length() - p.temper.push_strength).abs() < 1e-12,
+        "{u}"
+    );
+    // ... but not once the object is down at the shelf (the person lets go there).
+    let (g, board) = (scene().goal, scene().shelf_height());
+    let down = g.with_z(board + 0.005);
+    let mut teleop = p.teleop(2_000_000, true);
+    p.correct(
+        2_000_000,
+        down + DVec3::Z * 0.1,
+        DVec3::ZERO,
+        Some(down),
+        &mut teleop,
+    );
+    assert_eq!(teleop.attractor_correction, [0.0; 3]);
+}
+
+#[test]
+fn rounds_that_stop_getting_faster_settle_the_speed_the_trials_are_judged_by() {
+    let mut p = person();
+    let placed = Some(SimWorld::STATE_PLACED);
+    // A slow gripper: the rounds stall above the 2.85 s the targets ask for.
+    for t in [4.0, 3.5, 3.45, 3.5] {
+        p.judge(placed, (t, 1.0), None);
+        assert!(!p.plan.trial, "still getting faster at {t} s");
+    }
+    assert_eq!(p.plan.settled_s, None);
+    // The third round in a row no faster than 3.5 s by 0.1 s: settled at their mean.
+    p.judge(placed, (3.42, 1.0), None);
+    let settled = p.plan.settled_s.expect("settled");
+    assert!(
+        (settled - (3.45 + 3.5 + 3.42) / 3.0).abs() < 1e-12,
+        "{settled}"
+    );
+    assert!(p.plan.trial, "trials next");
+    // Trials within 10 % of it end the teaching.
+    for t in [3.6, 3.7, 3.65] {
+        assert!(p.teaching());
+        p.judge(placed, (t, 0.0), None);
+    }
+    assert!(!p.teaching());
+}
+
+#[test]
+fn a_second_set_of_trials_no_faster_than_the_first_ends_a_settled_teaching() {
+    let mut p = person();
+    let placed = Some(SimWorld::STATE_PLACED);
+    for t in [3.5, 3.45, 3.5, 3.42] {
+        p.judge(placed, (t, 1.0), None);
+    }
+    assert!(p.plan.trial);
+    // Hands-off clearly slower than the settled speed: back to correcting ...
+    for t in [4.0, 4.1, 4.0] {
+        p.judge(placed, (t, 0.0), None);
+    }
+    assert!(p.teaching() && !p.plan.trial);
+    // ... and after another corrected round, a set no faster than that one ends it.
+    p.judge(placed, (3.45, 1.0), None);
+    assert!(p.plan.trial);
+    for t in [4.1, 4.0, 4.0] {
+        assert!(p.teaching());
+        p.judge(placed, (t, 0.0), None);
+    }
+    assert!(!p.teaching());
+}
+
+#[test]
+fn one_trial_plainly_slower_than_the_targets_ends_the_trials() {
+    let mut p = person();
+    let placed = Some(SimWorld::STATE_PLACED);
+    p.judge(placed, (2.8, 1.0), None);
+    assert!(p.plan.trial);
+    // 3.2 s is more than 10 % over the 2.85 s aimed at: no second trial.
+    p.judge(placed, (3.2, 0.0), None);
+    assert!(p.teaching() && !p.plan.trial && p.plan.speed_up);
+    assert!(p.plan.trial_times_s.is_empty());
+}
+
+#[test]
 fn standing_against_the_object_with_gamma_at_its_floor_earns_one_gamma_press() {
     let mut p = person();
     p.sliding = true;
@@ -561,10 +665,11 @@ fn a_release_off_the_board_is_steered_near_there_next_round_and_only_then() {
         p.this_round.grasped_seen = true;
         p.holding = true;
         let mut teleop = p.teleop(1_000_000, true);
+        // Carried along at a steady speed (at rest, it would be pushed on to the place).
         p.correct(
             1_000_000,
             object + DVec3::Z * 0.1,
-            DVec3::ZERO,
+            DVec3::Y * 0.2,
             Some(object),
             &mut teleop,
         );
