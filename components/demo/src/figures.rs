@@ -1,7 +1,10 @@
 //! The demo's pictures (the paper's Fig. 3): each frame's attractor field, top view, before the
 //! corrections with the demonstrated path and after them with the executed path.
 
-use crate::plot::{FieldSample, Panel, Trajectory, TrajectoryStyle, grid, render};
+use crate::person::RoundRecord;
+use crate::plot::{
+    FieldSample, Panel, PlotOptions, Trajectory, TrajectoryStyle, grid, render, render_with,
+};
 use fluentpick_attractor::CorrectionStyle;
 use fluentpick_attractor::glue::FramePolicy;
 use glam::{DQuat, DVec3};
@@ -101,4 +104,70 @@ pub fn render_fields(
         files.extend(render(&panels, out_dir, &format!("field_{frame}"))?);
     }
     Ok(files)
+}
+
+/// The colour of teaching round `i` of `n`: from light to dark blue, so the path's change over
+/// the rounds reads at a glance.
+fn round_colour(i: usize, n: usize) -> [u8; 3] {
+    let s = if n > 1 {
+        i as f64 / (n - 1) as f64
+    } else {
+        1.0
+    };
+    let mix = |light: f64, dark: f64| (light + (dark - light) * s).round() as u8;
+    [mix(170.0, 8.0), mix(205.0, 48.0), mix(240.0, 107.0)]
+}
+
+/// Writes `rounds.png` and `.svg`: the end effector's path in every teaching round (top view,
+/// light to dark blue), over the demonstration (black), with the last hands-off execution (red).
+/// `paths[i]` is the path of the round `records[i]` judged.
+pub fn render_rounds(
+    out_dir: &Path,
+    demonstrated: &[DVec3],
+    paths: &[Vec<DVec3>],
+    records: &[RoundRecord],
+    markers: &[(DVec3, &str)],
+) -> anyhow::Result<Vec<PathBuf>> {
+    let rounds: Vec<(&RoundRecord, &Vec<DVec3>)> = records.iter().zip(paths).collect();
+    let teaching: Vec<_> = rounds.iter().filter(|(r, _)| !r.autonomous).collect();
+    let mut trajectories = vec![Trajectory {
+        label: "demonstrated".into(),
+        points: path2d(demonstrated),
+        style: TrajectoryStyle::Demonstrated,
+    }];
+    for (i, (r, path)) in teaching.iter().enumerate() {
+        // The first and the last round in the legend; the shades between speak for themselves.
+        let named = i == 0 || i + 1 == teaching.len();
+        trajectories.push(Trajectory {
+            label: if named {
+                format!("round {}", r.round)
+            } else {
+                String::new()
+            },
+            points: path2d(path),
+            style: TrajectoryStyle::Custom(round_colour(i, teaching.len())),
+        });
+    }
+    if let Some((_, path)) = rounds.iter().rev().find(|(r, _)| r.autonomous) {
+        trajectories.push(Trajectory {
+            label: "last hands-off execution".into(),
+            points: path2d(path),
+            style: TrajectoryStyle::Executed,
+        });
+    }
+    let panel = Panel {
+        title: "the end effector's path, round by round".into(),
+        field: Vec::new(),
+        trajectories,
+        markers: markers
+            .iter()
+            .map(|(p, n)| ([p.x, p.y], n.to_string()))
+            .collect(),
+    };
+    let opts = PlotOptions {
+        // The narrowest allowed: there is no field to give a colour scale for.
+        colour_bar_width: 80,
+        ..PlotOptions::default()
+    };
+    Ok(render_with(&[panel], out_dir, "rounds", &opts)?.files)
 }

@@ -24,9 +24,10 @@ struct PersonNode {
     episodes: TypedSubscription<Episode>,
     next_us: i64,
     last: Last,
-    /// End-effector paths for the pictures: the demonstration, and the latest execution.
+    /// End-effector paths for the pictures: the demonstration, and every execution in order
+    /// (one per round the person judges).
     demo_path: Vec<DVec3>,
-    exec_path: Vec<DVec3>,
+    exec_paths: Vec<Vec<DVec3>>,
     was_executing: bool,
 }
 
@@ -59,7 +60,7 @@ impl PersonNode {
             next_us: 0,
             last: Last::default(),
             demo_path: Vec::new(),
-            exec_path: Vec::new(),
+            exec_paths: Vec::new(),
             was_executing: false,
         })
     }
@@ -109,10 +110,10 @@ impl Node for PersonNode {
                 self.demo_path.push(p);
             }
             if executing && !self.was_executing {
-                self.exec_path.clear();
+                self.exec_paths.push(Vec::new());
             }
-            if executing {
-                self.exec_path.push(p);
+            if let Some(path) = self.exec_paths.last_mut().filter(|_| executing) {
+                path.push(p);
             }
             self.was_executing = executing;
         }
@@ -491,10 +492,18 @@ pub fn run_demo(
         &before.unwrap_or_default(),
         &after,
         &person.demo_path,
-        &person.exec_path,
+        person.exec_paths.last().map_or(&[][..], Vec::as_slice),
         &markers,
         sys.attractor.as_ref().expect("wired").core().style(),
     )?;
+    let mut pictures = pictures;
+    pictures.extend(crate::figures::render_rounds(
+        &opts.out_dir,
+        &person.demo_path,
+        &person.exec_paths,
+        p.records(),
+        &markers,
+    )?);
     // Read back from the log, as from a lab's: was each pick made on the move?
     let read = crate::picks::picks_in_log(&log_path, Default::default())?;
     if let Some(loss) = read.loss_text() {

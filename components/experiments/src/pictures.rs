@@ -1,5 +1,6 @@
-//! The report's pictures: Fig. 2 (correction time per round, by aspect) and E4's object
-//! positions coloured by outcome. Plain SVG written here: bars, dots and a few labels need no
+//! The report's pictures: Fig. 2 (correction time per round, by aspect), E4's object
+//! positions coloured by outcome, and the first E1 teaching's paths round by round (drawn by its
+//! run). Plain SVG written here: bars, dots and a few labels need no
 //! chart library's font handling (the field figures of each run come from the demo's plotter).
 
 use std::fmt::Write;
@@ -222,6 +223,13 @@ pub fn write(report: &Report, dir: &Path) -> std::io::Result<Vec<PathBuf>> {
     };
     if let Some(e1) = &report.e1 {
         put("fig2_corrections.svg", fig2_svg(e1))?;
+        // The first teaching's paths, round by round, as its run drew them.
+        if let Some(first) = e1.runs.first() {
+            let drawn = dir.join("runs").join(&first.label).join("rounds.svg");
+            if drawn.exists() {
+                put("e1_rounds.svg", std::fs::read_to_string(drawn)?)?;
+            }
+        }
     }
     if let Some(e4) = &report.e4 {
         put("e4_positions.svg", e4_svg(e4))?;

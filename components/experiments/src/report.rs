@@ -163,7 +163,11 @@ pub fn markdown(r: &Report, command: &str) -> String {
                 by[2]
             );
         }
-        let _ = writeln!(m);
+        let _ = writeln!(
+            m,
+            "\nThe first teaching's end-effector paths, round by round over its demonstration \
+             (`e1_rounds.svg`).\n"
+        );
     }
     if let Some(e1b) = &r.e1b {
         let _ = writeln!(

@@ -188,6 +188,16 @@ fn the_quick_experiments_run_every_built_experiment_and_match_the_demo() {
         1 + 3 * by_aspect.len() + 3,
         "{fig2}"
     );
+    // The first teaching's paths: the demonstration, its first and last rounds named.
+    let rounds = std::fs::read_to_string(out_dir.join("e1_rounds.svg")).unwrap();
+    let last = r["E1"]["runs"][0]["rounds"].as_u64().unwrap();
+    for name in [
+        "demonstrated".to_string(),
+        "round 1".to_string(),
+        format!("round {last}"),
+    ] {
+        assert!(rounds.contains(&name), "{name} in {rounds}");
+    }
     let e4 = std::fs::read_to_string(out_dir.join("e4_positions.svg")).unwrap();
     let positions = r["E4"]["positions"].as_array().unwrap().len();
     // A dot a position, and the taught one.

@@ -79,6 +79,10 @@ where
     for (area, panel) in areas.iter().zip(&fig.panels) {
         draw_panel(area, panel, fig, opts)?;
     }
+    // Paths alone (no field anywhere): a colour bar would stand for nothing.
+    if fig.panels.iter().all(|p| p.arrows.is_empty()) {
+        return Ok(());
+    }
     draw_colour_bar(&bar_area, fig, opts)
 }
 
