@@ -1,10 +1,12 @@
 //! The attractor generator's configuration (`config/attractor.toml`).
 
+use fluentpick_policy::dmp::DmpConfig;
 use fluentpick_policy::muds::MudsConfig;
 use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
 
-/// How the teacher's speed corrections act (the paper's V1 and V2; users split evenly).
+/// How the teacher's speed corrections act (the paper's V1 and V2; users split evenly), or the
+/// paper's baseline instead of MUDS.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum CorrectionStyle {
@@ -12,6 +14,11 @@ pub enum CorrectionStyle {
     GammaBounded,
     /// The attractor alone, unbounded: one input for speed and shape (V2).
     AttractorOnly,
+    /// The DMP baseline of Sec. V-B (Kastritsi et al. 2018): each frame's position follows a
+    /// DMP learned from the demonstration, the stick adds ε = bound·u to its attractor and the
+    /// robot's lead or lag along the DMP's velocity adapts τ; a round corrected with the stick
+    /// teaches the DMP its corrected path. Orientation and gripper stay the MUDS policies'.
+    Dmp,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -53,6 +60,8 @@ pub struct AttractorConfig {
     pub close_threshold: f64,
     /// Training and control of every frame's policy (the authors' figures by default).
     pub muds: MudsConfig,
+    /// The DMP of the `dmp` correction style (unused by the others).
+    pub dmp: DmpConfig,
     pub channels: Channels,
 }
 
@@ -107,6 +116,7 @@ impl Default for AttractorConfig {
             closed_width: 0.0,
             close_threshold: 0.07,
             muds: MudsConfig::default(),
+            dmp: DmpConfig::default(),
             channels: Channels::default(),
         }
     }
@@ -161,7 +171,10 @@ impl AttractorConfig {
         }
         self.muds
             .check()
-            .map_err(|e| ConfigError::invalid(origin, format!("muds.{}", e.key), e.message))
+            .map_err(|e| ConfigError::invalid(origin, format!("muds.{}", e.key), e.message))?;
+        self.dmp
+            .check()
+            .map_err(|e| ConfigError::invalid(origin, format!("dmp.{}", e.key), e.message))
     }
 }
 
@@ -202,6 +215,26 @@ mod tests {
     }
 
     #[test]
+    fn the_dmp_style_is_chosen_by_its_key_and_nothing_else_changes() {
+        let line = "correction_style = \"gamma_bounded\"";
+        let text = DEFAULT_CONFIG_TOML.replace(line, "correction_style = \"dmp\"");
+        let cfg = AttractorConfig::from_toml_str(&text, "attractor.toml").unwrap();
+        let want = AttractorConfig {
+            correction_style: CorrectionStyle::Dmp,
+            ..AttractorConfig::default()
+        };
+        assert_eq!(cfg, want);
+        // The DMP's own settings have their section, every key defaulted, no unknown one.
+        let cfg = AttractorConfig::from_toml_str("[dmp]\ngamma_tau = 100.0", "a.toml").unwrap();
+        assert_eq!(cfg.dmp.gamma_tau, 100.0);
+        assert_eq!(cfg.dmp.basis, DmpConfig::default().basis);
+        let err = AttractorConfig::from_toml_str("[dmp]\ngama_tau = 1.0", "a.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("gama_tau"), "{err}");
+    }
+
+    #[test]
     fn errors_name_the_key() {
         let err = AttractorConfig::from_toml_str("command_rate_hz = -1.0", "a.toml")
             .unwrap_err()
@@ -235,6 +268,9 @@ mod tests {
             ("[muds]\nattractor_bound = 100.0", "muds.attractor_bound"),
             ("[muds]\ngamma_range = [0.1, 1e9]", "muds.gamma_range"),
             ("status_rate_hz = 1e12", "status_rate_hz"),
+            ("[dmp]\ngamma_tau = -1.0", "dmp.gamma_tau"),
+            ("[dmp]\ntau_range = [2.0, 3.0]", "dmp.tau_range"),
+            ("[dmp]\nbasis = 1", "dmp.basis"),
             ("execution_timeout_s = 1e12", "execution_timeout_s"),
         ] {
             let err = AttractorConfig::from_toml_str(text, "a.toml").unwrap_err();

@@ -98,6 +98,26 @@ struct Execution {
     corrected: bool,
 }
 
+/// The `dmp` style: the DMP of the frame being executed, started when the execution started or
+/// when its frame became active.
+struct DmpRun {
+    frame: String,
+    start_us: i64,
+    /// The tick the DMP last stepped at.
+    last_us: i64,
+    /// The attractor commanded since the start (seconds since it, frame coordinates) while
+    /// the phase was within the learned motion: the corrected path the DMP learns.
+    path: Vec<(f64, DVec3)>,
+    /// The phase and the stick's offset ε at the last point of `path`.
+    phase: f64,
+    eps: DVec3,
+    /// The stick corrected the attractor in this part.
+    corrected: bool,
+}
+
+/// A DMP part longer than this (10 min at 100 Hz) stops recording its path.
+const MAX_DMP_PATH: usize = 60_000;
+
 /// A recording that has stopped and waits for its fit.
 struct PendingFit {
     stop_utime: i64,
@@ -144,6 +164,7 @@ pub struct AttractorCore {
     /// An ACTIVE_FRAME has arrived (until then the frame is "world", provisionally).
     frame_heard: bool,
     pending_gripper_steps: i32,
+    dmp_run: Option<DmpRun>,
 }
 
 impl std::fmt::Debug for AttractorCore {
@@ -203,6 +224,7 @@ impl AttractorCore {
             hold_pose: None,
             frame_heard: false,
             pending_gripper_steps: 0,
+            dmp_run: None,
         }
     }
 
@@ -216,6 +238,13 @@ impl AttractorCore {
 
     pub fn style(&self) -> CorrectionStyle {
         self.style
+    }
+
+    /// The `dmp` style while executing: the running DMP's frame, τ and nominal τ.
+    pub fn dmp_tau(&self) -> Option<(&str, f64, f64)> {
+        let run = self.dmp_run.as_ref()?;
+        let dmp = self.policies.get(&run.frame)?.dmp()?;
+        Some((run.frame.as_str(), dmp.tau(), dmp.nominal_tau()))
     }
 
     /// The node reports how a requested save went; MUDS_STATUS counts both outcomes, so a
@@ -407,10 +436,11 @@ impl AttractorCore {
                 }
             }
             Teleop::CMD_LOAD if settled => out.requests.push(Request::Load),
-            Teleop::CMD_TOGGLE_STYLE => {
+            // The DMP baseline has no second style: the button does not leave it.
+            Teleop::CMD_TOGGLE_STYLE if self.style != CorrectionStyle::Dmp => {
                 self.style = match self.style {
                     CorrectionStyle::GammaBounded => CorrectionStyle::AttractorOnly,
-                    CorrectionStyle::AttractorOnly => CorrectionStyle::GammaBounded,
+                    _ => CorrectionStyle::GammaBounded,
                 };
                 tracing::info!(style = ?self.style, "attractor: correction style");
             }
@@ -527,6 +557,9 @@ impl AttractorCore {
         let Some(exec) = self.execution.take() else {
             return;
         };
+        if let Some(run) = self.dmp_run.take() {
+            self.learn_dmp_part(run);
+        }
         self.phase = Phase::Idle;
         self.round += 1;
         let kind = if exec.corrected {
@@ -704,6 +737,9 @@ impl AttractorCore {
         let frame_name = self.frame.frame.clone();
         let style = self.style;
         let dead_zone = self.cfg.muds.dead_zone;
+        if style == CorrectionStyle::Dmp {
+            self.dmp_frame_change(&frame_name);
+        }
         let Some(policy) = self.policies.get_mut(&frame_name) else {
             self.drop_input(DropReason::NoPolicy);
             let note = format!("no policy for frame {frame_name}");
@@ -722,12 +758,17 @@ impl AttractorCore {
         let q_local = frame_pose.rotation_to_local(q);
         // Corrections first, so this tick's command already follows them.
         let mut corrected = false;
+        let mut stick = DVec3::ZERO;
         if let Some(t) = &teleop {
             let u = DVec3::from_array(t.attractor_correction)
                 .clamp(DVec3::splat(-1.0), DVec3::splat(1.0));
             let u = DVec3::select(u.abs().cmpgt(DVec3::splat(dead_zone)), u, DVec3::ZERO);
             if u != DVec3::ZERO && u.is_finite() {
-                policy.correct_attractor(x_local, frame_pose.vector_to_local(u), style);
+                stick = frame_pose.vector_to_local(u);
+                // The DMP takes the stick itself (below); the MUDS policies are not reshaped.
+                if style != CorrectionStyle::Dmp {
+                    policy.correct_attractor(x_local, stick, style);
+                }
                 corrected = true;
             }
         }
@@ -741,10 +782,66 @@ impl AttractorCore {
             policy.correct_gripper(x_local, gripper_steps.signum() as i8);
             corrected = true;
         }
-        let query = policy.query(x_local, q_local, style);
+        let mut query = policy.query(x_local, q_local, style);
         let speed = DVec3::from_array(state.linear_velocity).length();
+        let mut taught_end = policy.taught_end_local();
+        if style == CorrectionStyle::Dmp {
+            // Position from the DMP (p_d + ε, τ adapting to the robot's lead or lag), at the
+            // MUDS stiffness without its raise or arrest; orientation and gripper from the
+            // MUDS policies at the robot's position, as the paper's baseline.
+            let v_local = frame_pose.vector_to_local(DVec3::from_array(state.linear_velocity));
+            let dmp = match policy.dmp_mut(&self.cfg.dmp) {
+                Ok(d) => d,
+                Err(e) => {
+                    let note = format!("no DMP for frame {frame_name}: {e}");
+                    self.end_execution(now_us, Episode::OUTCOME_ARRESTED, &note, out);
+                    out.command = Some(self.command(
+                        state,
+                        FrankaCommand::KIND_HOLD,
+                        x,
+                        q,
+                        self.cfg.hold_stiffness,
+                        true,
+                    ));
+                    return;
+                }
+            };
+            let run = self.dmp_run.get_or_insert_with(|| {
+                dmp.start_at(x_local, v_local);
+                tracing::debug!(frame = %frame_name, tau = dmp.tau(), "attractor: DMP started");
+                DmpRun {
+                    frame: frame_name.clone(),
+                    start_us: now_us,
+                    last_us: now_us,
+                    path: Vec::new(),
+                    phase: 1.0,
+                    eps: DVec3::ZERO,
+                    corrected: false,
+                }
+            });
+            let dt = now_us.saturating_sub(run.last_us).max(0) as f64 * 1e-6;
+            run.last_us = now_us;
+            let c = dmp.step(dt, x_local, stick);
+            // Past the learned motion's nominal end (s < e^−α_s) the DMP only settles on its
+            // goal: that is no longer the path.
+            let within = c.phase >= (-dmp.config().alpha_s).exp();
+            if within && run.path.len() < MAX_DMP_PATH {
+                run.path
+                    .push(((now_us - run.start_us) as f64 * 1e-6, c.attractor));
+                run.phase = c.phase;
+                run.eps = c.attractor - c.desired;
+                run.corrected |= stick != DVec3::ZERO;
+            }
+            taught_end = dmp.goal();
+            let k = self.cfg.muds.stiffness;
+            query.position = c.attractor;
+            query.stiffness_translational = [k; 3];
+            query.stiffness_rotational = self.cfg.muds.rotational_stiffness;
+            query.attractor_norm = (c.attractor - x_local).length();
+            query.arrested = false;
+        }
         let reached = self.final_frame.as_deref() == Some(frame_name.as_str())
-            && (x_local - policy.taught_end_local()).length() < self.cfg.goal_tolerance_m
+            && (x_local - taught_end).length() < self.cfg.goal_tolerance_m
             && speed < self.cfg.goal_speed_m_s;
         let closing_distance = policy.closing_distance(x_local, self.cfg.close_threshold);
         let target_p = frame_pose.point_to_base(query.position);
@@ -794,6 +891,55 @@ impl AttractorCore {
         }
     }
 
+    /// The `dmp` style: the active frame changed during the execution. The part of the motion
+    /// in the frame left ends (and teaches its DMP); the new frame's DMP starts at this step.
+    fn dmp_frame_change(&mut self, frame: &str) {
+        if let Some(run) = self.dmp_run.take_if(|r| r.frame != frame) {
+            self.learn_dmp_part(run);
+        }
+    }
+
+    /// A part of the motion has ended (the frame changed, or the execution ended however it
+    /// did). Corrected with the stick, the frame's DMP learns it, as progressive automation
+    /// learns online where the motion went (Kastritsi et al.): its new path is the commanded
+    /// attractor p_d + ε over the part's real time, and, where the part was cut short of the
+    /// motion's nominal end, the rest of the old path from that phase on, shifted by the ε held
+    /// at the cut. The new nominal τ is that path's duration. Uncorrected, nothing changes.
+    fn learn_dmp_part(&mut self, run: DmpRun) {
+        if !run.corrected {
+            return;
+        }
+        let Some(policy) = self.policies.get_mut(&run.frame) else {
+            return;
+        };
+        let Some(dmp) = policy.dmp() else {
+            return;
+        };
+        let tau_before = dmp.nominal_tau();
+        // The nominal time of the phase the part got to: s = exp(−α_s t/τ₀).
+        let cut_s = -tau_before * run.phase.max(1e-300).ln() / dmp.config().alpha_s;
+        let last_s = run.path.last().map_or(0.0, |p| p.0);
+        let rate = policy.dmp_rate_hz();
+        let mut path = run.path;
+        for (i, p) in policy.dmp_path().into_iter().enumerate() {
+            let t = i as f64 / rate;
+            if t > cut_s + 1e-9 {
+                path.push((last_s + t - cut_s, p + run.eps));
+            }
+        }
+        match policy.learn_dmp_path(&path, &self.cfg.dmp) {
+            Ok(()) => tracing::info!(
+                frame = %run.frame,
+                tau_before_s = tau_before,
+                tau_s = policy.dmp().map(|d| d.nominal_tau()),
+                "attractor: the DMP learned the corrected path"
+            ),
+            Err(e) => {
+                tracing::warn!(frame = %run.frame, error = %e, "attractor: the DMP kept its path")
+            }
+        }
+    }
+
     fn command(
         &self,
         state: &FrankaState,
@@ -832,6 +978,7 @@ impl AttractorCore {
             correction_style: match self.style {
                 CorrectionStyle::GammaBounded => MudsStatus::STYLE_GAMMA_BOUNDED,
                 CorrectionStyle::AttractorOnly => MudsStatus::STYLE_ATTRACTOR_ONLY,
+                CorrectionStyle::Dmp => MudsStatus::STYLE_DMP,
             },
             round: self.round,
             frame: self.frame.frame.clone(),

@@ -6,6 +6,7 @@ use crate::config::{AttractorConfig, CorrectionStyle};
 use crate::frame::FramePose;
 use crate::recorder::FrameSegment;
 use fluentpick_policy::demo::{DemoSample, Demonstration};
+use fluentpick_policy::dmp::{Dmp, DmpConfig};
 use fluentpick_policy::muds::{AttractorMode, MudsPolicy, col};
 use glam::{DQuat, DVec3};
 use serde::{Deserialize, Serialize};
@@ -49,6 +50,11 @@ pub struct FrameMeta {
     /// saves, which the load refuses instead of pairing a policy with another's frame pose.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub policy_crc32: Option<u32>,
+    /// The `dmp` style: the path (frame coordinates, at the demonstration's 10 Hz) the frame's
+    /// DMP was last learned from, once a corrected round taught it one; absent, the DMP is the
+    /// demonstration's (the policy's first `demo_points` inputs). MUDS styles never write it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dmp_path: Option<Vec<[f64; 3]>>,
 }
 
 /// 3: saved with a `policies.set.json`, which a load then requires.
@@ -59,13 +65,30 @@ pub struct FramePolicy {
     pub(crate) meta: FrameMeta,
     pub(crate) policy: MudsPolicy,
     pub(crate) trained: MudsPolicy,
+    /// The `dmp` style's primitive, learned from `meta.dmp_path` or the demonstration when first
+    /// needed (at training in that style, else at the first execution).
+    pub(crate) dmp: Option<Dmp>,
+    /// `meta.dmp_path` as trained or loaded: what "reset" returns to.
+    pub(crate) trained_dmp_path: Option<Vec<[f64; 3]>>,
 }
 
+/// The MUDS mode of a style. The DMP style's MUDS policies give orientation and gripper only;
+/// γ is never corrected there, so the mode changes nothing they give.
 fn mode(style: CorrectionStyle) -> AttractorMode {
     match style {
-        CorrectionStyle::GammaBounded => AttractorMode::GammaBounded,
+        CorrectionStyle::GammaBounded | CorrectionStyle::Dmp => AttractorMode::GammaBounded,
         CorrectionStyle::AttractorOnly => AttractorMode::AttractorOnly,
     }
+}
+
+/// The rate of every demonstration the policies are trained on (and of a DMP's path).
+fn demo_rate_hz() -> f64 {
+    fluentpick_policy::demo::ResampleOptions::default().rate_hz
+}
+
+/// A saved DMP path a DMP can be learned from.
+pub(crate) fn dmp_path_ok(path: &[[f64; 3]]) -> bool {
+    path.len() >= 3 && path.iter().flatten().all(|v| v.is_finite())
 }
 
 /// The segment as the policy core trains on it (10 Hz, from the first 5 mm of motion).
@@ -113,12 +136,78 @@ impl FramePolicy {
             recording_start_position: start.0.to_array(),
             recording_start_orientation_wxyz: crate::frame::quat_to_wxyz(start.1),
             policy_crc32: None,
+            dmp_path: None,
         };
-        Ok(Self {
+        let mut p = Self {
             meta,
             trained: policy.clone(),
             policy,
-        })
+            dmp: None,
+            trained_dmp_path: None,
+        };
+        // The DMP style learns its primitive from the same demonstration, as the policy.
+        if style == CorrectionStyle::Dmp {
+            p.dmp_mut(&cfg.dmp)?;
+        }
+        Ok(p)
+    }
+
+    /// The path the frame's DMP is (or will be) learned from, at [`Self::dmp_rate_hz`]: the one
+    /// corrected rounds taught it, or the demonstration.
+    pub fn dmp_path(&self) -> Vec<DVec3> {
+        match &self.meta.dmp_path {
+            Some(p) => p.iter().map(|&x| DVec3::from_array(x)).collect(),
+            None => (0..self.meta.demo_points.min(self.policy.points()))
+                .map(|i| self.demo_point(i))
+                .collect(),
+        }
+    }
+
+    pub fn dmp_rate_hz(&self) -> f64 {
+        demo_rate_hz()
+    }
+
+    /// The frame's DMP, learned first from [`Self::dmp_path`] if it has none yet.
+    pub fn dmp_mut(&mut self, cfg: &DmpConfig) -> Result<&mut Dmp, PolicyError> {
+        if self.dmp.is_none() {
+            self.dmp = Some(Dmp::learn_positions(&self.dmp_path(), demo_rate_hz(), cfg)?);
+        }
+        Ok(self.dmp.as_mut().expect("learned above"))
+    }
+
+    /// The frame's DMP, if it has learned one.
+    pub fn dmp(&self) -> Option<&Dmp> {
+        self.dmp.as_ref()
+    }
+
+    /// Teaches the frame's DMP a new path `(seconds, frame coordinates)`, the corrected path of
+    /// a round: resampled as a demonstration is, its duration the new nominal τ. On an error
+    /// (too short a path) the DMP stays as it was.
+    pub fn learn_dmp_path(
+        &mut self,
+        path: &[(f64, DVec3)],
+        cfg: &DmpConfig,
+    ) -> Result<(), PolicyError> {
+        let samples: Vec<DemoSample> = path
+            .iter()
+            .map(|&(t_s, position)| DemoSample {
+                t_s,
+                position,
+                orientation: DQuat::IDENTITY,
+                gripper_width: 0.0,
+            })
+            .collect();
+        let demo = Demonstration::from_samples(&samples)?;
+        let mut points: Vec<DVec3> = demo.samples.iter().map(|s| s.position).collect();
+        // The resampling stops at the last whole period: the path's end is its goal.
+        if let Some(&(_, end)) = path.last() {
+            if points.last() != Some(&end) {
+                points.push(end);
+            }
+        }
+        self.dmp = Some(Dmp::learn_positions(&points, demo.rate_hz, cfg)?);
+        self.meta.dmp_path = Some(points.iter().map(|p| p.to_array()).collect());
+        Ok(())
     }
 
     pub fn frame(&self) -> &str {
@@ -206,6 +295,10 @@ impl FramePolicy {
 
     pub fn reset_to_trained(&mut self) {
         self.policy = self.trained.clone();
+        if self.meta.dmp_path != self.trained_dmp_path {
+            self.meta.dmp_path = self.trained_dmp_path.clone();
+            self.dmp = None;
+        }
     }
 
     /// Distance along the taught path from the sample most like `x` to the first one ahead whose

@@ -329,10 +329,20 @@ fn load_frame(dir: &Path, meta_path: &Path, g: Generation) -> Result<FramePolicy
             policy.points()
         )));
     }
+    if let Some(path) = &meta.dmp_path {
+        if !crate::glue::dmp_path_ok(path) {
+            return Err(PolicyError::Invalid(format!(
+                "{}: dmp_path needs at least three finite points",
+                meta_path.display()
+            )));
+        }
+    }
     Ok(FramePolicy {
+        trained_dmp_path: meta.dmp_path.clone(),
         meta,
         trained: policy.clone(),
         policy,
+        dmp: None,
     })
 }
 

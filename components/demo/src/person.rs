@@ -461,7 +461,8 @@ impl Person {
         self.sliding = object_state == Some(SimWorld::STATE_PUSHED);
         if let Some(st) = sight.status {
             self.gamma_shown = st.gamma;
-            self.gamma_works = st.correction_style != MudsStatus::STYLE_ATTRACTOR_ONLY;
+            // γ scales the motion only where the status says the attractor is γ-bounded.
+            self.gamma_works = st.correction_style == MudsStatus::STYLE_GAMMA_BOUNDED;
         }
         if self.holding {
             self.this_round.grasped_seen = true;

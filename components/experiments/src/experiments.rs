@@ -139,7 +139,7 @@ pub struct E1 {
 }
 
 /// E2: one demonstration, then the object moved across it; the policy reshaped and sped up
-/// with corrections, per variant of MUDS.
+/// with corrections, per variant (the DMP baseline, MUDS V1 and V2).
 #[derive(Debug, Clone, Serialize)]
 pub struct E2 {
     /// (variant, the teachings after the move, their speed-up over the demonstration)
@@ -456,8 +456,10 @@ fn e4_executions(opts: &Options, taught: &std::path::Path) -> Vec<(ExperimentId,
         .collect()
 }
 
-/// E2's variants of MUDS: with γ (V1) and the attractor alone (V2).
-pub const E2_VARIANTS: [(&str, fluentpick_attractor::CorrectionStyle); 2] = [
+/// E2's variants: the DMP baseline with τ adaptation, and MUDS with γ (V1) and with the
+/// attractor alone (V2).
+pub const E2_VARIANTS: [(&str, fluentpick_attractor::CorrectionStyle); 3] = [
+    ("DMP", fluentpick_attractor::CorrectionStyle::Dmp),
     ("V1", fluentpick_attractor::CorrectionStyle::GammaBounded),
     ("V2", fluentpick_attractor::CorrectionStyle::AttractorOnly),
 ];

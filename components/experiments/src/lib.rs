@@ -5,12 +5,12 @@
 //!
 //! Built: E1 (Table I, Fig. 2's correction time per round), E1b (the ablation of the
 //! uncertainty-minimising term, with perturbed starts and the distance to the demonstration),
-//! E2 (the baseline comparison: the object moved across one demonstration, MUDS V1 and V2),
-//! E3 (Table II, new demonstrations and the source policy adapted), E4 (new object positions
-//! for policies taught once, with the person guiding back), E6 (the gripper scheduler's
-//! anticipation under the paper's and wider delays), E5 (a simulated user study) and H (held
-//! out). Not built yet, and said so in the report: E2's DMP baseline. The report's pictures
-//! (`pictures`): Fig. 2 by aspect and E4's positions.
+//! E2 (the baseline comparison: the object moved across one demonstration, the DMP baseline
+//! with τ adaptation, MUDS V1 and V2), E3 (Table II, new demonstrations and the source policy
+//! adapted), E4 (new object positions for policies taught once, with the person guiding back),
+//! E6 (the gripper scheduler's anticipation under the paper's and wider delays), E5 (a
+//! simulated user study) and H (held out). The report's pictures (`pictures`): Fig. 2 by
+//! aspect and E4's positions.
 
 pub mod experiments;
 pub mod paths;

@@ -39,6 +39,14 @@ const TABLE3: [(&str, [[f64; 3]; 4], usize); 2] = [
     ),
 ];
 
+/// The paper's E2 (Sec. V-B), one teaching each: training time [s], final execution [s],
+/// speed-up over the demonstration.
+const E2_PAPER: [(&str, [f64; 3]); 3] = [
+    ("DMP", [197.0, 8.43, 1.17]),
+    ("V1", [48.0, 2.67, 3.71]),
+    ("V2", [46.0, 2.24, 4.41]),
+];
+
 /// The paper's Table II, adapting the source policy: correction time [s], rounds, success [%]
 /// for the 900 g, flexible and small deformable objects.
 const TABLE2_ADAPTED: [(f64, f64, f64); 3] =
@@ -206,17 +214,26 @@ pub fn markdown(r: &Report, command: &str) -> String {
             "## E2: the baseline comparison, the object moved across the demonstration\n\n\
              One demonstration of the grocery pick (no teaching), then the object moved {:.0} cm \
              across the approach and the object frame left where it was demonstrated, so the \
-             motion itself must be reshaped to the object, and sped up, with corrections: MUDS \
-             with γ and the bounded attractor (V1), and with the attractor alone (V2). The \
-             speed-up is over the demonstration.\n\n\
-             | variant | rounds | training [s] | execution [s] | speed-up | success |\n\
-             |---|---:|---:|---:|---:|---:|",
+             motion itself must be reshaped to the object, and sped up, with corrections: the \
+             DMP baseline with τ adaptation (position from a DMP per frame, the stick's ε on its \
+             attractor, a corrected round teaching it the corrected path; orientation and \
+             gripper from the MUDS policies), MUDS with γ and the bounded attractor (V1), and \
+             with the attractor alone (V2). The speed-up is over the demonstration.\n\n\
+             | variant | rounds | training [s] | execution [s] | speed-up | success | paper: \
+             training [s], execution [s], speed-up |\n\
+             |---|---:|---:|---:|---:|---:|---|",
             100.0 * crate::experiments::E2_SHIFT_M
         );
         for (variant, t, speedup) in &e2.variants {
+            let paper = E2_PAPER
+                .iter()
+                .find(|(v, _)| v == variant)
+                .map_or(String::new(), |(_, [a, b, c])| {
+                    format!("{a:.0} s, {b:.2} s, {c:.2}×")
+                });
             let _ = writeln!(
                 m,
-                "| {variant}, {} teachings{} | {} | {} | {} | {} | {} |",
+                "| {variant}, {} teachings{} | {} | {} | {} | {} | {} | {paper} |",
                 t.teachings,
                 limits(t),
                 t.rounds.text(1),
@@ -228,13 +245,9 @@ pub fn markdown(r: &Report, command: &str) -> String {
         }
         let _ = writeln!(
             m,
-            "| paper, DMP with τ adaptation | | 197 | 8.43 | 1.17 | |\n\
-             | paper, V1 | | 48 | 2.67 | 3.71 | |\n\
-             | paper, V2 | | 46 | 2.24 | 4.41 | |\n\n\
-             Execution time and speed-up are over every execution, failures included (a grasp \
-             on air ends an execution early). The DMP baseline is not built as a style of the \
-             attractor yet (`fluentpick_policy::dmp` holds the primitive with its τ coupling); \
-             its row is the paper's alone.\n"
+            "\nExecution time and speed-up are over every execution, failures included (a grasp \
+             on air ends an execution early, an execution the DMP drags out ends at the 30 s \
+             timeout). The paper gives one teaching per variant on the real robot.\n"
         );
     }
     if let Some(e3) = &r.e3 {
@@ -424,9 +437,9 @@ pub fn markdown(r: &Report, command: &str) -> String {
     }
     let _ = writeln!(
         m,
-        "## Not measured\n\nNot built yet: E2's DMP baseline (a style of the attractor). What \
-         the simulation cannot say is left out rather than invented: a person's comfort and \
-         workload, a real gripper's unreliability beyond its delay distribution."
+        "## Not measured\n\nWhat the simulation cannot say is left out rather than invented: \
+         a person's comfort and workload, a real gripper's unreliability beyond its delay \
+         distribution."
     );
     m
 }

@@ -100,14 +100,40 @@ fn the_quick_experiments_run_every_built_experiment_and_match_the_demo() {
     // E2: a demonstration each, then corrections for the object moved across it, per variant.
     let variants = r["E2"]["variants"].as_array().unwrap();
     let names: Vec<&str> = variants.iter().map(|v| v[0].as_str().unwrap()).collect();
-    assert_eq!(names, ["V1", "V2"]);
+    assert_eq!(names, ["DMP", "V1", "V2"]);
     for v in variants {
         assert_eq!(v[1]["teachings"], 2, "{v}");
         assert!(
             v[1]["rounds"]["mean"].as_f64().unwrap() >= 1.0,
             "corrected: {v}"
         );
+        // Hands-off executions were timed (within the attractor's 30 s timeout), against the
+        // demonstration's time.
+        let t = &v[1];
+        assert_eq!(t["executions"], 6, "{v}");
+        let exec = t["execution_s"]["mean"].as_f64().unwrap();
+        assert!(exec > 0.0 && exec <= 31.0, "{v}");
+        let speedup = v[2]["mean"].as_f64().unwrap();
+        assert!(speedup > 0.0 && speedup.is_finite(), "{v}");
+        assert!(t["feedback_s"]["mean"].as_f64().unwrap() > 0.0, "{v}");
     }
+    // The DMP teachings ran in the DMP style, theirs the demonstration of their own.
+    let dmp_runs: Vec<&str> = r["E2"]["runs"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r["label"].as_str().unwrap())
+        .filter(|l| l.contains("DMP"))
+        .collect();
+    assert_eq!(
+        dmp_runs,
+        [
+            "E2/demonstration-DMP/seed-1",
+            "E2/demonstration-DMP/seed-2",
+            "E2/DMP-moved/seed-1",
+            "E2/DMP-moved/seed-2"
+        ]
+    );
     // E4: the taught policies (E1's first teaching, run once) executed at 3 new positions.
     let e4 = &r["E4"];
     assert_eq!(e4["taught"]["rounds"], r["E1"]["runs"][0]["rounds"]);
@@ -150,7 +176,7 @@ fn the_quick_experiments_run_every_built_experiment_and_match_the_demo() {
     assert_eq!(e1["execution_s"], d["exec_time_s"]);
     assert_eq!(e1["success"], d["success_rate"]);
 
-    // The report beside the paper, and what is not built said so.
+    // The report beside the paper.
     let md = std::fs::read_to_string(out_dir.join("REPORT.md")).unwrap();
     for needle in [
         "## E1: Table I",
@@ -165,8 +191,8 @@ fn the_quick_experiments_run_every_built_experiment_and_match_the_demo() {
         "| paper, without | | | 45 % | 0.051 | 50 % | 0.090 |",
         "## E5: Table III",
         "## E2: the baseline comparison",
-        "| paper, V1 | | 48 | 2.67 | 3.71 | |",
-        "Not built yet: E2's DMP baseline",
+        "| 48 s, 2.67 s, 3.71× |",
+        "| 197 s, 8.43 s, 1.17× |",
     ] {
         assert!(md.contains(needle), "REPORT.md lacks {needle:?}:\n{md}");
     }

@@ -358,6 +358,7 @@ impl Scene {
     fn on_status(&mut self, m: &MudsStatus, t: i64, out: &mut Vec<SceneMessage>) {
         let style = match m.correction_style {
             MudsStatus::STYLE_ATTRACTOR_ONLY => CorrectionStyle::AttractorOnly,
+            MudsStatus::STYLE_DMP => CorrectionStyle::Dmp,
             _ => CorrectionStyle::GammaBounded,
         };
         if style != self.style {

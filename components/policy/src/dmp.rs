@@ -1,11 +1,14 @@
-//! The DMP baseline of the paper's Sec. V-B (Kastritsi et al. 2018, reconstructed from its text;
-//! a reconstruction of Kastritsi et al. 2018, see docs/POLICY.md): per axis τż = α_z(β_z(g − y) − z) + f(s)(g − y₀), τẏ = z,
-//! τṡ = −α_s s, f = Σψᵢwᵢs/Σψᵢ, with the temporal coupling τ̇ = −γ_τ (p − p_d)ᵀṗ_d saturated
-//! to [τ_min, τ_max]. Driven by the same correction input as MUDS: the attractor is p_d + ε,
-//! ε = bound·u (dead-zone), and the robot's lag behind or ahead of p_d adapts τ.
+//! The DMP baseline of the paper's Sec. V-B (a reconstruction of Kastritsi et al. 2018 from the
+//! two papers' text, see docs/POLICY.md): per axis τż = α_z(β_z(g − y) − z) + f(s)(g − y₀),
+//! τẏ = z, τṡ = −α_s s, f = Σψᵢwᵢs/Σψᵢ, with the temporal coupling τ̇ = −γ_τ (p − p_d)ᵀṗ_d
+//! saturated to [τ_min, τ_max]. Driven by the same correction input as MUDS: the attractor is
+//! p_d + ε, ε = bound·u (dead-zone), and the robot's lag behind or ahead of p_d adapts τ.
+//! A primitive learned from a corrected round's path takes that path's duration as its nominal
+//! τ (the attractor generator's `dmp` style, docs/POLICY.md).
 
 use crate::demo::Demonstration;
 use crate::error::{Result, invalid};
+use crate::muds::ConfigRangeError;
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
@@ -36,6 +39,47 @@ impl Default for DmpConfig {
             attractor_bound: 0.04,
             dead_zone: 0.05,
         }
+    }
+}
+
+impl DmpConfig {
+    /// Every value in a range that can be meant, naming the key (as under `[dmp]`).
+    pub fn check(&self) -> std::result::Result<(), ConfigRangeError> {
+        let err = |key: &'static str, message: String| Err(ConfigRangeError { key, message });
+        if !(2..=500).contains(&self.basis) {
+            return err("basis", format!("= {}: must be in [2, 500]", self.basis));
+        }
+        for (key, v, lo, hi) in [
+            ("alpha_z", self.alpha_z, 0.0, 1e3),
+            ("beta_z", self.beta_z, 0.0, 1e3),
+            ("alpha_s", self.alpha_s, 0.0, 1e2),
+            ("attractor_bound", self.attractor_bound, 0.0, 0.5),
+        ] {
+            if !(v.is_finite() && v > lo && v <= hi) {
+                return err(key, format!("= {v}: must be in ({lo}, {hi}]"));
+            }
+        }
+        let g = self.gamma_tau;
+        if !(g.is_finite() && (0.0..=1e5).contains(&g)) {
+            return err("gamma_tau", format!("= {g}: must be in [0, 100000]"));
+        }
+        let (lo, hi) = self.tau_range;
+        if !(lo.is_finite()
+            && hi.is_finite()
+            && lo > 0.0
+            && lo <= 1.0
+            && (1.0..=100.0).contains(&hi))
+        {
+            return err(
+                "tau_range",
+                format!("= [{lo}, {hi}]: need 0 < lo ≤ 1 ≤ hi ≤ 100"),
+            );
+        }
+        let d = self.dead_zone;
+        if !(d.is_finite() && (0.0..1.0).contains(&d)) {
+            return err("dead_zone", format!("= {d}: must be in [0, 1)"));
+        }
+        Ok(())
     }
 }
 
@@ -70,15 +114,23 @@ pub struct Dmp {
 impl Dmp {
     /// Learns the forcing terms from a (resampled) demonstration by locally weighted regression.
     pub fn learn(demo: &Demonstration, cfg: &DmpConfig) -> Result<Self> {
-        let n = demo.len();
-        if n < 3 || cfg.basis < 2 {
-            return Err(invalid(
-                "a DMP needs at least three samples and two basis functions",
-            ));
-        }
-        let dt = 1.0 / demo.rate_hz;
-        let tau0 = dt * (n - 1) as f64;
         let p: Vec<DVec3> = demo.samples.iter().map(|s| s.position).collect();
+        Self::learn_positions(&p, demo.rate_hz, cfg)
+    }
+
+    /// Learns from positions sampled at `rate_hz`, the first at the start of the motion.
+    pub fn learn_positions(p: &[DVec3], rate_hz: f64, cfg: &DmpConfig) -> Result<Self> {
+        cfg.check()
+            .map_err(|e| invalid(format!("DMP `{}` {}", e.key, e.message)))?;
+        let n = p.len();
+        if n < 3 {
+            return Err(invalid("a DMP needs at least three samples"));
+        }
+        if !(rate_hz.is_finite() && rate_hz > 0.0) || p.iter().any(|x| !x.is_finite()) {
+            return Err(invalid("a DMP needs finite positions at a positive rate"));
+        }
+        let dt = 1.0 / rate_hz;
+        let tau0 = dt * (n - 1) as f64;
         let vel = |k: usize| {
             if k == 0 || k == n - 1 {
                 DVec3::ZERO
@@ -157,11 +209,38 @@ impl Dmp {
         self.tau = self.tau0;
     }
 
+    /// The motion starts over (phase 1, nominal τ) from where the robot is, moving at
+    /// `velocity`: p_d starts at the robot, so the first command does not jump.
+    pub fn start_at(&mut self, position: DVec3, velocity: DVec3) {
+        self.reset();
+        if position.is_finite() {
+            self.y = position;
+        }
+        if velocity.is_finite() {
+            self.z = velocity * self.tau;
+        }
+    }
+
     pub fn tau(&self) -> f64 {
         self.tau
     }
     pub fn nominal_tau(&self) -> f64 {
         self.tau0
+    }
+    /// Where the motion ends (the last learned sample).
+    pub fn goal(&self) -> DVec3 {
+        self.goal
+    }
+    /// Where the learned motion starts.
+    pub fn start(&self) -> DVec3 {
+        self.y0
+    }
+    /// The phase s: 1 at the start, decaying towards 0.
+    pub fn phase(&self) -> f64 {
+        self.s
+    }
+    pub fn config(&self) -> &DmpConfig {
+        &self.cfg
     }
 
     fn forcing(&self, ax: usize) -> f64 {
