@@ -219,9 +219,11 @@ struct ThisRound {
     still_since_us: Option<i64>,
     /// Time spent correcting, per aspect: the attractor (the stick), γ, the gripper, µs.
     feedback_us: [i64; 3],
-    /// The hand guided the robot back this round, and is guiding it now.
+    /// The hand guided the robot back this round, and is guiding it now ...
     guided: bool,
     guiding: bool,
+    /// ... leading it on over the goal, from where it stood still with the object.
+    leading_on: bool,
     last_correction_us: Option<i64>,
 }
 
@@ -711,9 +713,21 @@ impl Person {
                     || (unsure
                         && (self.this_round.guiding || still_s >= self.temper.guide_still_s));
                 if let (Some(g), Some((p, _))) = (self.guide_back, ee) {
+                    // Holding the object at rest short of the shelf where the policy is sure
+                    // but does not carry it on: the person leads it on over the goal, where the
+                    // demonstration went, as they lead it out of an uncertain region.
+                    let over_goal = self.over_goal();
+                    let lead_on = self.holding
+                        && object_pos.is_some_and(|o| !self.at_the_shelf(o))
+                        && (self.this_round.leading_on
+                            || (!unsure && still_s >= self.temper.guide_still_s))
+                        && p.distance(over_goal) > self.temper.guide_lead;
+                    self.this_round.leading_on = lead_on;
                     // Where the demonstration passed: by the object before the pick, on the way
                     // to the goal while carrying it.
-                    let to = if self.holding {
+                    let to = if lead_on {
+                        Some(over_goal)
+                    } else if self.holding {
                         Some(self.scene.goal + g.from_goal)
                     } else if !self.this_round.grasped_seen {
                         Some(object_pos.unwrap_or(self.scene.object) + g.from_object)
@@ -721,7 +735,7 @@ impl Person {
                         None
                     };
                     let p_to = to.unwrap_or(p);
-                    acts.hand = self.guide(now_us, p, p_to, uncertain && to.is_some());
+                    acts.hand = self.guide(now_us, p, p_to, (uncertain || lead_on) && to.is_some());
                 }
                 let moving = ee.is_some_and(|(_, v)| v.length() > 0.01);
                 if moving || self.this_round.still_since_us.is_none() {

@@ -35,6 +35,11 @@ impl Person {
         self.legs[self.legs.len() - 1].to
     }
 
+    /// Where the demonstration carried the object to, over the goal, before coming down.
+    pub(super) fn over_goal(&self) -> DVec3 {
+        self.legs[self.legs.len() - 2].to
+    }
+
     /// Where the demonstration ended: drawn back from the place, out of the shelf the way the
     /// object came in.
     pub(super) fn demonstration_end(&self) -> DVec3 {

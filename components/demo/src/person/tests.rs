@@ -831,6 +831,59 @@ fn a_robot_stopped_for_uncertainty_is_guided_back_to_where_the_demonstration_pas
 }
 
 #[test]
+fn holding_the_object_at_rest_where_the_policy_is_sure_the_arm_is_led_on_over_the_goal() {
+    let guide = GuideBack::of_demonstration(&scene(), &Temperament::default());
+    let mut p = person().guiding_back_to(Some(guide));
+    p.stage = Stage::Execute { since_us: 0 };
+    let sure = MudsStatus {
+        phase: MudsStatus::PHASE_EXECUTING,
+        normalised_variance: 0.4,
+        ..Default::default()
+    };
+    let stuck = scene().object + DVec3::new(-0.05, 0.08, 0.25);
+    let holding = |p: &mut Person, now_us: i64, at: DVec3| {
+        p.step(
+            now_us,
+            &Sight {
+                robot: Some(&robot(at, DVec3::ZERO)),
+                world: Some(&SimWorld {
+                    states: vec![SimWorld::STATE_GRASPED],
+                    positions: vec![(at - DVec3::Z * 0.1).to_array()],
+                    ..world(SimWorld::STATE_GRASPED)
+                }),
+                gripper: Some(&open_hand()),
+                status: Some(&sure),
+                episodes: &[],
+            },
+        )
+    };
+    // Moving off with it, or only just come to rest: hands off.
+    assert_eq!(holding(&mut p, 10_000, stuck).hand, None);
+    // At rest for `guide_still_s`: led on toward where the demonstration went over the goal.
+    let acts = holding(&mut p, 10_000 + 400_000, stuck);
+    let hand = acts.hand.expect("the hand leads it on");
+    let lead = DVec3::from_array(hand.target_position) - stuck;
+    let over_goal = p.over_goal();
+    assert!((lead.length() - p.temper.guide_lead).abs() < 1e-9, "{lead}");
+    assert!(lead.dot(over_goal - stuck) > 0.0, "toward the goal: {lead}");
+    // It keeps leading while the arm moves, until it is near there; then it lets go.
+    let on = stuck.lerp(over_goal, 0.5);
+    assert!(holding(&mut p, 420_000, on).hand.is_some_and(|h| h.active));
+    let there = over_goal - DVec3::X * 0.01;
+    assert!(
+        holding(&mut p, 430_000, there)
+            .hand
+            .is_some_and(|h| !h.active)
+    );
+    assert!(p.this_round.guided);
+    // A person who does not guide (teaching, not E4) leaves it to the stall rule.
+    let mut q = person();
+    q.stage = Stage::Execute { since_us: 0 };
+    holding(&mut q, 10_000, stuck);
+    assert_eq!(holding(&mut q, 410_000, stuck).hand, None);
+}
+
+#[test]
 fn a_grasp_on_air_moves_the_closing_the_way_the_object_was_seen() {
     let closed = GripperState {
         width: 0.0,
