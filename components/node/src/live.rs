@@ -209,8 +209,10 @@ mod tests {
             "{}",
             slow.steps.len()
         );
+        // A late step is followed by one on its own deadline (a shorter gap), never by a burst
+        // that catches up.
         let gaps: Vec<i64> = slow.steps.windows(2).map(|w| w[1] - w[0]).collect();
-        assert!(gaps.iter().all(|&g| g >= 20_000 - 1000), "{gaps:?}");
+        assert!(gaps.iter().all(|&g| g >= 20_000 / 2), "{gaps:?}");
         // On the multiples of the period (as lockstep and replay step it), give or take the
         // wake-up lateness: most steps within 3 ms of one.
         let on_phase = slow

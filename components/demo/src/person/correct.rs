@@ -68,11 +68,12 @@ impl Person {
             teleop.gamma_step = 0;
         }
         // Keep moving through the object rather than stopping at it (the demonstration stopped),
-        // and nudge on a robot that came to rest on its way there.
+        // and nudge on a robot that came to rest on its way there, however near (a field
+        // reshaped to a moved object can rest just short of it).
         if touching && !self.this_round.grasped_seen && v.length() < self.temper.keep_moving_speed {
             let dir = self.approach_direction();
             teleop.attractor_correction = (dir * self.temper.push_strength).to_array();
-        } else if !near
+        } else if !touching
             && !self.this_round.grasped_seen
             && v.length() < self.temper.stuck_speed
             && (grasp_point - p).dot(self.approach_direction()) > 0.0

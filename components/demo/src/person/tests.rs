@@ -497,6 +497,15 @@ fn a_robot_at_rest_short_of_the_object_is_nudged_on() {
     let mut teleop = p.teleop(2_000_000, true);
     p.correct(2_000_000, short, DVec3::X * 0.1, None, &mut teleop);
     assert_eq!(teleop.attractor_correction, [0.0; 3]);
+    // At rest near it, but not yet touching it (4 cm short of the grasp point): nudged on too.
+    let near = grasp_point - p.approach_direction() * 0.04;
+    let mut teleop = p.teleop(3_000_000, true);
+    p.correct(3_000_000, near, DVec3::ZERO, None, &mut teleop);
+    let u = DVec3::from_array(teleop.attractor_correction);
+    assert!(
+        (u - p.approach_direction() * p.temper.push_strength).length() < 1e-9,
+        "{u}"
+    );
 }
 
 #[test]
