@@ -298,13 +298,25 @@ fn the_sim_record_and_script_profiles_come_up_and_put_the_object_in_the_goal() {
     std::fs::write(dir.path().join("nodes.log"), &node_logs).unwrap();
 
     let seen = seen.unwrap_or_else(|e| panic!("{e}\n{node_logs}"));
+    // The run is live and the gripper's delay is the paper's 0.56-1.54 s, drawn per command:
+    // a pick can miss (the fingers closed before the hand reached the object). A miss must end
+    // in the frame switcher's arrest, a safe stop; and the deployment must pick and place.
+    let mut placed = 0;
     for (i, (e, world)) in seen.executions.iter().enumerate() {
-        assert_eq!(e.note, "goal reached", "execution {i}: {e:?}\n{node_logs}");
-        assert!(
-            placed_in_goal(world),
-            "execution {i}: the object is not in the goal: {world:?}"
-        );
+        if e.note == "goal reached" {
+            assert!(
+                placed_in_goal(world),
+                "execution {i}: the object is not in the goal: {world:?}"
+            );
+            placed += 1;
+        } else {
+            assert!(
+                e.note.contains("the pick missed"),
+                "execution {i}: {e:?}\n{node_logs}"
+            );
+        }
     }
+    assert!(placed >= 1, "no execution placed the object\n{node_logs}");
     let rates: BTreeMap<String, (u64, f64, f64)> = serde_json::from_str(
         text(&rates_out)
             .lines()
