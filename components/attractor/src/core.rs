@@ -723,15 +723,7 @@ impl AttractorCore {
         }
         if self.frame.arrest {
             let note = format!("frame arrest: {}", self.frame.reason);
-            self.end_execution(now_us, Episode::OUTCOME_ARRESTED, &note, out);
-            out.command = Some(self.command(
-                state,
-                FrankaCommand::KIND_HOLD,
-                x,
-                q,
-                self.cfg.hold_stiffness,
-                true,
-            ));
+            self.arrest(now_us, state, (x, q), &note, out);
             return;
         }
         let frame_name = self.frame.frame.clone();
@@ -743,15 +735,7 @@ impl AttractorCore {
         let Some(policy) = self.policies.get_mut(&frame_name) else {
             self.drop_input(DropReason::NoPolicy);
             let note = format!("no policy for frame {frame_name}");
-            self.end_execution(now_us, Episode::OUTCOME_ARRESTED, &note, out);
-            out.command = Some(self.command(
-                state,
-                FrankaCommand::KIND_HOLD,
-                x,
-                q,
-                self.cfg.hold_stiffness,
-                true,
-            ));
+            self.arrest(now_us, state, (x, q), &note, out);
             return;
         };
         let x_local = frame_pose.point_to_local(x);
@@ -794,15 +778,7 @@ impl AttractorCore {
                 Ok(d) => d,
                 Err(e) => {
                     let note = format!("no DMP for frame {frame_name}: {e}");
-                    self.end_execution(now_us, Episode::OUTCOME_ARRESTED, &note, out);
-                    out.command = Some(self.command(
-                        state,
-                        FrankaCommand::KIND_HOLD,
-                        x,
-                        q,
-                        self.cfg.hold_stiffness,
-                        true,
-                    ));
+                    self.arrest(now_us, state, (x, q), &note, out);
                     return;
                 }
             };
@@ -938,6 +914,27 @@ impl AttractorCore {
                 tracing::warn!(frame = %run.frame, error = %e, "attractor: the DMP kept its path")
             }
         }
+    }
+
+    /// Ends the execution as arrested, saying why, and holds the robot where it is (the
+    /// dead-man still held).
+    fn arrest(
+        &mut self,
+        now_us: i64,
+        state: &FrankaState,
+        (x, q): (DVec3, DQuat),
+        note: &str,
+        out: &mut Outputs,
+    ) {
+        self.end_execution(now_us, Episode::OUTCOME_ARRESTED, note, out);
+        out.command = Some(self.command(
+            state,
+            FrankaCommand::KIND_HOLD,
+            x,
+            q,
+            self.cfg.hold_stiffness,
+            true,
+        ));
     }
 
     fn command(

@@ -8,7 +8,7 @@
 
 use crate::demo::Demonstration;
 use crate::error::{Result, invalid};
-use crate::muds::ConfigRangeError;
+use crate::muds::{ConfigRangeError, check_scale_range};
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
@@ -63,18 +63,7 @@ impl DmpConfig {
         if !(g.is_finite() && (0.0..=1e5).contains(&g)) {
             return err("gamma_tau", format!("= {g}: must be in [0, 100000]"));
         }
-        let (lo, hi) = self.tau_range;
-        if !(lo.is_finite()
-            && hi.is_finite()
-            && lo > 0.0
-            && lo <= 1.0
-            && (1.0..=100.0).contains(&hi))
-        {
-            return err(
-                "tau_range",
-                format!("= [{lo}, {hi}]: need 0 < lo ≤ 1 ≤ hi ≤ 100"),
-            );
-        }
+        check_scale_range("tau_range", self.tau_range, 100.0)?;
         let d = self.dead_zone;
         if !(d.is_finite() && (0.0..1.0).contains(&d)) {
             return err("dead_zone", format!("= {d}: must be in [0, 1)"));

@@ -116,6 +116,22 @@ pub struct ConfigRangeError {
     pub message: String,
 }
 
+/// A range of scale factors around 1 (γ's, the DMP's τ): `0 < low ≤ 1 ≤ high ≤ max`, finite.
+pub(crate) fn check_scale_range(
+    key: &'static str,
+    (low, high): (f64, f64),
+    max: f64,
+) -> std::result::Result<(), ConfigRangeError> {
+    if low.is_finite() && high.is_finite() && low > 0.0 && low <= 1.0 && (1.0..=max).contains(&high)
+    {
+        return Ok(());
+    }
+    Err(ConfigRangeError {
+        key,
+        message: format!("= [{low}, {high}]: need 0 < low ≤ 1 ≤ high ≤ {max}"),
+    })
+}
+
 impl MudsConfig {
     /// Every value within its stated range. A policy file carries its configuration, so this is
     /// also what a loaded policy must pass: it cannot ask for what the configuration refuses.
@@ -209,18 +225,7 @@ impl MudsConfig {
             );
         }
         within("gamma_step", self.gamma_step, 0.0, true, 1.0, "")?;
-        let (g0, g1) = self.gamma_range;
-        if !(g0.is_finite()
-            && g1.is_finite()
-            && g0 > 0.0
-            && g0 <= 1.0
-            && (1.0..=20.0).contains(&g1))
-        {
-            return err(
-                "gamma_range",
-                format!("= [{g0}, {g1}]: need 0 < low ≤ 1 ≤ high ≤ 20"),
-            );
-        }
+        check_scale_range("gamma_range", self.gamma_range, 20.0)?;
         within("width_step", self.width_step, 0.0, true, 0.08, " m")?;
         let (w0, w1) = self.width_range;
         if !(w0.is_finite() && w1.is_finite() && 0.0 <= w0 && w0 <= w1 && w1 <= 0.08) {

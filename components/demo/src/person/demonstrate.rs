@@ -27,9 +27,7 @@ impl Person {
         }
         hand.target_position[2] += self.load_lift;
     }
-}
 
-impl Person {
     /// Where the hand let the object go in the demonstration.
     pub(super) fn place(&self) -> DVec3 {
         self.legs[self.legs.len() - 1].to
