@@ -79,7 +79,7 @@ impl Person {
             // person sees the policy is not there yet.
             let clearly_slow =
                 settled.is_none() && !meets(exec_time_s / (1.0 + self.temper.trial_slack), aim);
-            if n >= self.temper.trials as usize || clearly_slow {
+            if n >= self.temper.trials as usize {
                 let mean = self.plan.trial_times_s.iter().sum::<f64>() / n as f64;
                 // Settled, hands-off no faster than the last hands-off set: the corrections
                 // in between did not speed the policy up either, so this is as fast as it gets.
@@ -97,6 +97,10 @@ impl Person {
                 if self.plan.settled_s.is_some() {
                     self.plan.last_set_mean_s = Some(mean);
                 }
+            } else if clearly_slow {
+                // Not a set to judge: back to correcting.
+                fast_enough = false;
+                self.plan.trial_times_s.clear();
             } else {
                 more_trials = true;
             }

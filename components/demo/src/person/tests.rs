@@ -610,6 +610,12 @@ fn one_trial_plainly_slower_than_the_targets_ends_the_trials() {
     p.judge(placed, (3.2, 0.0), None);
     assert!(p.teaching() && !p.plan.trial && p.plan.speed_up);
     assert!(p.plan.trial_times_s.is_empty());
+    // After a fast one too: two trials are not a set, whatever their mean (2.8 s here).
+    p.judge(placed, (2.8, 1.0), None);
+    p.judge(placed, (2.4, 0.0), None);
+    assert!(p.plan.trial);
+    p.judge(placed, (3.2, 0.0), None);
+    assert!(p.teaching() && !p.plan.trial, "ended on two trials");
 }
 
 #[test]
