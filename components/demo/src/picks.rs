@@ -198,10 +198,7 @@ impl PickAnalyzer {
             grasped: 0,
             on_the_move: 0,
             mean_speed_at_grasp: f64::NAN,
-            mean_close_command_s: f64::NAN,
-            mean_delay_s: f64::NAN,
-            mean_grasp_s: f64::NAN,
-            mean_after_grasp_s: f64::NAN,
+            timing: PickTiming::UNKNOWN,
         };
         // Sums of speed, grasp time, time after it; and of the close command and the delay
         // over the grasps whose hand said when its command was sent.
@@ -225,12 +222,12 @@ impl PickAnalyzer {
         if s.grasped > 0 {
             let n = s.grasped as f64;
             s.mean_speed_at_grasp = speed / n;
-            s.mean_grasp_s = grasp / n;
-            s.mean_after_grasp_s = after / n;
+            s.timing.grasp_s = grasp / n;
+            s.timing.after_grasp_s = after / n;
         }
         if commanded > 0 {
-            s.mean_close_command_s = command / commanded as f64;
-            s.mean_delay_s = delay / commanded as f64;
+            s.timing.close_command_s = command / commanded as f64;
+            s.timing.delay_s = delay / commanded as f64;
         }
         s
     }
@@ -243,15 +240,31 @@ pub struct PickSummary {
     pub grasped: usize,
     /// ... and never stopped while the fingers closed.
     pub on_the_move: usize,
-    /// NaN when nothing was grasped (and the times below too).
+    /// NaN when nothing was grasped (and the times too).
     pub mean_speed_at_grasp: f64,
-    /// When the close command went out, and the gripper's delay after it, s (NaN when no hand
+    #[serde(flatten)]
+    pub timing: PickTiming,
+}
+
+/// Where the time of the executions that grasped went: means, s from each one's start.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct PickTiming {
+    /// When the close command went out, and the gripper's delay after it (NaN when no hand
     /// said when its command was sent).
-    pub mean_close_command_s: f64,
-    pub mean_delay_s: f64,
-    /// When the fingers held, and how long the execution took after that, s.
-    pub mean_grasp_s: f64,
-    pub mean_after_grasp_s: f64,
+    pub close_command_s: f64,
+    pub delay_s: f64,
+    /// When the fingers held, and how long the execution took after that.
+    pub grasp_s: f64,
+    pub after_grasp_s: f64,
+}
+
+impl PickTiming {
+    pub const UNKNOWN: PickTiming = PickTiming {
+        close_command_s: f64::NAN,
+        delay_s: f64::NAN,
+        grasp_s: f64::NAN,
+        after_grasp_s: f64::NAN,
+    };
 }
 
 impl PickSummary {
@@ -449,10 +462,10 @@ mod tests {
         assert!(grasp(&a, 1).close_command_s.is_nan());
         let s = a.summary(|_| true);
         assert_eq!(s.grasped, 2);
-        assert!((s.mean_close_command_s - 0.1).abs() < 1e-9, "{s:?}");
-        assert!((s.mean_delay_s - 0.3).abs() < 1e-9, "{s:?}");
-        assert!((s.mean_grasp_s - 0.6).abs() < 1e-9, "{s:?}");
-        assert!((s.mean_after_grasp_s - 0.4).abs() < 1e-9, "{s:?}");
+        assert!((s.timing.close_command_s - 0.1).abs() < 1e-9, "{s:?}");
+        assert!((s.timing.delay_s - 0.3).abs() < 1e-9, "{s:?}");
+        assert!((s.timing.grasp_s - 0.6).abs() < 1e-9, "{s:?}");
+        assert!((s.timing.after_grasp_s - 0.4).abs() < 1e-9, "{s:?}");
     }
 
     #[test]

@@ -3,6 +3,7 @@
 
 use crate::experiments::Report;
 use crate::teachings::Teachings;
+use fluentpick_demo::picks::PickTiming;
 use std::fmt::Write;
 
 /// The paper's Table I (5 teachings on the real robot): max, mean, min.
@@ -13,6 +14,36 @@ const PROMPT_CLOSE_S: f64 = 0.1;
 /// Fingers that held this soon (s) after they started closed on an object already between
 /// them (the simulated hand's travel onto one takes 0.15-0.2 s).
 const FINGER_TRAVEL_S: f64 = 0.3;
+
+/// Where the time of executions slower than the paper's 3 s went, from the log: when the close
+/// went out, when the fingers started (the gripper's delay after it) and held, and how long the
+/// carry and retreat took after the grasp. When the close went out promptly and the fingers
+/// held as they came, the grasp waited for nothing but the gripper, and the note says so.
+/// `None` for executions fast enough, or when the log cannot say.
+fn over_target(t: &PickTiming, execution_s: f64) -> Option<String> {
+    let known = [t.close_command_s, t.delay_s, t.grasp_s, t.after_grasp_s]
+        .iter()
+        .all(|x| x.is_finite());
+    if !(known && execution_s > TARGET_EXECUTION_S) {
+        return None;
+    }
+    let started = t.close_command_s + t.delay_s;
+    let times = format!(
+        "close sent at {:.2} s, the fingers started at {started:.2} s and held at {:.2} s, \
+         then {:.2} s of carrying and retreat",
+        t.close_command_s, t.grasp_s, t.after_grasp_s
+    );
+    let waited_for_the_gripper =
+        t.close_command_s <= PROMPT_CLOSE_S && t.grasp_s - started <= FINGER_TRAVEL_S;
+    Some(if waited_for_the_gripper {
+        format!(
+            "the grasp waited only for the gripper's {:.2} s delay: {times}",
+            t.delay_s
+        )
+    } else {
+        times
+    })
+}
 
 const TABLE1: [(&str, [f64; 3]); 5] = [
     ("demo [s]", [11.70, 10.94, 10.10]),
@@ -427,12 +458,7 @@ pub fn markdown(r: &Report, command: &str) -> String {
                 .map(|(k, v)| format!("{v} {k}"))
                 .collect();
             let mut notes = outcomes;
-            notes.extend(run.timing.over_target(
-                run.execution_s,
-                TARGET_EXECUTION_S,
-                PROMPT_CLOSE_S,
-                FINGER_TRAVEL_S,
-            ));
+            notes.extend(over_target(&run.timing, run.execution_s));
             let note = run.error.clone().unwrap_or_else(|| notes.join("; "));
             let _ = writeln!(
                 m,
@@ -464,4 +490,42 @@ pub fn markdown(r: &Report, command: &str) -> String {
          distribution."
     );
     m
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const SLOW_GRIPPER: PickTiming = PickTiming {
+        close_command_s: 0.02,
+        delay_s: 1.7,
+        grasp_s: 1.9,
+        after_grasp_s: 1.5,
+    };
+
+    #[test]
+    fn a_prompt_close_held_as_the_fingers_came_waited_only_for_the_gripper() {
+        let why = over_target(&SLOW_GRIPPER, 3.4).expect("a note");
+        assert!(
+            why.starts_with("the grasp waited only for the gripper's 1.70 s delay"),
+            "{why}"
+        );
+        assert!(
+            why.contains("held at 1.90 s") && why.contains("1.50 s of carrying"),
+            "{why}"
+        );
+    }
+
+    #[test]
+    fn a_late_close_is_told_without_blaming_the_gripper_and_fast_runs_get_no_note() {
+        let late = PickTiming {
+            close_command_s: 0.6,
+            grasp_s: 2.5,
+            ..SLOW_GRIPPER
+        };
+        let why = over_target(&late, 4.0).expect("a note");
+        assert!(why.starts_with("close sent at 0.60 s"), "{why}");
+        assert_eq!(over_target(&SLOW_GRIPPER, 2.9), None);
+        assert_eq!(over_target(&PickTiming::UNKNOWN, 3.4), None);
+    }
 }

@@ -2,6 +2,7 @@
 //! run is deterministic for its options, so the order they run in changes nothing.
 
 use fluentpick_demo::flow::{DemoOptions, run_demo};
+use fluentpick_demo::picks::PickTiming;
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -64,78 +65,7 @@ pub struct RunResult {
     /// demonstration (m), when the run has one.
     pub ade_m: Option<f64>,
     /// Where the autonomous executions' time went, from the run's log.
-    pub timing: Timing,
-}
-
-/// Means over the autonomous executions that grasped, s from each one's start (NaN without
-/// any): when the close command went, the gripper's delay, when the fingers held, and how long
-/// the execution took after that.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
-pub struct Timing {
-    pub close_command_s: f64,
-    pub delay_s: f64,
-    pub grasp_s: f64,
-    pub after_grasp_s: f64,
-}
-
-impl Timing {
-    /// Where the time of executions slower than `target_s` went, from the log: when the close
-    /// went out, when the fingers started (the gripper's delay after it) and held, and how long
-    /// the carry and retreat took after the grasp. When the close went out within `prompt_s`
-    /// of the start and the fingers held within `travel_s` of starting, the grasp waited for
-    /// nothing but the gripper, and the note says so. `None` for executions fast enough, or
-    /// when the log cannot say.
-    pub fn over_target(
-        &self,
-        execution_s: f64,
-        target_s: f64,
-        prompt_s: f64,
-        travel_s: f64,
-    ) -> Option<String> {
-        let known = [
-            self.close_command_s,
-            self.delay_s,
-            self.grasp_s,
-            self.after_grasp_s,
-        ]
-        .iter()
-        .all(|t| t.is_finite());
-        if !(known && execution_s > target_s) {
-            return None;
-        }
-        let started = self.close_command_s + self.delay_s;
-        let times = format!(
-            "close sent at {:.2} s, the fingers started at {started:.2} s and held at {:.2} s, \
-             then {:.2} s of carrying and retreat",
-            self.close_command_s, self.grasp_s, self.after_grasp_s
-        );
-        let waited_for_the_gripper =
-            self.close_command_s <= prompt_s && self.grasp_s - started <= travel_s;
-        Some(if waited_for_the_gripper {
-            format!(
-                "the grasp waited only for the gripper's {:.2} s delay: {times}",
-                self.delay_s
-            )
-        } else {
-            times
-        })
-    }
-
-    pub const UNKNOWN: Timing = Timing {
-        close_command_s: f64::NAN,
-        delay_s: f64::NAN,
-        grasp_s: f64::NAN,
-        after_grasp_s: f64::NAN,
-    };
-
-    fn of(p: &fluentpick_demo::picks::PickSummary) -> Self {
-        Timing {
-            close_command_s: p.mean_close_command_s,
-            delay_s: p.mean_delay_s,
-            grasp_s: p.mean_grasp_s,
-            after_grasp_s: p.mean_after_grasp_s,
-        }
-    }
+    pub timing: PickTiming,
 }
 
 impl RunResult {
@@ -158,7 +88,7 @@ impl RunResult {
             guided: 0,
             error: Some(error),
             ade_m: None,
-            timing: Timing::UNKNOWN,
+            timing: PickTiming::UNKNOWN,
         }
     }
 
@@ -221,7 +151,7 @@ pub fn run_one(run: &Run, dir: &Path, keep_log: bool) -> RunResult {
             .collect(),
         error: None,
         ade_m,
-        timing: Timing::of(&report.picks),
+        timing: report.picks.timing,
     }
 }
 
@@ -270,44 +200,4 @@ pub fn run_all(
             r.unwrap_or_else(|| RunResult::failed(run, 0, "the run did not report".into()))
         })
         .collect()
-}
-
-#[cfg(test)]
-mod tests {
-    use super::Timing;
-
-    const SLOW_GRIPPER: Timing = Timing {
-        close_command_s: 0.02,
-        delay_s: 1.7,
-        grasp_s: 1.9,
-        after_grasp_s: 1.5,
-    };
-
-    #[test]
-    fn a_prompt_close_held_as_the_fingers_came_waited_only_for_the_gripper() {
-        let why = SLOW_GRIPPER
-            .over_target(3.4, 3.0, 0.1, 0.3)
-            .expect("a note");
-        assert!(
-            why.starts_with("the grasp waited only for the gripper's 1.70 s delay"),
-            "{why}"
-        );
-        assert!(
-            why.contains("held at 1.90 s") && why.contains("1.50 s of carrying"),
-            "{why}"
-        );
-    }
-
-    #[test]
-    fn a_late_close_is_told_without_blaming_the_gripper_and_fast_runs_get_no_note() {
-        let late = Timing {
-            close_command_s: 0.6,
-            grasp_s: 2.5,
-            ..SLOW_GRIPPER
-        };
-        let why = late.over_target(4.0, 3.0, 0.1, 0.3).expect("a note");
-        assert!(why.starts_with("close sent at 0.60 s"), "{why}");
-        assert_eq!(SLOW_GRIPPER.over_target(2.9, 3.0, 0.1, 0.3), None);
-        assert_eq!(Timing::UNKNOWN.over_target(3.4, 3.0, 0.1, 0.3), None);
-    }
 }

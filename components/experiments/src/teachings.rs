@@ -95,7 +95,7 @@ mod tests {
             guided: 0,
             error: error.then(|| "did not finish".to_string()),
             ade_m: None,
-            timing: crate::runner::Timing::UNKNOWN,
+            timing: fluentpick_demo::picks::PickTiming::UNKNOWN,
         }
     }
 
