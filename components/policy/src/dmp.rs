@@ -220,14 +220,6 @@ impl Dmp {
     pub fn goal(&self) -> DVec3 {
         self.goal
     }
-    /// Where the learned motion starts.
-    pub fn start(&self) -> DVec3 {
-        self.y0
-    }
-    /// The phase s: 1 at the start, decaying towards 0.
-    pub fn phase(&self) -> f64 {
-        self.s
-    }
     pub fn config(&self) -> &DmpConfig {
         &self.cfg
     }
