@@ -10,7 +10,7 @@
 //! adapted), E4 (new object positions for policies taught once, with the person guiding back),
 //! E6 (the gripper scheduler's anticipation under the paper's and wider delays), E5 (a
 //! simulated user study) and H (held out). The report's pictures (`pictures`): Fig. 2 by
-//! aspect and E4's positions.
+//! aspect, E4's positions and the first E1 teaching's paths round by round.
 
 pub mod experiments;
 pub mod paths;

@@ -305,11 +305,14 @@ impl Temperament {
                 "must lie within [min_close_lead_s, max_close_lead_s]".into(),
             );
         }
-        if self.close_presses == 0 || self.trials == 0 || self.plateau_rounds == 0 {
-            return bad(
-                "close_presses",
-                "close_presses, trials and plateau_rounds must be at least 1".into(),
-            );
+        for (key, n) in [
+            ("close_presses", self.close_presses),
+            ("trials", self.trials),
+            ("plateau_rounds", self.plateau_rounds),
+        ] {
+            if n == 0 {
+                return bad(key, "= 0: must be at least 1".into());
+            }
         }
         Ok(())
     }
@@ -352,6 +355,10 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(why.contains("`push_speed`"), "{why}");
+        let why = Temperament::from_toml_str("plateau_rounds = 0", "me.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(why.contains("`plateau_rounds`"), "{why}");
         // A partial file is the default person with those values changed.
         let t = Temperament::from_toml_str("demo_speed = 0.2", "me.toml").unwrap();
         assert_eq!(t.demo_speed, 0.2);
