@@ -214,11 +214,15 @@ mod tests {
         let gaps: Vec<i64> = slow.steps.windows(2).map(|w| w[1] - w[0]).collect();
         assert!(gaps.iter().all(|&g| g >= 20_000 / 2), "{gaps:?}");
         // On the multiples of the period (as lockstep and replay step it), give or take the
-        // wake-up lateness: most steps within 3 ms of one.
+        // wake-up lateness: most steps within 3 ms after one, or within the schedule's slack
+        // (a twentieth of the period) before it.
         let on_phase = slow
             .steps
             .iter()
-            .filter(|t| t.rem_euclid(20_000) < 3000)
+            .filter(|t| {
+                let r = t.rem_euclid(20_000);
+                r < 3000 || 20_000 - r <= 20_000 / 20
+            })
             .count();
         assert!(on_phase * 2 > slow.steps.len(), "{:?}", slow.steps);
         assert_eq!(stats[0].node, "fast");
