@@ -467,7 +467,7 @@ impl AttractorCore {
             segments: self.recorder.segments(),
             start: self
                 .recorder
-                .start_pose()
+                .start_pose(start_motion_m())
                 .unwrap_or((DVec3::ZERO, DQuat::IDENTITY)),
             cfg: self.cfg.clone(),
             style: self.style,
@@ -484,7 +484,7 @@ impl AttractorCore {
             tracing::warn!("attractor: a fit came back that no recording waits for; ignored");
             return;
         };
-        let duration_s = self.recorder.motion_duration_s(0.005);
+        let duration_s = self.recorder.motion_duration_s(start_motion_m());
         let note = outcome.note();
         let trained = outcome.trained;
         let points: i32 = trained.values().map(|p| p.points() as i32).sum();
@@ -993,6 +993,12 @@ impl AttractorCore {
             save_failures: self.save_failures,
         }
     }
+}
+
+/// How far the end effector moves before a demonstration counts as begun, m: the policy core's
+/// rule, so the taught start, the demonstration's duration and its samples agree.
+fn start_motion_m() -> f64 {
+    fluentpick_policy::demo::ResampleOptions::default().start_motion
 }
 
 #[cfg(test)]

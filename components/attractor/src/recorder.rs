@@ -81,9 +81,18 @@ impl DemoRecorder {
         (last.utime - start) as f64 * 1e-6
     }
 
-    /// The first recorded pose (base frame): where "go to start" returns to.
-    pub fn start_pose(&self) -> Option<(DVec3, DQuat)> {
-        self.ticks.first().map(|t| (t.position, t.orientation))
+    /// Where "go to start" returns to (base frame): the first recorded position, in the
+    /// orientation the motion began in (at the first tick `start_motion_m` from it). A hand
+    /// turned where it stands before moving sets the robot up: the policies learn the motion
+    /// from there on, turned.
+    pub fn start_pose(&self, start_motion_m: f64) -> Option<(DVec3, DQuat)> {
+        let first = self.ticks.first()?;
+        let moving = self
+            .ticks
+            .iter()
+            .find(|t| (t.position - first.position).length() >= start_motion_m)
+            .unwrap_or(first);
+        Some((first.position, moving.orientation))
     }
 
     /// One segment per frame in order of first appearance; a frame visited twice gets both
@@ -168,6 +177,35 @@ mod tests {
             ));
         }
         assert!((rec.motion_duration_s(0.005) - 0.9).abs() < 1e-9);
+    }
+
+    #[test]
+    fn the_start_is_where_recording_began_turned_as_the_motion_began() {
+        let mut rec = DemoRecorder::new();
+        // Turned a quarter turn where it stood over 1 s, then moving along x.
+        for i in 0..=10 {
+            let turned = DQuat::from_rotation_z(0.157 * i as f64);
+            rec.record(RecordedTick {
+                orientation: turned,
+                ..tick(i * 100_000, 0.0, "world", FramePose::IDENTITY)
+            });
+        }
+        let turned = DQuat::from_rotation_z(1.57);
+        for i in 1..=10 {
+            rec.record(RecordedTick {
+                orientation: turned,
+                ..tick(
+                    (10 + i) * 100_000,
+                    0.01 * i as f64,
+                    "world",
+                    FramePose::IDENTITY,
+                )
+            });
+        }
+        let (p, q) = rec.start_pose(0.005).unwrap();
+        assert_eq!(p, DVec3::new(0.0, 0.0, 0.3));
+        assert!(q.angle_between(turned) < 1e-12, "{q}");
+        assert_eq!(DemoRecorder::new().start_pose(0.005), None);
     }
 
     #[test]

@@ -382,6 +382,10 @@ pub fn run_demo(
         .clone()
         .context("the demo runs on its scenario")?;
     let scene = scene_of(&scenario)?;
+    // The set-up beside its log, so a run on a generated scenario can be run again.
+    let scenario_path = opts.out_dir.join("scenario.toml");
+    std::fs::write(&scenario_path, scenario.to_toml_string())
+        .with_context(|| format!("writing {}", scenario_path.display()))?;
     let f = &opts.bus_faults;
     let lcm = Lcm::new(&format!(
         "memq://?fault_drop={}&fault_dup={}&fault_reorder={}&fault_seed={}",

@@ -10,13 +10,13 @@
 use fluentpick_msgs::fluentpick::{
     Episode, FrankaState, GripperState, MudsStatus, SimHand, SimReset, SimWorld, Teleop,
 };
-use glam::DVec3;
+use glam::{DQuat, DVec3};
 
 mod correct;
 mod demonstrate;
 mod judge;
 mod temperament;
-use demonstrate::{demonstration_legs, min_jerk};
+use demonstrate::{Wrist, demonstration_legs, min_jerk};
 pub use temperament::{DEFAULT_TEACHER_MODEL_TOML, Temperament};
 
 /// What the person knows of the scene before starting (they can see the table).
@@ -98,6 +98,11 @@ impl Outcome {
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Stage {
+    /// Hand on the robot where it stands (`at`), turning it to the grip before the first leg.
+    Turn {
+        since_us: i64,
+        at: DVec3,
+    },
     /// Hand on the robot, walking the waypoints; `leg` indexes them.
     Demonstrate {
         leg: usize,
@@ -277,6 +282,9 @@ pub struct Person {
     leg_rest_since_us: Option<i64>,
     /// How much higher than their aim the person holds the hand to carry the object's weight.
     load_lift: f64,
+    /// How the wrist turns the end effector while demonstrating, from the orientation it was
+    /// seen in when the demonstration began.
+    wrist: Option<Wrist>,
     last_step_us: Option<i64>,
 }
 
@@ -298,6 +306,10 @@ const HAND_STIFFNESS: f64 = 400.0;
 /// The pad's message period, µs (the teacher's 100 Hz).
 const TELEOP_PERIOD_US: i64 = 10_000;
 const HAND_MAX_FORCE: f64 = 40.0;
+/// The wrist's rotational spring (N·m/rad) and the most it twists with (N·m): a firm grip on
+/// the flange turns the compliant arm within a fraction of a second.
+const WRIST_STIFFNESS: f64 = 20.0;
+const WRIST_MAX_TORQUE: f64 = 10.0;
 /// Where a demonstration passed, relative to the object and to the goal: points of the
 /// regions the object and goal policies are certain in.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -377,6 +389,7 @@ impl Person {
             open_pressed: false,
             leg_rest_since_us: None,
             load_lift: 0.0,
+            wrist: None,
             last_step_us: None,
         }
     }
@@ -467,6 +480,27 @@ impl Person {
             target_position: target.unwrap_or(DVec3::ZERO).to_array(),
             stiffness: HAND_STIFFNESS,
             max_force: HAND_MAX_FORCE,
+            ..Default::default()
+        }
+    }
+
+    /// The hand while demonstrating: it moves the end effector toward `target` and, once the
+    /// wrist's turn is known, turns it toward `orientation` of that turn.
+    fn demonstrating_hand(
+        &self,
+        now_us: i64,
+        target: DVec3,
+        orientation: Option<DQuat>,
+    ) -> SimHand {
+        let hand = self.hand(now_us, Some(target));
+        match orientation {
+            Some(q) => SimHand {
+                target_orientation: [q.w, q.x, q.y, q.z],
+                rotational_stiffness: WRIST_STIFFNESS,
+                max_torque: WRIST_MAX_TORQUE,
+                ..hand
+            },
+            None => hand,
         }
     }
 
@@ -529,33 +563,33 @@ impl Person {
             self.this_round.fingers_seen_closing = true;
         }
         let mut teleop = self.teleop(now_us, true);
+        if let Stage::Demonstrate {
+            leg: 0,
+            leg_start_us: 0,
+            from,
+        } = self.stage
+            && self.seq == 0
+        {
+            self.begin_demonstration(now_us, sight, ee.map_or(from, |e| e.0));
+            teleop = self.teleop(now_us, true);
+        }
         match self.stage {
+            Stage::Turn { since_us, at } => {
+                acts.hand = self.turn_the_hand(now_us, sight, since_us, at);
+            }
             Stage::Demonstrate {
                 leg,
                 leg_start_us,
                 from,
             } => {
-                if leg == 0 && leg_start_us == 0 && self.seq == 0 {
-                    self.press(Teleop::CMD_RECORD_START);
-                    teleop = self.teleop(now_us, true);
-                    self.stage = Stage::Demonstrate {
-                        leg,
-                        leg_start_us: now_us.max(1),
-                        from: ee.map_or(from, |e| e.0),
-                    };
-                }
-                let Stage::Demonstrate {
-                    leg,
-                    leg_start_us,
-                    from,
-                } = self.stage
-                else {
-                    unreachable!()
-                };
                 let to = self.legs[leg].to;
                 let duration = (to.distance(from) / self.temper.demo_speed).max(0.5);
                 let s = ((now_us - leg_start_us) as f64 * 1e-6 / duration).clamp(0.0, 1.0);
-                acts.hand = Some(self.hand(now_us, Some(from.lerp(to, min_jerk(s)))));
+                acts.hand = Some(self.demonstrating_hand(
+                    now_us,
+                    from.lerp(to, min_jerk(s)),
+                    self.wrist.map(|w| w.grip),
+                ));
                 // People let go as the object touches down, not after stopping: the open
                 // samples then lie at the bottom of the descent, the closed ones above.
                 if self.legs[leg].then == Arrival::Open && s >= 0.8 && !self.open_pressed {
@@ -596,8 +630,11 @@ impl Person {
                 let drift =
                     ((now_us - since_us) as f64 * 1e-6 / self.temper.grasp_wait_s).min(1.0) * 0.01;
                 let touch = self.legs[self.leg_of(Arrival::Close)].to;
-                acts.hand =
-                    Some(self.hand(now_us, Some(touch + self.approach_direction() * drift)));
+                acts.hand = Some(self.demonstrating_hand(
+                    now_us,
+                    touch + self.approach_direction() * drift,
+                    self.wrist.map(|w| w.grip),
+                ));
                 let held = sight.gripper.is_some_and(|g| g.is_grasped);
                 if (held && now_us - since_us > 300_000)
                     || now_us - since_us > (self.temper.grasp_wait_s * 1e6) as i64
@@ -618,8 +655,11 @@ impl Person {
                 let back = self
                     .release_seen_us
                     .map_or(0.0, |t| min_jerk((now_us - t) as f64 * 1e-6));
-                acts.hand =
-                    Some(self.hand(now_us, Some(place.lerp(self.demonstration_end(), back))));
+                acts.hand = Some(self.demonstrating_hand(
+                    now_us,
+                    place.lerp(self.demonstration_end(), back),
+                    self.wrist.map(|w| w.grip),
+                ));
                 // Then hold still a moment before stopping: the motion is taught to end here.
                 let lifted = self.release_seen_us.is_some_and(|t| now_us - t > 2_300_000);
                 if lifted || (opened_for == 0 && now_us - since_us > 4_000_000) {

@@ -64,28 +64,88 @@ pub fn delays() -> Vec<(&'static str, DelayDistribution)> {
     ]
 }
 
-/// How far the held-out set moves things from the shipped grocery set-up (m).
+/// Where the held-out set puts things on the table (robot base frame; the table's top is
+/// z = 0, x ∈ [0.2, 0.9], y ∈ [−0.6, 0.6] m).
 #[derive(Debug, Clone, Copy)]
 pub struct HeldOutRange {
-    /// The object (and the start above and behind it) along x and y.
-    pub object_xy: f64,
-    /// The goal region along x and y.
-    pub goal_xy: f64,
+    /// The object's and the goal's horizontal distance from the robot's base, m: the Panda
+    /// reaches about 0.85 m, and its own base takes the first 0.3 m.
+    pub reach_m: [f64; 2],
+    /// Their bearing from the base's x axis, either way, rad.
+    pub bearing_rad: f64,
+    /// The least horizontal distance between the object and the goal's centre, m: the shelf
+    /// board does not stand over the object.
+    pub separation_m: f64,
+    /// The start: this far from the object horizontally, on any side (the demonstrating hand
+    /// turns the fingers across the way in), as far from the base as the arm's reach allows.
+    pub start_distance_m: f64,
+    pub start_reach_m: [f64; 2],
 }
 
 impl Default for HeldOutRange {
     fn default() -> Self {
         HeldOutRange {
-            object_xy: 0.08,
-            goal_xy: 0.08,
+            reach_m: [0.4, 0.7],
+            bearing_rad: 1.0,
+            separation_m: 0.3,
+            start_distance_m: 0.2,
+            start_reach_m: [0.3, 0.75],
         }
     }
 }
 
+impl HeldOutRange {
+    /// A point on the table within reach, at the grocery set-up's height `z`.
+    fn draw(&self, rng: &mut ChaCha8Rng, z: f64) -> [f64; 3] {
+        let r = rng.gen_range(self.reach_m[0]..=self.reach_m[1]);
+        let a = rng.gen_range(-self.bearing_rad..=self.bearing_rad);
+        [r * a.cos(), r * a.sin(), z]
+    }
+
+    /// Where the robot starts: the start bearing's first draw (of `tries`) that is within the
+    /// arm's reach, over the table and not over the shelf; the shipped side (toward the base)
+    /// when none is.
+    fn start(
+        &self,
+        rng: &mut ChaCha8Rng,
+        s: &Scenario,
+        object: [f64; 3],
+        z: f64,
+    ) -> ([f64; 3], f64) {
+        let g = s.goal.position;
+        let clear_of_goal = s.goal.half_extent[0].hypot(s.goal.half_extent[1]) + 0.05;
+        for _ in 0..START_TRIES {
+            let a = rng.gen_range(-std::f64::consts::PI..std::f64::consts::PI);
+            let p = [
+                object[0] + self.start_distance_m * a.cos(),
+                object[1] + self.start_distance_m * a.sin(),
+                z,
+            ];
+            let reach = p[0].hypot(p[1]);
+            let ok = (self.start_reach_m[0]..=self.start_reach_m[1]).contains(&reach)
+                && s.table.covers(glam::DVec3::from_array(p))
+                && (p[0] - g[0]).hypot(p[1] - g[1]) >= clear_of_goal;
+            if ok {
+                return (p, a);
+            }
+        }
+        let toward_base = object[1].atan2(object[0]) + std::f64::consts::PI;
+        let p = [
+            object[0] + self.start_distance_m * toward_base.cos(),
+            object[1] + self.start_distance_m * toward_base.sin(),
+            z,
+        ];
+        (p, toward_base)
+    }
+}
+
+/// Start bearings tried before falling back to the shipped side.
+const START_TRIES: usize = 64;
+
 /// `n` scenarios the teacher was never tuned on, drawn from `seed`: the object and the goal
-/// elsewhere on the table (the start keeps its place relative to the object, so the approach is
-/// from the same side), an object of Table II's range of sizes and masses, and one of
-/// [`delays`]. Each is validated as a scenario file would be.
+/// anywhere within reach on the table, the start on any side of the object, an object of
+/// Table II's range of sizes and masses, and one of [`delays`]. Each is validated as a
+/// scenario file would be.
 pub fn held_out(
     n: usize,
     seed: u64,
@@ -99,28 +159,32 @@ pub fn held_out(
         let mut s = grocery();
         let source = &objects[rng.gen_range(0..objects.len())];
         let mut object = source.objects[0].clone();
-        let (dx, dy) = (
-            rng.gen_range(-range.object_xy..=range.object_xy),
-            rng.gen_range(-range.object_xy..=range.object_xy),
-        );
-        object.position[0] += dx;
-        object.position[1] += dy;
+        object.position = range.draw(&mut rng, object.position[2]);
         // Sizes and masses between the Table II objects'.
         object.diameter *= rng.gen_range(0.85..=1.15);
         object.mass = (object.mass * rng.gen_range(0.8..=1.2)).clamp(0.1, 0.9);
-        s.robot.start_position[0] += dx;
-        s.robot.start_position[1] += dy;
-        s.goal.position[0] += rng.gen_range(-range.goal_xy..=range.goal_xy);
-        s.goal.position[1] += rng.gen_range(-range.goal_xy..=range.goal_xy);
+        s.goal.position = loop {
+            let g = range.draw(&mut rng, s.goal.position[2]);
+            let apart = (g[0] - object.position[0]).hypot(g[1] - object.position[1]);
+            if apart >= range.separation_m {
+                break g;
+            }
+        };
+        let (start, bearing) =
+            range.start(&mut rng, &s, object.position, s.robot.start_position[2]);
+        s.robot.start_position = start;
         let (delay_name, delay) = &delays[rng.gen_range(0..delays.len())];
         s.gripper_delay = delay.clone();
         s.seed = seed.wrapping_add(i as u64);
         s.name = format!("held-out-{i}");
         s.description = format!(
-            "{} ({:.2} kg, {:.3} m) moved by ({dx:+.3}, {dy:+.3}) m; goal at ({:.3}, {:.3}); {delay_name}",
+            "{} ({:.2} kg, {:.3} m) at ({:.3}, {:.3}), approached from {:+.0}°; goal at ({:.3}, {:.3}); {delay_name}",
             source.objects[0].name,
             object.mass,
             object.diameter,
+            object.position[0],
+            object.position[1],
+            bearing.to_degrees(),
             s.goal.position[0],
             s.goal.position[1]
         );
@@ -146,11 +210,28 @@ mod tests {
         for ((da, sa), (db, sb)) in a.iter().zip(&b) {
             assert_eq!(da, db);
             assert_eq!(sa, sb);
-            let o = &sa.objects[0];
-            let taught = grocery().objects[0].position;
-            assert!((o.position[0] - taught[0]).abs() <= 0.08 + 1e-12);
+            let (o, g) = (&sa.objects[0], &sa.goal.position);
+            let reach = |p: [f64; 3]| p[0].hypot(p[1]);
+            assert!((0.4 - 1e-12..=0.7 + 1e-12).contains(&reach(o.position)));
+            assert!((0.4 - 1e-12..=0.7 + 1e-12).contains(&reach(*g)));
+            assert!((o.position[0] - g[0]).hypot(o.position[1] - g[1]) >= 0.3);
+            let start = sa.robot.start_position;
+            let from_object = (start[0] - o.position[0]).hypot(start[1] - o.position[1]);
+            assert!((from_object - 0.2).abs() < 1e-9, "{from_object}");
             assert!((0.1..=0.9).contains(&o.mass));
+            let written = Scenario::from_toml_str(&sa.to_toml_string(), "written").unwrap();
+            assert_eq!(&written, sa, "a generated scenario is written as a file");
         }
+        // The start lies on every side of the object, not only toward the base.
+        let set = held_out(40, 7, HeldOutRange::default()).unwrap();
+        let mut quadrants = [false; 4];
+        for (_, s) in &set {
+            let (o, p) = (s.objects[0].position, s.robot.start_position);
+            let bearing = (p[1] - o[1]).atan2(p[0] - o[0]);
+            let q = ((bearing + std::f64::consts::PI) / std::f64::consts::FRAC_PI_2) as usize;
+            quadrants[q.min(3)] = true;
+        }
+        assert_eq!(quadrants, [true; 4], "approached from every side");
         assert_ne!(
             a[0].1,
             held_out(1, 8, HeldOutRange::default()).unwrap()[0].1

@@ -202,6 +202,7 @@ fn sim_hand_guides_and_sim_reset_restores() {
         target_position: [0.62, -0.30, 0.10],
         stiffness: 8.0,
         max_force: 20.0,
+        ..Default::default()
     };
     for t in 0..2000i64 {
         if t % 10 == 0 {

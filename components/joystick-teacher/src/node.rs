@@ -207,6 +207,8 @@ impl TeacherNode {
                     target_position: c.target,
                     stiffness: c.stiffness,
                     max_force: c.max_force,
+                    // The pad's stick moves the hand; it has no axis to turn it with.
+                    ..Default::default()
                 };
                 self.lcm.publish(&hand.channel, &msg)?;
             }

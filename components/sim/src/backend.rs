@@ -5,8 +5,8 @@
 //! the simulated person's hand (SIM_HAND) and the putting back of objects (SIM_RESET).
 
 use crate::object::ObjectState;
-use crate::scenario::Scenario;
-use crate::world::{HandSpring, World, WorldSnapshot};
+use crate::scenario::{Scenario, quat_wxyz};
+use crate::world::{HandSpring, HandTwist, World, WorldSnapshot};
 use fluentpick_lcm::{Lcm, LcmError, Schedule, TypedSubscription, literal_channel};
 use fluentpick_msgs::fluentpick as msg;
 use fluentpick_node::Ports;
@@ -92,11 +92,20 @@ impl SimBackend {
         let Some(bus) = self.bus.as_mut() else {
             return;
         };
-        let mass = self.world.scenario().robot.mass;
+        let (mass, inertia) = {
+            let r = &self.world.scenario().robot;
+            (r.mass, r.inertia)
+        };
         while let Some((_, h)) = bus.hands.try_recv() {
             let target = DVec3::from_array(h.target_position);
+            let twist = HandTwist::new(
+                quat_wxyz(h.target_orientation),
+                h.rotational_stiffness,
+                h.max_torque,
+                inertia,
+            );
             let spring = (h.active && target.is_finite())
-                .then(|| HandSpring::new(target, h.stiffness, h.max_force, mass));
+                .then(|| HandSpring::new(target, h.stiffness, h.max_force, mass).with_twist(twist));
             self.world.set_hand_spring(spring);
         }
         while let Some((_, r)) = bus.resets.try_recv() {

@@ -17,4 +17,6 @@ pub use fluentpick_robot::{BackendError, RobotBackend};
 pub use gripper::{GripperAction, GripperCommand, GripperStatus, sample_delay};
 pub use object::{Object, ObjectState};
 pub use scenario::{DelayDistribution, Scenario, ScenarioError};
-pub use world::{Actuation, EeState, GRAVITY, HandSpring, World, WorldEvent, WorldSnapshot};
+pub use world::{
+    Actuation, EeState, GRAVITY, HandSpring, HandTwist, World, WorldEvent, WorldSnapshot,
+};

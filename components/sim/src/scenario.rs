@@ -8,7 +8,7 @@
 use std::path::Path;
 
 use glam::{DQuat, DVec3};
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 
 /// The built-in default: the paper's grocery re-shelving set-up (Fig. 3).
 pub const GROCERY_TOML: &str = include_str!("../../../config/scenarios/grocery.toml");
@@ -22,7 +22,7 @@ pub type ScenarioError = fluentpick_config::ConfigError;
 pub const SURFACE_TOLERANCE_M: f64 = 1e-3;
 
 /// A complete simulated set-up.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Scenario {
     pub name: String,
@@ -42,7 +42,7 @@ pub struct Scenario {
 }
 
 /// The end effector: start pose and the apparent dynamics of the impedance-controlled arm.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RobotSpec {
     /// m, base frame; the point between the fingertips.
@@ -67,7 +67,7 @@ pub struct RobotSpec {
 
 /// The table top: a horizontal rectangle at `height`, the support for objects and a floor the
 /// fingertips cannot pass.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct TableSpec {
     pub height: f64,
@@ -87,7 +87,7 @@ impl TableSpec {
 
 /// The Franka Hand's geometry and limits. Contact uses a top-down model: fingers hang below the
 /// palm, and the hand's yaw sets the closing axis (the hand's local y).
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct HandSpec {
     pub max_width: f64,
@@ -125,7 +125,7 @@ impl Default for HandSpec {
 }
 
 /// How long a gripper command waits before the fingers start moving.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "distribution", rename_all = "snake_case", deny_unknown_fields)]
 pub enum DelayDistribution {
     Fixed {
@@ -156,7 +156,7 @@ impl Default for DelayDistribution {
 
 /// The goal region: an axis-aligned box centred at `position`. Its bottom face is the support
 /// (shelf board, bag bottom) a released object comes to rest on.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct GoalSpec {
     pub position: [f64; 3],
@@ -180,7 +180,7 @@ impl GoalSpec {
 }
 
 /// One object: an upright cylinder standing on its base.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ObjectSpec {
     pub name: String,
@@ -252,6 +252,14 @@ impl Scenario {
 
     pub fn from_file(path: &Path) -> Result<Scenario, ScenarioError> {
         fluentpick_config::load(path)
+    }
+
+    /// The scenario as a scenario file: [`Scenario::from_toml_str`] reads it back equal, so a
+    /// run's set-up (a generated one too) can be run again with `fluentpick demo --scenario`.
+    pub fn to_toml_string(&self) -> String {
+        // Every field is a number, a string, a bool, an array or a table of them: nothing
+        // the TOML serialiser refuses.
+        toml::to_string(self).expect("a scenario is plain TOML")
     }
 
     /// Physical sanity of every value, naming the key that is wrong.

@@ -25,26 +25,75 @@ pub struct HandSpring {
     pub damping: f64,
     /// N: the most the hand pushes with.
     pub max_force: f64,
+    /// The hand's wrist: it turns the end effector toward an orientation too.
+    pub twist: Option<HandTwist>,
+}
+
+/// A person's wrist on the end effector, as a rotational spring toward the orientation they
+/// want (the same law as the arm's: the rotation vector to the target, damped critically).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HandTwist {
+    pub target: DQuat,
+    /// N·m/rad
+    pub stiffness: f64,
+    /// N·m·s/rad
+    pub damping: f64,
+    /// N·m: the most the wrist twists with.
+    pub max_torque: f64,
+}
+
+impl HandTwist {
+    /// A wrist that turns with `stiffness` and damps like a critically damped spring on
+    /// `inertia`. `None` for an orientation that is no rotation (not finite, or zero) or a
+    /// stiffness that turns nothing.
+    pub fn new(target: DQuat, stiffness: f64, max_torque: f64, inertia: f64) -> Option<Self> {
+        let n = target.length();
+        if !(n.is_finite() && n > 1e-6) {
+            return None;
+        }
+        let target = target / n;
+        let stiffness = finite_non_negative(stiffness);
+        (stiffness > 0.0).then(|| HandTwist {
+            target,
+            stiffness,
+            damping: 2.0 * (stiffness * inertia.max(0.0)).sqrt(),
+            max_torque: finite_non_negative(max_torque),
+        })
+    }
+
+    /// The torque the wrist applies to an end effector at `orientation`, turning at `angular`.
+    fn torque(&self, orientation: DQuat, angular: DVec3) -> DVec3 {
+        let mut q_err = self.target * orientation.inverse();
+        if q_err.w < 0.0 {
+            q_err = -q_err;
+        }
+        (self.stiffness * q_err.to_scaled_axis() - self.damping * angular)
+            .clamp_length_max(self.max_torque)
+    }
+}
+
+/// `v` if finite and positive, else 0: a hand with a bad setting does nothing.
+fn finite_non_negative(v: f64) -> f64 {
+    if v.is_finite() { v.max(0.0) } else { 0.0 }
 }
 
 impl HandSpring {
     /// A hand that pulls with `stiffness` and damps like a critically damped spring on `mass`.
     pub fn new(target: DVec3, stiffness: f64, max_force: f64, mass: f64) -> Self {
-        let stiffness = if stiffness.is_finite() {
-            stiffness.max(0.0)
-        } else {
-            0.0
-        };
+        let stiffness = finite_non_negative(stiffness);
         HandSpring {
             target,
             stiffness,
             damping: 2.0 * (stiffness * mass.max(0.0)).sqrt(),
-            max_force: if max_force.is_finite() {
-                max_force.max(0.0)
-            } else {
-                0.0
-            },
+            max_force: finite_non_negative(max_force),
+            twist: None,
         }
+    }
+
+    /// The same hand, turning the end effector with `twist` as well.
+    pub fn with_twist(mut self, twist: Option<HandTwist>) -> Self {
+        self.twist = twist;
+        self
     }
 }
 
@@ -374,9 +423,13 @@ impl World {
 
         // External forces: the teacher's hand, perturbations, payload, pushed objects' drag.
         let mut f_ext = self.hand_force + self.contact_force;
+        let mut tau_ext = DVec3::ZERO;
         if let Some(s) = self.hand_spring {
             let f = s.stiffness * (s.target - e.position) - s.damping * e.linear_velocity;
             f_ext += f.clamp_length_max(s.max_force);
+            if let Some(t) = s.twist {
+                tau_ext += t.torque(e.orientation, e.angular_velocity);
+            }
         }
         if let Some((f, until)) = self.perturbation {
             if self.time_us < until {
@@ -397,6 +450,9 @@ impl World {
         if !f_ext.is_finite() {
             f_ext = DVec3::ZERO;
         }
+        if !tau_ext.is_finite() {
+            tau_ext = DVec3::ZERO;
+        }
 
         let k = a.stiffness_translational;
         let d = 2.0 * r.damping_ratio * (k * m).map(f64::sqrt);
@@ -412,7 +468,7 @@ impl World {
         let kr = a.stiffness_rotational;
         let dr = 2.0 * r.rotational_damping_ratio * (kr * inertia).map(f64::sqrt);
         let tau = kr * q_err.to_scaled_axis() - dr * e.angular_velocity;
-        let w = e.angular_velocity + tau / inertia * dt;
+        let w = e.angular_velocity + (tau + tau_ext) / inertia * dt;
         let q = (DQuat::from_scaled_axis(w * dt) * e.orientation).normalize();
 
         // The table top is a floor for the fingertips, and whatever a held object is lowered
@@ -447,7 +503,7 @@ impl World {
                 linear_velocity: v,
                 angular_velocity: w,
                 external_force: f_ext + f_table,
-                external_torque: DVec3::ZERO,
+                external_torque: tau_ext,
             };
         }
         // Carried objects follow the hand.

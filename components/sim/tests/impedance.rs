@@ -134,3 +134,33 @@ fn a_hand_spring_guides_the_compliant_arm_with_bounded_force() {
     w.step(DT, &Actuation::compliant(w.ee().position, down()));
     assert_eq!(w.ee().external_force, DVec3::ZERO);
 }
+
+#[test]
+fn a_hand_twist_turns_the_compliant_arm_with_bounded_torque_and_a_bad_one_does_nothing() {
+    use fluentpick_sim::{HandSpring, HandTwist};
+    let s = empty();
+    let mut w = World::new(&s);
+    let at = w.ee().position;
+    let target = DQuat::from_rotation_z(1.2) * down();
+    let twist = HandTwist::new(target, 20.0, 5.0, s.robot.inertia);
+    assert!(twist.is_some());
+    w.set_hand_spring(Some(
+        HandSpring::new(at, 400.0, 40.0, 1.0).with_twist(twist),
+    ));
+    let mut worst = 0.0f64;
+    for _ in 0..4000 {
+        w.step(DT, &Actuation::compliant(w.ee().position, down()));
+        worst = worst.max(w.ee().external_torque.length());
+    }
+    assert!(w.ee().orientation.angle_between(target) < 1e-3);
+    assert!(worst <= 5.0 + 1e-9, "torque {worst}");
+    assert!(
+        (w.ee().position - at).length() < 1e-3,
+        "turned where it stands"
+    );
+    // No rotation, no stiffness: no twist.
+    assert!(HandTwist::new(DQuat::from_xyzw(0.0, 0.0, 0.0, 0.0), 20.0, 5.0, 1.0).is_none());
+    assert!(HandTwist::new(DQuat::from_xyzw(f64::NAN, 0.0, 0.0, 1.0), 20.0, 5.0, 1.0).is_none());
+    assert!(HandTwist::new(target, 0.0, 5.0, 1.0).is_none());
+    assert!(HandTwist::new(target, f64::NAN, 5.0, 1.0).is_none());
+}

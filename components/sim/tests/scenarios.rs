@@ -26,6 +26,13 @@ fn every_file_in_config_scenarios_parses() {
             "name = file stem"
         );
         assert!(!s.objects.is_empty());
+        let written = s.to_toml_string();
+        assert_eq!(
+            Scenario::from_toml_str(&written, "written").unwrap_or_else(|e| panic!("{e}")),
+            s,
+            "{}: the written scenario file reads back equal",
+            p.display()
+        );
         n += 1;
     }
     assert!(n >= 4, "grocery plus the Table II objects");

@@ -115,6 +115,7 @@ pub fn teach(lcm: &Lcm) -> Result<i64, String> {
             ],
             stiffness: 400.0,
             max_force: 40.0,
+            ..Default::default()
         };
         lcm.publish(channels::SIM_HAND.name, &h)
             .map_err(|e| e.to_string())

@@ -2,6 +2,111 @@
 //! load the compliant arm sags under.
 
 use super::*;
+use fluentpick_sim::scenario::quat_wxyz;
+use std::f64::consts::{FRAC_PI_2, PI};
+
+/// How the person's wrist holds the end effector while demonstrating.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(super) struct Wrist {
+    /// The orientation the end effector was in when the demonstration began.
+    pub start: DQuat,
+    /// The orientation the hand grasps and carries in.
+    pub grip: DQuat,
+}
+
+impl Wrist {
+    /// A wrist that turns `start` about the vertical until the closing axis (the hand's y) lies
+    /// across `approach`, the direction the hand moves in to the object: the fingers then
+    /// straddle the object as it comes between them, from whichever side. The fingers are
+    /// symmetric, so the turn is the smaller of the two that do it (at most a quarter turn).
+    pub fn turning_for(start: DQuat, approach: DVec3) -> Self {
+        let x = start * DVec3::X;
+        let turn = approach.y.atan2(approach.x) - x.y.atan2(x.x);
+        let turn = (turn + FRAC_PI_2).rem_euclid(PI) - FRAC_PI_2;
+        Wrist {
+            start,
+            grip: DQuat::from_rotation_z(turn) * start,
+        }
+    }
+
+    /// The orientation a fraction `s` of the way through the turn.
+    pub fn along(&self, s: f64) -> DQuat {
+        self.start.slerp(self.grip, s)
+    }
+
+    /// How far the wrist turns, rad.
+    pub fn turn(&self) -> f64 {
+        self.start.angle_between(self.grip)
+    }
+}
+
+/// The robot's orientation as measured, if it is one (a state with a zero quaternion says
+/// nothing of where the hand points).
+fn measured_orientation(r: &FrankaState) -> Option<DQuat> {
+    let q = quat_wxyz(r.orientation);
+    let n = q.length();
+    (n.is_finite() && n > 1e-6).then(|| q / n)
+}
+
+/// The end effector has stopped turning below this, rad/s.
+const TURNED_RATE: f64 = 0.05;
+/// How long past the turn's own duration the hand waits for the end effector to follow, s.
+const TURN_SETTLE_S: f64 = 2.0;
+
+impl Person {
+    /// Recording starts where the robot stands (`at`). The hand first turns it to the grip
+    /// when the turn is worth making; a smaller one the fingers' clearance takes, and the hand
+    /// does not turn the robot at all.
+    pub(super) fn begin_demonstration(&mut self, now_us: i64, sight: &Sight<'_>, at: DVec3) {
+        let tolerance = self.temper.turn_tolerance_deg.to_radians();
+        self.wrist = sight
+            .robot
+            .and_then(measured_orientation)
+            .map(|q| Wrist::turning_for(q, self.approach_direction()))
+            .filter(|w| w.turn() >= tolerance);
+        self.press(Teleop::CMD_RECORD_START);
+        self.stage = match self.wrist {
+            Some(_) => Stage::Turn {
+                since_us: now_us.max(1),
+                at,
+            },
+            None => Stage::Demonstrate {
+                leg: 0,
+                leg_start_us: now_us.max(1),
+                from: at,
+            },
+        };
+    }
+
+    /// The hand holding the robot at `at` while it turns it to the grip, at the person's wrist
+    /// speed. The first leg begins once the end effector is within the tolerance of the grip
+    /// and has stopped turning (or has had its time to follow).
+    pub(super) fn turn_the_hand(
+        &mut self,
+        now_us: i64,
+        sight: &Sight<'_>,
+        since_us: i64,
+        at: DVec3,
+    ) -> Option<SimHand> {
+        let w = self.wrist?;
+        let duration = (w.turn().to_degrees() / self.temper.wrist_speed_deg_s).max(0.5);
+        let elapsed = (now_us - since_us) as f64 * 1e-6;
+        let s = (elapsed / duration).clamp(0.0, 1.0);
+        let tolerance = self.temper.turn_tolerance_deg.to_radians();
+        let turned = sight.robot.is_some_and(|r| {
+            measured_orientation(r).is_some_and(|q| q.angle_between(w.grip) < tolerance)
+                && DVec3::from_array(r.angular_velocity).length() < TURNED_RATE
+        });
+        if s >= 1.0 && (turned || elapsed >= duration + TURN_SETTLE_S) {
+            self.stage = Stage::Demonstrate {
+                leg: 0,
+                leg_start_us: now_us,
+                from: at,
+            };
+        }
+        Some(self.demonstrating_hand(now_us, at, Some(w.along(min_jerk(s)))))
+    }
+}
 
 impl Person {
     /// Carrying, a person holds the object where they aim it: a 900 g bottle would hang the

@@ -31,6 +31,13 @@ pub struct Temperament {
     pub load_rate: f64,
     /// ... by at most this much (m).
     pub max_load_lift: f64,
+    /// Before moving, the person turns the hand where it stands at this speed (deg/s), so the
+    /// fingers straddle the object on the way in: an execution then turns early, not late on
+    /// its fast approach ...
+    pub wrist_speed_deg_s: f64,
+    /// ... unless the turn is smaller than this (deg: the fingers' clearance takes it), and
+    /// they turn it to within this before moving.
+    pub turn_tolerance_deg: f64,
     /// The execution time to reach, s, and the speed-up over the demonstration.
     pub target_time_s: f64,
     pub target_speedup: f64,
@@ -152,6 +159,8 @@ impl Default for Temperament {
     fn default() -> Self {
         Self {
             demo_speed: 0.12,
+            wrist_speed_deg_s: 90.0,
+            turn_tolerance_deg: 2.0,
             pause_s: 0.8,
             grasp_wait_s: 3.0,
             grasp_standoff: 0.012,
@@ -228,6 +237,8 @@ impl Temperament {
         let bad = |key: &'static str, why: String| Err(ConfigError::invalid(origin, key, why));
         let positive = [
             ("demo_speed", self.demo_speed),
+            ("wrist_speed_deg_s", self.wrist_speed_deg_s),
+            ("turn_tolerance_deg", self.turn_tolerance_deg),
             ("target_time_s", self.target_time_s),
             ("target_speedup", self.target_speedup),
             ("gamma_press_period_s", self.gamma_press_period_s),

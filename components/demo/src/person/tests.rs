@@ -1,6 +1,7 @@
 //! The teacher's rules one at a time, on hand-made sights.
 
 use super::*;
+use fluentpick_sim::scenario::quat_wxyz;
 
 fn scene() -> Scene {
     Scene {
@@ -974,4 +975,86 @@ fn a_grasp_that_closed_beside_the_object_steers_the_next_approach_over() {
     q.this_round.object_beside_at_closing = Some(DVec3::new(0.0, 0.01, 0.0));
     q.judge(Some(SimWorld::STATE_UPRIGHT), (3.0, 1.0), Some(&closed));
     assert_eq!(q.plan.steer_approach, None);
+}
+
+#[test]
+fn the_wrist_turns_the_closing_axis_across_the_way_in_by_the_smaller_turn() {
+    let down = DQuat::from_xyzw(1.0, 0.0, 0.0, 0.0);
+    for (approach, turn_deg) in [
+        (DVec3::X, 0.0),
+        (DVec3::NEG_X, 0.0),
+        (DVec3::Y, 90.0),
+        (DVec3::new(1.0, 1.0, -0.3), 45.0),
+        (DVec3::new(-1.0, 1.0, 0.0), 45.0),
+        (DVec3::new(-1.0, 0.2, 0.0), (0.2f64).atan().to_degrees()),
+    ] {
+        let w = Wrist::turning_for(down, approach);
+        assert!(
+            (w.turn().to_degrees() - turn_deg).abs() < 1e-6,
+            "{approach}: {w:?}"
+        );
+        // The closing axis (the hand's y) lies across the way in, and the hand still points down.
+        let across = (w.grip * DVec3::Y).dot(approach.with_z(0.0).normalize());
+        assert!(across.abs() < 1e-9, "{approach}: {across}");
+        assert!(((w.grip * DVec3::Z).z + 1.0).abs() < 1e-9);
+    }
+}
+
+#[test]
+fn coming_at_the_object_from_the_side_the_hand_turns_the_robot_first_where_it_stands() {
+    // The start 20 cm beside the object along y: the way in is along y, a quarter turn.
+    let mut s = scene();
+    s.start = s.object.with_z(0.25) + DVec3::new(0.0, 0.2, 0.0);
+    let mut p = Person::new(s, Temperament::default(), 25, 10);
+    let (w, hand) = (world(SimWorld::STATE_UPRIGHT), open_hand());
+    let down = [0.0, 1.0, 0.0, 0.0];
+    let mut q = quat_wxyz(down);
+    let (mut turned_at, mut moved_at) = (None, None);
+    for k in 0..600 {
+        let r = FrankaState {
+            orientation: [q.w, q.x, q.y, q.z],
+            ..robot(s.start, DVec3::ZERO)
+        };
+        let acts = step_seeing(&mut p, (k + 1) * 10_000, &r, &w, &hand);
+        let Some(h) = acts.hand.filter(|h| h.active) else {
+            continue;
+        };
+        let aim = DVec3::from_array(h.target_position);
+        if aim.distance(s.start) > 1e-9 {
+            moved_at.get_or_insert(k);
+            break;
+        }
+        assert!(
+            h.rotational_stiffness > 0.0,
+            "the wrist holds the robot while turning"
+        );
+        // The robot follows the wrist exactly.
+        q = quat_wxyz(h.target_orientation);
+        if q.angle_between(Wrist::turning_for(quat_wxyz(down), DVec3::NEG_Y).grip) < 1e-6 {
+            turned_at.get_or_insert(k);
+        }
+    }
+    let (turned_at, moved_at) = (turned_at.unwrap(), moved_at.unwrap());
+    assert!(
+        turned_at < moved_at,
+        "turned at step {turned_at}, moved at {moved_at}"
+    );
+    // A quarter turn at 90°/s takes 1 s.
+    assert!((95..=110).contains(&turned_at), "{turned_at}");
+
+    // From behind the object (the shipped set-up) no turn is needed: the hand moves at once
+    // and never twists the robot.
+    let mut p = person();
+    let r = FrankaState {
+        orientation: down,
+        ..robot(scene().start, DVec3::ZERO)
+    };
+    let acts = step_seeing(&mut p, 10_000, &r, &w, &hand);
+    let acts2 = step_seeing(&mut p, 20_000, &r, &w, &hand);
+    for a in [acts, acts2] {
+        if let Some(h) = a.hand {
+            assert_eq!(h.rotational_stiffness, 0.0);
+        }
+    }
+    assert!(matches!(p.stage, Stage::Demonstrate { .. }));
 }
