@@ -74,7 +74,7 @@ pub struct HeldOutRange {
     /// Their bearing from the base's x axis, either way, rad.
     pub bearing_rad: f64,
     /// The least horizontal distance between the object and the goal's centre, m: the shelf
-    /// board does not stand over the object.
+    /// board does not stand over the object. The board stands on the table, all of it.
     pub separation_m: f64,
     /// The start: this far from the object horizontally, on any side (the demonstrating hand
     /// turns the fingers across the way in), as far from the base as the arm's reach allows.
@@ -163,10 +163,17 @@ pub fn held_out(
         // Sizes and masses between the Table II objects'.
         object.diameter *= rng.gen_range(0.85..=1.15);
         object.mass = (object.mass * rng.gen_range(0.8..=1.2)).clamp(0.1, 0.9);
+        let h = s.goal.half_extent;
         s.goal.position = loop {
             let g = range.draw(&mut rng, s.goal.position[2]);
             let apart = (g[0] - object.position[0]).hypot(g[1] - object.position[1]);
-            if apart >= range.separation_m {
+            let on_the_table = [[-1.0, -1.0], [-1.0, 1.0], [1.0, -1.0], [1.0, 1.0]]
+                .iter()
+                .all(|[sx, sy]| {
+                    let corner = [g[0] + sx * h[0], g[1] + sy * h[1], 0.0];
+                    s.table.covers(glam::DVec3::from_array(corner))
+                });
+            if apart >= range.separation_m && on_the_table {
                 break g;
             }
         };

@@ -127,10 +127,15 @@ impl Person {
         }
         // Still holding the object when it is down at the shelf: let go there. (Heavy objects
         // need this: the arm springs up as the weight leaves the hand, so the demonstration's
-        // open samples lie above the closed ones at the bottom of the descent.)
+        // open samples lie above the closed ones at the bottom of the descent.) Held still over
+        // the shelf where the demonstration let it go (within `short_of_end`: nearer, there
+        // is no push on), it is let go there too.
         let gripper_due =
             now_us - self.last_gripper_press_us >= (self.temper.gamma_press_period_s * 1e6) as i64;
-        if self.holding && gripper_due && self.at_the_shelf(object) {
+        let still_at_the_place = v.length() < self.temper.stuck_speed
+            && p.distance(self.place()) <= self.temper.short_of_end
+            && self.over_the_board(object, f64::INFINITY);
+        if self.holding && gripper_due && (self.at_the_shelf(object) || still_at_the_place) {
             teleop.gripper_step = 1;
             self.last_gripper_press_us = now_us;
             return;
@@ -178,12 +183,17 @@ impl Person {
     /// `release_height` above it. (Carried in under the board, it is not at the shelf:
     /// letting go there drops it on the table.)
     pub(super) fn at_the_shelf(&self, object: DVec3) -> bool {
+        self.over_the_board(object, self.temper.release_height)
+    }
+
+    /// The object's base over the goal region, on the shelf board or at most `above` over it.
+    fn over_the_board(&self, object: DVec3, above: f64) -> bool {
         let (g, h) = (self.scene.goal, self.scene.goal_half_extent);
         let board = self.scene.shelf_height();
         (object.x - g.x).abs() <= h.x
             && (object.y - g.y).abs() <= h.y
             && object.z >= board - 0.001
-            && object.z <= board + self.temper.release_height
+            && object.z <= board + above
     }
 
     /// How far (m) and which way a carried object at `p` is from where it can be let down on

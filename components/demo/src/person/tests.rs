@@ -333,20 +333,36 @@ fn carrying_a_heavy_object_the_person_lifts_by_what_is_missing() {
 #[test]
 fn holding_the_object_down_at_the_shelf_the_person_presses_open() {
     let shelf = scene().shelf_height();
-    let open_pressed = |base_above_shelf: f64| {
+    let open_pressed_moving = |base_above_shelf: f64, v: DVec3| {
         let mut p = person();
         p.this_round.grasped_seen = true;
         p.holding = true;
         let object = scene().goal.with_z(shelf + base_above_shelf);
         let mut teleop = p.teleop(1_000_000, true);
         let hand = object + DVec3::Z * 0.1;
-        p.correct(1_000_000, hand, DVec3::ZERO, Some(object), &mut teleop);
+        p.correct(1_000_000, hand, v, Some(object), &mut teleop);
         teleop.gripper_step
     };
+    let down = DVec3::NEG_Z * 0.1;
+    let open_pressed = |base_above_shelf: f64| open_pressed_moving(base_above_shelf, down);
     assert_eq!(open_pressed(0.005), 1);
     assert_eq!(open_pressed(0.0), 1, "standing on the board");
     assert_eq!(open_pressed(-0.03), 0, "carried in under the board");
-    assert_eq!(open_pressed(0.05), 0, "still above the shelf");
+    assert_eq!(open_pressed(0.05), 0, "still coming down to the shelf");
+    // Held still where the demonstration let it go (3 cm above the board), or near it: let
+    // go there. Still far above it, or beside the shelf: not.
+    let still = DVec3::ZERO;
+    assert_eq!(
+        open_pressed_moving(0.03, still),
+        1,
+        "at rest where it was let go"
+    );
+    assert_eq!(
+        open_pressed_moving(0.05, still),
+        1,
+        "at rest 2 cm above that"
+    );
+    assert_eq!(open_pressed_moving(0.10, still), 0, "at rest far above it");
 }
 
 #[test]
