@@ -422,16 +422,24 @@ pub fn markdown(r: &Report, command: &str) -> String {
         let _ = writeln!(m, "\nBeyond the paper: it has no anticipation.\n");
     }
     if let Some(h) = &r.held_out {
+        let range = crate::scenarios::HeldOutRange::default();
         let _ = writeln!(
             m,
             "## H: held out, scenarios the teacher was never tuned on\n\n{} scenarios drawn from \
-             seed {} (`fluentpick_experiments::scenarios::held_out`): the object and its start \
-             moved up to 8 cm on the table, the goal up to 8 cm, an object of Table II's sizes \
-             and masses, one of three delay distributions. One teaching each. The teacher's corrections \
-             were developed on other sets (`--held-out-seed 1000001` among them); this one is \
-             kept out of that.\n\n{header}",
+             seed {} (`fluentpick_experiments::scenarios::held_out`): the object and the goal's \
+             shelf anywhere within the arm's reach on the table ({:.1}–{:.1} m from its base, up \
+             to {:.0}° either side), the start {:.0} cm from the object on any side (the \
+             demonstrating hand turns the fingers across the way in), an object of Table II's sizes and \
+             masses, one of three delay distributions. One teaching each; each run's \
+             `scenario.toml` runs it again with `fluentpick demo --scenario`. The teacher's \
+             corrections were developed on other sets (`--held-out-seed 1000001` among them); \
+             this one is kept out of that.\n\n{header}",
             h.scenarios.len(),
-            h.seed
+            h.seed,
+            range.reach_m[0],
+            range.reach_m[1],
+            range.bearing_rad.to_degrees(),
+            range.start_distance_m * 100.0,
         );
         let _ = writeln!(
             m,

@@ -127,12 +127,15 @@ impl Person {
         }
         // Still holding the object when it is down at the shelf: let go there. (Heavy objects
         // need this: the arm springs up as the weight leaves the hand, so the demonstration's
-        // open samples lie above the closed ones at the bottom of the descent.) Held still over
-        // the shelf where the demonstration let it go (within `short_of_end`: nearer, there
-        // is no push on), it is let go there too.
+        // open samples lie above the closed ones at the bottom of the descent.) Held still
+        // over the shelf where the demonstration let it go, it is let go there too.
         let gripper_due =
             now_us - self.last_gripper_press_us >= (self.temper.gamma_press_period_s * 1e6) as i64;
-        let still_at_the_place = v.length() < self.temper.stuck_speed
+        let still_s = self
+            .this_round
+            .still_since_us
+            .map_or(0.0, |t| (now_us - t) as f64 * 1e-6);
+        let still_at_the_place = still_s >= self.temper.release_still_s
             && p.distance(self.place()) <= self.temper.short_of_end
             && self.over_the_board(object, f64::INFINITY);
         if self.holding && gripper_due && (self.at_the_shelf(object) || still_at_the_place) {

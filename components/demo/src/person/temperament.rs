@@ -132,6 +132,9 @@ pub struct Temperament {
     /// Holding the object with its base this close above the shelf (m), the person presses
     /// "open" if the fingers have not opened by themselves.
     pub release_height: f64,
+    /// Holding it still this long (s) where the demonstration let it go, within
+    /// `short_of_end` of there (nearer, nothing pushes it on), they press open too.
+    pub release_still_s: f64,
     /// After a round that let the object go off the board (past its edge, or too low or too
     /// high to land on it), the person steers it with the stick near that point, within this
     /// distance (m, horizontally), in the next round ...
@@ -206,6 +209,7 @@ impl Default for Temperament {
             plateau_slack: 0.1,
             sag_rest_s: 0.5,
             release_height: 0.01,
+            release_still_s: 0.3,
             steer_radius: 0.12,
             board_clearance: 0.015,
             edge_margin: 0.02,
@@ -283,6 +287,7 @@ impl Temperament {
             ("closed_width", self.closed_width),
             ("sag_rest_s", self.sag_rest_s),
             ("release_height", self.release_height),
+            ("release_still_s", self.release_still_s),
             ("steer_radius", self.steer_radius),
             ("board_clearance", self.board_clearance),
             ("edge_margin", self.edge_margin),

@@ -340,6 +340,9 @@ fn holding_the_object_down_at_the_shelf_the_person_presses_open() {
         let object = scene().goal.with_z(shelf + base_above_shelf);
         let mut teleop = p.teleop(1_000_000, true);
         let hand = object + DVec3::Z * 0.1;
+        if v == DVec3::ZERO {
+            p.this_round.still_since_us = Some(0);
+        }
         p.correct(1_000_000, hand, v, Some(object), &mut teleop);
         teleop.gripper_step
     };
@@ -363,6 +366,11 @@ fn holding_the_object_down_at_the_shelf_the_person_presses_open() {
         "at rest 2 cm above that"
     );
     assert_eq!(open_pressed_moving(0.10, still), 0, "at rest far above it");
+    assert_eq!(
+        open_pressed_moving(0.03, DVec3::NEG_Z * 0.005),
+        0,
+        "creeping down to it"
+    );
 }
 
 #[test]
