@@ -94,10 +94,9 @@ impl Node for PersonNode {
         latest(&self.world, &mut self.last.world);
         latest(&self.gripper, &mut self.last.gripper);
         latest(&self.status, &mut self.last.status);
-        let mut episodes = Vec::new();
-        while let Some((_, e)) = self.episodes.try_recv() {
-            episodes.push(e);
-        }
+        let episodes: Vec<Episode> = std::iter::from_fn(|| self.episodes.try_recv())
+            .map(|(_, e)| e)
+            .collect();
         // An episode is never missed because they queue.
         if now_us < self.next_us && episodes.is_empty() {
             return Ok(());

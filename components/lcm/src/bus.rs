@@ -367,7 +367,9 @@ impl<M: Message> TypedSubscription<M> {
             // The usual case at a node's own rate: one message, no list to build.
             return self.decode(first);
         }
-        let mut queued = vec![first];
+        // Sized once: a state stream read at a tenth of its rate queues ten.
+        let mut queued = Vec::with_capacity(self.sub.queued_hint() + 1);
+        queued.push(first);
         while let Some(m) = self.sub.try_recv() {
             queued.push(m);
         }

@@ -95,11 +95,34 @@ pub const ZERO_SIZE_ELEMENT_BUDGET: usize = 1 << 16;
 macro_rules! read_be {
     ($($name:ident: $t:ty),* $(,)?) => {$(
         #[doc = concat!("Reads one big-endian `", stringify!($t), "`.")]
+        #[inline]
         pub fn $name(&mut self) -> Result<$t, DecodeError> {
             let raw = self.take(std::mem::size_of::<$t>())?;
             let mut arr = [0u8; std::mem::size_of::<$t>()];
             arr.copy_from_slice(raw);
             Ok(<$t>::from_be_bytes(arr))
+        }
+    )*};
+}
+
+/// Reading a fixed-size array of one primitive: one bounds check for the whole array (the
+/// 1 kHz robot state is mostly such arrays), the same values as element by element.
+macro_rules! read_be_array {
+    ($($name:ident: $t:ty),* $(,)?) => {$(
+        #[doc = concat!("Fills `out` with big-endian `", stringify!($t), "`s.")]
+        #[inline]
+        pub fn $name(&mut self, out: &mut [$t]) -> Result<(), DecodeError> {
+            const SIZE: usize = std::mem::size_of::<$t>();
+            let n = out.len();
+            let raw = self.take(SIZE.saturating_mul(n))?;
+            // Exactly n elements long: lets the loop run without a check per element.
+            let raw = &raw[..SIZE * n];
+            for (i, o) in out.iter_mut().enumerate() {
+                let mut arr = [0u8; SIZE];
+                arr.copy_from_slice(&raw[i * SIZE..(i + 1) * SIZE]);
+                *o = <$t>::from_be_bytes(arr);
+            }
+            Ok(())
         }
     )*};
 }
@@ -119,11 +142,13 @@ impl<'a> Reader<'a> {
     }
 
     /// Bytes not yet consumed.
+    #[inline]
     pub fn remaining(&self) -> usize {
         self.bytes.len() - self.offset
     }
 
     /// Takes the next `n` bytes.
+    #[inline]
     pub fn take(&mut self, n: usize) -> Result<&'a [u8], DecodeError> {
         if n > self.remaining() {
             return Err(DecodeError::Truncated {
@@ -138,6 +163,7 @@ impl<'a> Reader<'a> {
     }
 
     read_be!(u8: u8, i8: i8, i16: i16, i32: i32, i64: i64, u64: u64, f32: f32, f64: f64);
+    read_be_array!(i8s: i8, i16s: i16, i32s: i32, i64s: i64, f32s: f32, f64s: f64);
 
     /// LCM `boolean`: one byte, non-zero is true.
     pub fn boolean(&mut self) -> Result<bool, DecodeError> {
@@ -243,27 +269,35 @@ pub mod json {
 pub mod put {
     use super::EncodeError;
 
+    #[inline]
     pub fn u8(buf: &mut Vec<u8>, v: u8) {
         buf.push(v);
     }
+    #[inline]
     pub fn i8(buf: &mut Vec<u8>, v: i8) {
         buf.extend_from_slice(&v.to_be_bytes());
     }
+    #[inline]
     pub fn i16(buf: &mut Vec<u8>, v: i16) {
         buf.extend_from_slice(&v.to_be_bytes());
     }
+    #[inline]
     pub fn i32(buf: &mut Vec<u8>, v: i32) {
         buf.extend_from_slice(&v.to_be_bytes());
     }
+    #[inline]
     pub fn i64(buf: &mut Vec<u8>, v: i64) {
         buf.extend_from_slice(&v.to_be_bytes());
     }
+    #[inline]
     pub fn f32(buf: &mut Vec<u8>, v: f32) {
         buf.extend_from_slice(&v.to_be_bytes());
     }
+    #[inline]
     pub fn f64(buf: &mut Vec<u8>, v: f64) {
         buf.extend_from_slice(&v.to_be_bytes());
     }
+    #[inline]
     pub fn boolean(buf: &mut Vec<u8>, v: bool) {
         buf.push(u8::from(v));
     }
@@ -290,5 +324,36 @@ pub mod put {
         buf.extend_from_slice(v.as_bytes());
         buf.push(0);
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn an_array_read_at_once_equals_one_by_one_and_a_short_one_is_refused() {
+        let values = [1.5f64, -0.0, f64::MAX, 3e-300];
+        let mut buf = Vec::new();
+        for v in values {
+            put::f64(&mut buf, v);
+        }
+        put::i32(&mut buf, -7);
+        let mut r = Reader::new(&buf);
+        let mut out = [0.0f64; 4];
+        r.f64s(&mut out).unwrap();
+        assert_eq!(out.map(f64::to_bits), values.map(f64::to_bits));
+        let mut ints = [0i32; 1];
+        r.i32s(&mut ints).unwrap();
+        assert_eq!(ints, [-7]);
+        assert_eq!(r.remaining(), 0);
+        // One byte short: refused whole, nothing consumed.
+        let mut r = Reader::new(&buf[..31]);
+        let mut out = [0.0f64; 4];
+        assert!(matches!(
+            r.f64s(&mut out),
+            Err(DecodeError::Truncated { needed: 32, .. })
+        ));
+        assert_eq!(r.offset(), 0);
     }
 }

@@ -225,7 +225,9 @@ impl System {
 
     /// Every node present, in [`NodeKind`] order.
     pub fn nodes(&mut self) -> Vec<&mut dyn Node> {
-        let mut nodes: Vec<&mut dyn Node> = Vec::with_capacity(5);
+        // Room for a run's own nodes too (the demo adds its teacher and recorder each tick):
+        // the list is built every lockstep tick, and growing it would cost a reallocation.
+        let mut nodes: Vec<&mut dyn Node> = Vec::with_capacity(8);
         if let Some(n) = self.shim.as_mut() {
             nodes.push(n);
         }

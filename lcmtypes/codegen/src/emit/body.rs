@@ -86,6 +86,23 @@ fn recv(place: &str) -> &str {
     place.strip_prefix('*').unwrap_or(place)
 }
 
+/// The `Reader` method that decodes a whole innermost fixed-size array of a number type at once
+/// (strings and booleans go element by element).
+fn numeric_array_fn(ty: &TypeRef, rest: &[Dim]) -> Option<&'static str> {
+    if !rest.is_empty() {
+        return None;
+    }
+    match ty {
+        TypeRef::Primitive(Primitive::Int8) => Some("i8s"),
+        TypeRef::Primitive(Primitive::Int16) => Some("i16s"),
+        TypeRef::Primitive(Primitive::Int32) => Some("i32s"),
+        TypeRef::Primitive(Primitive::Int64) => Some("i64s"),
+        TypeRef::Primitive(Primitive::Float) => Some("f32s"),
+        TypeRef::Primitive(Primitive::Double) => Some("f64s"),
+        _ => None,
+    }
+}
+
 fn is_bytes(ty: &TypeRef, rest: &[Dim]) -> bool {
     rest.is_empty() && *ty == TypeRef::Primitive(Primitive::Byte)
 }
@@ -158,6 +175,13 @@ pub(super) fn fill(
             if mode == Fill::Decode && is_bytes(&m.ty, rest) {
                 out.push_str(&format!(
                     "{ind}{r}.copy_from_slice(r.take({size})?);\n",
+                    r = recv(place)
+                ));
+                return;
+            }
+            if let (Fill::Decode, Some(array_fn)) = (mode, numeric_array_fn(&m.ty, rest)) {
+                out.push_str(&format!(
+                    "{ind}r.{array_fn}(&mut {r}[..])?;\n",
                     r = recv(place)
                 ));
                 return;
