@@ -88,6 +88,32 @@ fn seed_4_is_taught() {
 }
 
 #[test]
+fn coming_at_the_object_from_the_side_the_hand_turns_and_every_execution_picks() {
+    // The start 20 cm beside the bottle along +y: the way in is across the hand's start
+    // orientation, whose fingers would close along it and push the bottle away.
+    let mut scenario = Scenario::grocery();
+    let object = scenario.objects[0].position;
+    scenario.robot.start_position = [object[0], object[1] + 0.2, 0.25];
+    let dir = tempfile::tempdir().unwrap();
+    let r = run_demo(&DemoOptions::new(scenario, dir.path()), |_| {}).unwrap();
+    let s = &r.summary;
+    eprintln!("from the side: {s:?}");
+    assert!(s.success_rate >= 0.95, "success {}", s.success_rate);
+    assert!(s.exec_time_s <= 3.0, "execution {} s", s.exec_time_s);
+    // The taught start is turned a quarter turn about the vertical: the closing axis (the
+    // hand's y) lies along x, across the way in.
+    let meta: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(r.policy_dir.join("object.meta.json")).unwrap(),
+    )
+    .unwrap();
+    let q: Vec<f64> = serde_json::from_value(meta["recording_start_orientation_wxyz"].clone())
+        .expect("the start orientation is saved");
+    let q = glam::DQuat::from_xyzw(q[1], q[2], q[3], q[0]);
+    let closing_axis = q * glam::DVec3::Y;
+    assert!(closing_axis.x.abs() > 0.99, "closing along {closing_axis}");
+}
+
+#[test]
 fn two_runs_with_one_seed_write_identical_logs() {
     let short = |dir: &std::path::Path| {
         let mut opts = DemoOptions::new(Scenario::grocery(), dir);
