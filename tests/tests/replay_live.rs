@@ -128,7 +128,7 @@ fn a_live_session_recorded_by_the_reference_logger_replays_within_tolerance() {
 /// a few mm/s, a mode's stiffness ramp and the command counters by a tick, and an episode's
 /// start by one attractor step (10 ms) either side. A live shim that misses a millisecond on a
 /// loaded machine falls a step behind for the rest of a motion (2 mm at most here), and on a
-/// busy 2-core machine up to one message in eight of a channel may be off by more than these
+/// busy 2-core machine about one message in seven of a channel may be off by more than these
 /// while it catches up (seen: FRANKA_GRIPPER_STATE 330 of 372 within them, the rest a 50 Hz
 /// state a tick off). A change of behaviour is far outside this (below). The fit is made from these
 /// samples, so its gains agree to a ten-thousandth. Times (`*_utime`) are matched by the window,

@@ -95,26 +95,59 @@ impl Default for HeldOutRange {
 }
 
 impl HeldOutRange {
-    /// A point on the table within reach, at the grocery set-up's height `z`.
-    fn draw(&self, rng: &mut ChaCha8Rng, z: f64) -> [f64; 3] {
-        let r = rng.gen_range(self.reach_m[0]..=self.reach_m[1]);
-        let a = rng.gen_range(-self.bearing_rad..=self.bearing_rad);
-        [r * a.cos(), r * a.sin(), z]
+    /// Every bound finite and in order, naming the first that is not.
+    fn check(&self) -> anyhow::Result<()> {
+        let ordered =
+            |[lo, hi]: [f64; 2]| lo.is_finite() && hi.is_finite() && 0.0 <= lo && lo <= hi;
+        anyhow::ensure!(ordered(self.reach_m), "held-out reach_m {:?}", self.reach_m);
+        anyhow::ensure!(
+            ordered(self.start_reach_m),
+            "held-out start_reach_m {:?}",
+            self.start_reach_m
+        );
+        for (name, v) in [
+            ("bearing_rad", self.bearing_rad),
+            ("separation_m", self.separation_m),
+            ("start_distance_m", self.start_distance_m),
+        ] {
+            anyhow::ensure!(v.is_finite() && v >= 0.0, "held-out {name} = {v}");
+        }
+        Ok(())
     }
 
-    /// Where the robot starts: the start bearing's first draw (of `tries`) that is within the
-    /// arm's reach, over the table and not over the shelf; the shipped side (toward the base)
-    /// when none is.
+    /// The first of [`DRAW_TRIES`] points on the table within reach, at height `z`, that `ok`
+    /// accepts.
+    fn draw(
+        &self,
+        rng: &mut ChaCha8Rng,
+        z: f64,
+        what: &str,
+        ok: impl Fn([f64; 3]) -> bool,
+    ) -> anyhow::Result<[f64; 3]> {
+        for _ in 0..DRAW_TRIES {
+            let r = rng.gen_range(self.reach_m[0]..=self.reach_m[1]);
+            let a = rng.gen_range(-self.bearing_rad..=self.bearing_rad);
+            let p = [r * a.cos(), r * a.sin(), z];
+            if ok(p) {
+                return Ok(p);
+            }
+        }
+        anyhow::bail!("no {what} within the held-out range {self:?} after {DRAW_TRIES} draws")
+    }
+
+    /// Where the robot starts, and from which bearing it sees the object: the first of
+    /// [`DRAW_TRIES`] bearings whose start is within the arm's reach, over the table and not
+    /// over the shelf.
     fn start(
         &self,
         rng: &mut ChaCha8Rng,
         s: &Scenario,
         object: [f64; 3],
         z: f64,
-    ) -> ([f64; 3], f64) {
+    ) -> anyhow::Result<([f64; 3], f64)> {
         let g = s.goal.position;
         let clear_of_goal = s.goal.half_extent[0].hypot(s.goal.half_extent[1]) + 0.05;
-        for _ in 0..START_TRIES {
+        for _ in 0..DRAW_TRIES {
             let a = rng.gen_range(-std::f64::consts::PI..std::f64::consts::PI);
             let p = [
                 object[0] + self.start_distance_m * a.cos(),
@@ -126,21 +159,28 @@ impl HeldOutRange {
                 && s.table.covers(glam::DVec3::from_array(p))
                 && (p[0] - g[0]).hypot(p[1] - g[1]) >= clear_of_goal;
             if ok {
-                return (p, a);
+                return Ok((p, a));
             }
         }
-        let toward_base = object[1].atan2(object[0]) + std::f64::consts::PI;
-        let p = [
-            object[0] + self.start_distance_m * toward_base.cos(),
-            object[1] + self.start_distance_m * toward_base.sin(),
-            z,
-        ];
-        (p, toward_base)
+        anyhow::bail!("no start around the object at {object:?} within the held-out range {self:?}")
     }
 }
 
-/// Start bearings tried before falling back to the shipped side.
-const START_TRIES: usize = 64;
+/// Draws tried for a position before the range is judged impossible.
+const DRAW_TRIES: usize = 256;
+
+/// How much the held-out objects' diameters are scaled from their Table II source's.
+const SIZE_SCALE: [f64; 2] = [0.85, 1.15];
+
+/// The rectangle of half-sizes `half` around `p` lies on the table.
+fn on_the_table(s: &Scenario, p: [f64; 3], half: [f64; 2]) -> bool {
+    [[-1.0, -1.0], [-1.0, 1.0], [1.0, -1.0], [1.0, 1.0]]
+        .iter()
+        .all(|[sx, sy]| {
+            let corner = glam::DVec3::new(p[0] + sx * half[0], p[1] + sy * half[1], 0.0);
+            s.table.covers(corner)
+        })
+}
 
 /// `n` scenarios the teacher was never tuned on, drawn from `seed`: the object and the goal
 /// anywhere within reach on the table, the start on any side of the object, an object of
@@ -151,6 +191,7 @@ pub fn held_out(
     seed: u64,
     range: HeldOutRange,
 ) -> anyhow::Result<Vec<(String, Scenario)>> {
+    range.check()?;
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let objects: Vec<Scenario> = (0..TABLE2.len()).map(table2).collect::<Result<_, _>>()?;
     let delays = delays();
@@ -159,26 +200,22 @@ pub fn held_out(
         let mut s = grocery();
         let source = &objects[rng.gen_range(0..objects.len())];
         let mut object = source.objects[0].clone();
-        object.position = range.draw(&mut rng, object.position[2]);
+        // All of it on the table, at the largest size it may be drawn at.
+        let radius = 0.5 * object.diameter * SIZE_SCALE[1];
+        object.position = range.draw(&mut rng, object.position[2], "object position", |p| {
+            on_the_table(&s, p, [radius, radius])
+        })?;
         // Sizes and masses between the Table II objects'.
-        object.diameter *= rng.gen_range(0.85..=1.15);
+        object.diameter *= rng.gen_range(SIZE_SCALE[0]..=SIZE_SCALE[1]);
         object.mass = (object.mass * rng.gen_range(0.8..=1.2)).clamp(0.1, 0.9);
         let h = s.goal.half_extent;
-        s.goal.position = loop {
-            let g = range.draw(&mut rng, s.goal.position[2]);
-            let apart = (g[0] - object.position[0]).hypot(g[1] - object.position[1]);
-            let on_the_table = [[-1.0, -1.0], [-1.0, 1.0], [1.0, -1.0], [1.0, 1.0]]
-                .iter()
-                .all(|[sx, sy]| {
-                    let corner = [g[0] + sx * h[0], g[1] + sy * h[1], 0.0];
-                    s.table.covers(glam::DVec3::from_array(corner))
-                });
-            if apart >= range.separation_m && on_the_table {
-                break g;
-            }
-        };
+        let o = object.position;
+        s.goal.position = range.draw(&mut rng, s.goal.position[2], "goal position", |g| {
+            (g[0] - o[0]).hypot(g[1] - o[1]) >= range.separation_m
+                && on_the_table(&s, g, [h[0], h[1]])
+        })?;
         let (start, bearing) =
-            range.start(&mut rng, &s, object.position, s.robot.start_position[2]);
+            range.start(&mut rng, &s, object.position, s.robot.start_position[2])?;
         s.robot.start_position = start;
         let (delay_name, delay) = &delays[rng.gen_range(0..delays.len())];
         s.gripper_delay = delay.clone();
@@ -239,6 +276,26 @@ mod tests {
             quadrants[q.min(3)] = true;
         }
         assert_eq!(quadrants, [true; 4], "approached from every side");
+        for (_, s) in &set {
+            let (o, r) = (s.objects[0].position, 0.5 * s.objects[0].diameter);
+            assert!(on_the_table(s, o, [r, r]), "{o:?} lies on the table");
+        }
+        // A range nothing can satisfy, or one out of order, is an error, not an endless draw.
+        let tight = HeldOutRange {
+            reach_m: [0.4, 0.45],
+            bearing_rad: 0.1,
+            ..HeldOutRange::default()
+        };
+        assert!(
+            held_out(1, 7, tight).is_err(),
+            "goal 30 cm from the object in a 5 cm sector"
+        );
+        let reversed = HeldOutRange {
+            reach_m: [0.7, 0.4],
+            ..HeldOutRange::default()
+        };
+        let why = held_out(1, 7, reversed).unwrap_err().to_string();
+        assert!(why.contains("reach_m"), "{why}");
         assert_ne!(
             a[0].1,
             held_out(1, 8, HeldOutRange::default()).unwrap()[0].1

@@ -18,5 +18,6 @@ pub use gripper::{GripperAction, GripperCommand, GripperStatus, sample_delay};
 pub use object::{Object, ObjectState};
 pub use scenario::{DelayDistribution, Scenario, ScenarioError};
 pub use world::{
-    Actuation, EeState, GRAVITY, HandSpring, HandTwist, World, WorldEvent, WorldSnapshot,
+    Actuation, EeState, GRAVITY, HandSpring, HandTwist, MAX_WRIST_STIFFNESS, MAX_WRIST_TORQUE,
+    World, WorldEvent, WorldSnapshot,
 };

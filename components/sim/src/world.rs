@@ -45,19 +45,21 @@ pub struct HandTwist {
 impl HandTwist {
     /// A wrist that turns with `stiffness` and damps like a critically damped spring on
     /// `inertia`. `None` for an orientation that is no rotation (not finite, or zero) or a
-    /// stiffness that turns nothing.
+    /// stiffness that turns nothing. Stiffness and torque are held to what a hand on the
+    /// flange can give ([`MAX_WRIST_STIFFNESS`], [`MAX_WRIST_TORQUE`]): SIM_HAND comes off
+    /// the bus, and a stiffer spring would only make the millisecond step ring.
     pub fn new(target: DQuat, stiffness: f64, max_torque: f64, inertia: f64) -> Option<Self> {
         let n = target.length();
         if !(n.is_finite() && n > 1e-6) {
             return None;
         }
         let target = target / n;
-        let stiffness = finite_non_negative(stiffness);
+        let stiffness = finite_non_negative(stiffness).min(MAX_WRIST_STIFFNESS);
         (stiffness > 0.0).then(|| HandTwist {
             target,
             stiffness,
             damping: 2.0 * (stiffness * inertia.max(0.0)).sqrt(),
-            max_torque: finite_non_negative(max_torque),
+            max_torque: finite_non_negative(max_torque).min(MAX_WRIST_TORQUE),
         })
     }
 
@@ -71,6 +73,10 @@ impl HandTwist {
             .clamp_length_max(self.max_torque)
     }
 }
+
+/// The stiffest a person's wrist turns the end effector with, N·m/rad, and the most torque, N·m.
+pub const MAX_WRIST_STIFFNESS: f64 = 200.0;
+pub const MAX_WRIST_TORQUE: f64 = 30.0;
 
 /// `v` if finite and positive, else 0: a hand with a bad setting does nothing.
 fn finite_non_negative(v: f64) -> f64 {

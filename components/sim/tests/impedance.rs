@@ -163,4 +163,10 @@ fn a_hand_twist_turns_the_compliant_arm_with_bounded_torque_and_a_bad_one_does_n
     assert!(HandTwist::new(DQuat::from_xyzw(f64::NAN, 0.0, 0.0, 1.0), 20.0, 5.0, 1.0).is_none());
     assert!(HandTwist::new(target, 0.0, 5.0, 1.0).is_none());
     assert!(HandTwist::new(target, f64::NAN, 5.0, 1.0).is_none());
+    // A hostile setting is held to a hand's.
+    let t = HandTwist::new(target, 1e12, f64::INFINITY, 1.0).unwrap();
+    assert_eq!(t.stiffness, fluentpick_sim::MAX_WRIST_STIFFNESS);
+    assert_eq!(t.max_torque, 0.0, "a torque that is not finite gives none");
+    let t = HandTwist::new(target, 1e12, 1e12, 1.0).unwrap();
+    assert_eq!(t.max_torque, fluentpick_sim::MAX_WRIST_TORQUE);
 }

@@ -36,7 +36,8 @@ pub struct Temperament {
     /// its fast approach ...
     pub wrist_speed_deg_s: f64,
     /// ... unless the turn is smaller than this (deg: the fingers' clearance takes it), and
-    /// they turn it to within this before moving.
+    /// they turn it to within this before moving (or move on once it has had two seconds
+    /// more than the turn to follow).
     pub turn_tolerance_deg: f64,
     /// The execution time to reach, s, and the speed-up over the demonstration.
     pub target_time_s: f64,

@@ -366,10 +366,11 @@ fn holding_the_object_down_at_the_shelf_the_person_presses_open() {
         "at rest 2 cm above that"
     );
     assert_eq!(open_pressed_moving(0.10, still), 0, "at rest far above it");
+    // Still coming down (faster than the 1 cm/s a person calls standing still): not yet.
     assert_eq!(
-        open_pressed_moving(0.03, DVec3::NEG_Z * 0.005),
+        open_pressed_moving(0.03, DVec3::NEG_Z * 0.015),
         0,
-        "creeping down to it"
+        "coming down to it"
     );
 }
 
