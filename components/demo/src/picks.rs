@@ -3,6 +3,8 @@
 //! were closing. Read only from what the robot and the hand report (FRANKA_STATE,
 //! FRANKA_GRIPPER_STATE) and from the EPISODE records, so it reads any fluentpick log; on the
 //! franka backend the fingers' start is seen in the polled width, one poll (20 ms) late at most.
+//! Where the object is tracked (OBJECT_FRAME, a camera or the simulator), it also tells where
+//! the object was from the fingers when they started closing: why a grasp closed on air.
 //!
 //! [`PickAnalyzer`] is the pure core, fed message by message in log order; [`picks_in_log`]
 //! feeds it a log file.
@@ -10,7 +12,8 @@
 use anyhow::Context;
 use fluentpick_lcm::Message;
 use fluentpick_lcm::log::{LogReader, LogRecord};
-use fluentpick_msgs::fluentpick::{Episode, FrankaState, GripperState};
+use fluentpick_msgs::fluentpick::{Episode, FrankaState, GripperState, NamedPose};
+use glam::{DQuat, DVec3};
 use std::collections::VecDeque;
 use std::path::Path;
 
@@ -45,6 +48,19 @@ impl Grasped {
     }
 }
 
+/// Where the tracked object was when the fingers started closing: its centre from the
+/// fingertips' centre, horizontally.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct ClosingAt {
+    /// When the fingers started closing, s from the episode's start.
+    pub closing_s: f64,
+    /// Ahead along the hand's travel (negative: already past; for a hand at rest, along its
+    /// x axis either way), m ...
+    pub object_ahead_m: f64,
+    /// ... and to the side of that, m.
+    pub object_beside_m: f64,
+}
+
 /// One episode (EPISODE record) and its pick, if the hand took hold during it.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct EpisodePick {
@@ -56,6 +72,9 @@ pub struct EpisodePick {
     pub duration_s: f64,
     #[serde(flatten)]
     pub grasp: Option<Grasped>,
+    /// The first closing of the fingers in the episode, where the object was tracked.
+    #[serde(flatten)]
+    pub closing: Option<ClosingAt>,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -82,7 +101,26 @@ pub struct PickAnalyzer {
     /// arrive: over udpm an EPISODE may be logged before a gripper state stamped inside it.
     grasps: Vec<Grasp>,
     episodes: Vec<Episode>,
+    /// The end effector's last pose and velocity, and the tracked object's last position.
+    hand: Option<(DVec3, DQuat, DVec3)>,
+    object: Option<DVec3>,
+    /// A finger motion that has just started; it counts as a closing once the width falls.
+    motion: Option<FingerMotion>,
+    /// (utime, ahead, beside) of every closing seen.
+    closings: Vec<(i64, f64, f64)>,
 }
+
+/// A finger motion as it started: when, from what width, and where the object was from the
+/// hand then (ahead, beside; m).
+#[derive(Debug, Clone, Copy)]
+struct FingerMotion {
+    utime: i64,
+    from_width: f64,
+    object: Option<(f64, f64)>,
+}
+
+/// The width has fallen by this much (m) once a finger motion is a closing.
+const CLOSING_WIDTH: f64 = 0.001;
 
 impl PickAnalyzer {
     pub fn new() -> Self {
@@ -90,9 +128,16 @@ impl PickAnalyzer {
     }
 
     pub fn robot(&mut self, state: &FrankaState) {
-        let speed = glam::DVec3::from_array(state.linear_velocity).length();
+        let v = DVec3::from_array(state.linear_velocity);
+        let speed = v.length();
         if !speed.is_finite() {
             return;
+        }
+        let [w, x, y, z] = state.orientation;
+        let q = DQuat::from_xyzw(x, y, z, w);
+        let p = DVec3::from_array(state.position);
+        if p.is_finite() && q.is_finite() && q.length() > 1e-6 {
+            self.hand = Some((p, q.normalize(), v));
         }
         self.speeds.push_back((state.utime, speed));
         while self
@@ -104,9 +149,51 @@ impl PickAnalyzer {
         }
     }
 
+    /// A tracked object's pose (OBJECT_FRAME); an invalid one says nothing.
+    pub fn object(&mut self, pose: &NamedPose) {
+        let p = DVec3::from_array(pose.position);
+        if pose.valid && p.is_finite() {
+            self.object = Some(p);
+        }
+    }
+
+    /// The object from the fingertips: ahead along the travel and to the side, m.
+    fn object_from_hand(&self) -> Option<(f64, f64)> {
+        let ((p, q, v), o) = (self.hand?, self.object?);
+        let d = (o - p).with_z(0.0);
+        let moving = v.with_z(0.0);
+        let along = if moving.length() >= STILL_SPEED {
+            moving.normalize()
+        } else {
+            (q * DVec3::X).with_z(0.0).try_normalize()?
+        };
+        let ahead = d.dot(along);
+        let ahead = if moving.length() >= STILL_SPEED {
+            ahead
+        } else {
+            ahead.abs()
+        };
+        Some((ahead, (d - along * d.dot(along)).length()))
+    }
+
     pub fn gripper(&mut self, state: &GripperState) {
         if state.moving && !self.fingers_moving {
             self.motion_rose = Some(state.utime);
+            self.motion = Some(FingerMotion {
+                utime: state.utime,
+                from_width: state.width,
+                object: self.object_from_hand(),
+            });
+        }
+        if let Some(m) = self.motion {
+            if state.width < m.from_width - CLOSING_WIDTH {
+                if let Some((ahead, beside)) = m.object {
+                    self.closings.push((m.utime, ahead, beside));
+                }
+                self.motion = None;
+            } else if !state.moving {
+                self.motion = None;
+            }
         }
         if state.is_grasped && !self.holding {
             if let Some(&(_, speed)) = self.speeds.back() {
@@ -159,12 +246,22 @@ impl PickAnalyzer {
                         f64::NAN
                     },
                 });
+                let closing = self
+                    .closings
+                    .iter()
+                    .find(|(t, ..)| (e.start_utime..=e.end_utime).contains(t))
+                    .map(|&(t, ahead, beside)| ClosingAt {
+                        closing_s: (t - e.start_utime) as f64 * 1e-6,
+                        object_ahead_m: ahead,
+                        object_beside_m: beside,
+                    });
                 EpisodePick {
                     round: e.round,
                     kind: e.kind,
                     outcome: e.outcome,
                     duration_s: e.duration_s,
                     grasp,
+                    closing,
                 }
             })
             .collect()
@@ -199,6 +296,7 @@ impl PickAnalyzer {
             on_the_move: 0,
             mean_speed_at_grasp: f64::NAN,
             timing: PickTiming::UNKNOWN,
+            missed: MissedClosings::NONE,
         };
         // Sums of speed, grasp time, time after it; and of the close command and the delay
         // over the grasps whose hand said when its command was sent.
@@ -206,6 +304,9 @@ impl PickAnalyzer {
         let (mut command, mut delay, mut commanded) = (0.0, 0.0, 0usize);
         for e in episodes {
             s.executions += 1;
+            if let (None, Some(c)) = (e.grasp, e.closing) {
+                s.missed.add(c);
+            }
             if let Some(g) = e.grasp {
                 s.grasped += 1;
                 s.on_the_move += usize::from(g.on_the_move());
@@ -244,6 +345,52 @@ pub struct PickSummary {
     pub mean_speed_at_grasp: f64,
     #[serde(flatten)]
     pub timing: PickTiming,
+    pub missed: MissedClosings,
+}
+
+/// The episodes whose fingers closed without taking hold, where the object was tracked: how
+/// many, and where the object was from the fingers as they started closing, m (NaN when none).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct MissedClosings {
+    pub count: usize,
+    pub ahead_min_m: f64,
+    pub ahead_max_m: f64,
+    pub beside_max_m: f64,
+}
+
+impl MissedClosings {
+    pub const NONE: MissedClosings = MissedClosings {
+        count: 0,
+        ahead_min_m: f64::NAN,
+        ahead_max_m: f64::NAN,
+        beside_max_m: f64::NAN,
+    };
+
+    fn add(&mut self, c: ClosingAt) {
+        let first = self.count == 0;
+        let pick =
+            |old: f64, new: f64, f: fn(f64, f64) -> f64| if first { new } else { f(old, new) };
+        self.ahead_min_m = pick(self.ahead_min_m, c.object_ahead_m, f64::min);
+        self.ahead_max_m = pick(self.ahead_max_m, c.object_ahead_m, f64::max);
+        self.beside_max_m = pick(self.beside_max_m, c.object_beside_m, f64::max);
+        self.count += 1;
+    }
+
+    /// In words, for a report: where the object was as the fingers started on air.
+    pub fn text(&self) -> Option<String> {
+        (self.count > 0).then(|| {
+            let cm = |m: f64| m * 100.0;
+            let ahead = if (self.ahead_max_m - self.ahead_min_m).abs() < 0.0005 {
+                format!("{:.1} cm", cm(self.ahead_min_m))
+            } else {
+                format!("{:.1}–{:.1} cm", cm(self.ahead_min_m), cm(self.ahead_max_m))
+            };
+            format!(
+                "the fingers started closing on air with the object {ahead} ahead of them and up to {:.1} cm to the side",
+                cm(self.beside_max_m)
+            )
+        })
+    }
 }
 
 /// Where the time of the executions that grasped went: means, s from each one's start.
@@ -284,14 +431,17 @@ pub struct PickChannels<'a> {
     pub robot: &'a str,
     pub gripper: &'a str,
     pub episode: &'a str,
+    pub object: &'a str,
 }
 
 impl Default for PickChannels<'_> {
     fn default() -> Self {
+        use fluentpick_msgs::channels as ch;
         Self {
-            robot: "FRANKA_STATE",
-            gripper: "FRANKA_GRIPPER_STATE",
-            episode: "EPISODE",
+            robot: ch::FRANKA_STATE.name,
+            gripper: ch::FRANKA_GRIPPER_STATE.name,
+            episode: ch::EPISODE.name,
+            object: ch::OBJECT_FRAME.name,
         }
     }
 }
@@ -343,6 +493,8 @@ pub fn picks_in_log(path: &Path, channels: PickChannels<'_>) -> anyhow::Result<L
             GripperState::decode(&e.data).map(|m| analyzer.gripper(&m))
         } else if e.channel == channels.episode {
             Episode::decode(&e.data).map(|m| analyzer.episode(&m))
+        } else if e.channel == channels.object {
+            NamedPose::decode(&e.data).map(|m| analyzer.object(&m))
         } else {
             Ok(())
         };
@@ -419,6 +571,70 @@ mod tests {
 
     fn grasp(a: &PickAnalyzer, i: usize) -> Grasped {
         a.episodes()[i].grasp.expect("a grasp")
+    }
+
+    #[test]
+    fn a_closing_on_air_says_where_the_object_was_from_the_fingers() {
+        // The hand at the origin moving along +x at 5 cm/s, the object 7 cm ahead and 1 cm to
+        // the side; the fingers open and start closing at 0.1 s, never holding.
+        let mut a = PickAnalyzer::new();
+        a.object(&NamedPose {
+            valid: true,
+            position: [0.07, 0.01, 0.0],
+            ..Default::default()
+        });
+        let state = |t: i64| FrankaState {
+            utime: t,
+            position: [0.0, 0.0, 0.1],
+            orientation: [0.0, 1.0, 0.0, 0.0],
+            linear_velocity: [0.05, 0.0, 0.0],
+            ..Default::default()
+        };
+        let fingers = |t: i64, moving: bool, width: f64| GripperState {
+            utime: t,
+            moving,
+            width,
+            ..Default::default()
+        };
+        for (t, moving, width) in [
+            (0, false, 0.08),
+            (100_000, true, 0.08),
+            (120_000, true, 0.075),
+            (300_000, false, 0.0),
+            // Opening again: not a closing.
+            (400_000, true, 0.0),
+            (420_000, true, 0.01),
+            (600_000, false, 0.08),
+        ] {
+            a.robot(&state(t));
+            a.gripper(&fingers(t, moving, width));
+        }
+        a.episode(&Episode {
+            kind: Episode::KIND_EXECUTION,
+            start_utime: 0,
+            end_utime: 700_000,
+            ..Default::default()
+        });
+        let e = &a.episodes()[0];
+        assert!(e.grasp.is_none());
+        let c = e.closing.expect("the closing is seen");
+        assert!((c.closing_s - 0.1).abs() < 1e-9);
+        assert!((c.object_ahead_m - 0.07).abs() < 1e-9, "{c:?}");
+        assert!((c.object_beside_m - 0.01).abs() < 1e-9, "{c:?}");
+        let missed = a.executions().missed;
+        assert_eq!(missed.count, 1);
+        let text = missed.text().unwrap();
+        assert!(
+            text.contains("7.0 cm ahead") && text.contains("1.0 cm to the side"),
+            "{text}"
+        );
+        // Without a tracked object, nothing is said.
+        let mut b = PickAnalyzer::new();
+        b.robot(&state(0));
+        b.gripper(&fingers(100_000, true, 0.08));
+        b.gripper(&fingers(120_000, true, 0.07));
+        assert!(b.closings.is_empty());
+        assert_eq!(MissedClosings::NONE.text(), None);
     }
 
     #[test]

@@ -466,6 +466,7 @@ pub fn markdown(r: &Report, command: &str) -> String {
                 .map(|(k, v)| format!("{v} {k}"))
                 .collect();
             let mut notes = outcomes;
+            notes.extend(run.missed.text());
             notes.extend(over_target(&run.timing, run.execution_s));
             let note = run.error.clone().unwrap_or_else(|| notes.join("; "));
             let _ = writeln!(

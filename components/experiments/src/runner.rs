@@ -2,7 +2,7 @@
 //! run is deterministic for its options, so the order they run in changes nothing.
 
 use fluentpick_demo::flow::{DemoOptions, run_demo};
-use fluentpick_demo::picks::PickTiming;
+use fluentpick_demo::picks::{MissedClosings, PickTiming};
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -66,6 +66,8 @@ pub struct RunResult {
     pub ade_m: Option<f64>,
     /// Where the autonomous executions' time went, from the run's log.
     pub timing: PickTiming,
+    /// Where the object was when the fingers of the executions that closed on air started.
+    pub missed: MissedClosings,
 }
 
 impl RunResult {
@@ -89,6 +91,7 @@ impl RunResult {
             error: Some(error),
             ade_m: None,
             timing: PickTiming::UNKNOWN,
+            missed: MissedClosings::NONE,
         }
     }
 
@@ -152,6 +155,7 @@ pub fn run_one(run: &Run, dir: &Path, keep_log: bool) -> RunResult {
         error: None,
         ade_m,
         timing: report.picks.timing,
+        missed: report.picks.missed,
     }
 }
 

@@ -96,6 +96,7 @@ mod tests {
             error: error.then(|| "did not finish".to_string()),
             ade_m: None,
             timing: fluentpick_demo::picks::PickTiming::UNKNOWN,
+            missed: fluentpick_demo::picks::MissedClosings::NONE,
         }
     }
 

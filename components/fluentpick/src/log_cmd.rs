@@ -266,7 +266,8 @@ pub fn picks(file: &Path, json: bool, out: &mut impl Write) -> anyhow::Result<()
                     "| {:>5} | {:<22} | {:>14} | {:>12} | {:>20} | {:>27} | {:^11} |",
                     e.round,
                     kind(e.kind),
-                    "",
+                    e.closing
+                        .map_or(String::new(), |c| format!("{:.2}", c.closing_s)),
                     "no grasp",
                     "",
                     "",
@@ -283,6 +284,9 @@ pub fn picks(file: &Path, json: bool, out: &mut impl Write) -> anyhow::Result<()
             s.on_the_move,
             s.mean_speed_text()
         )?;
+        if let Some(t) = s.missed.text() {
+            writeln!(out, "of those that did not grasp, {t}")?;
+        }
     }
     if let Some(loss) = read.loss_text() {
         if !json {
