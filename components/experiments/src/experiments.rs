@@ -262,6 +262,8 @@ pub struct E6 {
 #[derive(Debug, Clone, Serialize)]
 pub struct HeldOut {
     pub seed: u64,
+    /// Where the set puts things: what the report describes.
+    pub range: HeldOutRange,
     pub scenarios: Vec<String>,
     pub teachings: Teachings,
     /// Scenarios with at least one teaching short of the success target.
@@ -383,11 +385,8 @@ fn plan(opts: &Options) -> anyhow::Result<Vec<(ExperimentId, Run)>> {
                 }
             }
             ExperimentId::H => {
-                let set = scenarios::held_out(
-                    opts.held_out(),
-                    held_out_seed(opts),
-                    HeldOutRange::default(),
-                )?;
+                let set =
+                    scenarios::held_out(opts.held_out(), held_out_seed(opts), held_out_range())?;
                 for (i, (_, scenario)) in set.into_iter().enumerate() {
                     // One teaching per scenario: the set is the repetition.
                     let seed = opts.seed + i as u64;
@@ -562,6 +561,11 @@ fn same_teaching(a: &DemoOptions, b: &DemoOptions) -> bool {
         && a.teaching_budget_s == b.teaching_budget_s
         && a.guide_back == b.guide_back
         && a.object_frame_at == b.object_frame_at
+}
+
+/// The range every held-out set is drawn from.
+fn held_out_range() -> HeldOutRange {
+    HeldOutRange::default()
 }
 
 fn held_out_seed(opts: &Options) -> u64 {
@@ -906,11 +910,7 @@ pub fn run(
     });
     let held_out = if wanted(ExperimentId::H) {
         let runs = of(ExperimentId::H);
-        let set = scenarios::held_out(
-            opts.held_out(),
-            held_out_seed(opts),
-            HeldOutRange::default(),
-        )?;
+        let set = scenarios::held_out(opts.held_out(), held_out_seed(opts), held_out_range())?;
         let scenarios: Vec<String> = set.into_iter().map(|(d, _)| d).collect();
         let off_target = runs
             .iter()
@@ -920,6 +920,7 @@ pub fn run(
             .collect();
         Some(HeldOut {
             seed: held_out_seed(opts),
+            range: held_out_range(),
             teachings: teachings(&runs),
             scenarios,
             off_target,

@@ -422,7 +422,7 @@ pub fn markdown(r: &Report, command: &str) -> String {
         let _ = writeln!(m, "\nBeyond the paper: it has no anticipation.\n");
     }
     if let Some(h) = &r.held_out {
-        let range = crate::scenarios::HeldOutRange::default();
+        let range = &h.range;
         let _ = writeln!(
             m,
             "## H: held out, scenarios the teacher was never tuned on\n\n{} scenarios drawn from \

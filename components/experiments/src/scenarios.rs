@@ -66,7 +66,7 @@ pub fn delays() -> Vec<(&'static str, DelayDistribution)> {
 
 /// Where the held-out set puts things on the table (robot base frame; the table's top is
 /// z = 0, x ∈ [0.2, 0.9], y ∈ [−0.6, 0.6] m).
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, serde::Serialize)]
 pub struct HeldOutRange {
     /// The object's and the goal's horizontal distance from the robot's base, m: the Panda
     /// reaches about 0.85 m, and its own base takes the first 0.3 m.
