@@ -4,7 +4,7 @@
 //! Order of authority: dead-man released > invalid (rejected) > stale (hold) > envelope clamps.
 
 use fluentpick_msgs::fluentpick as msg;
-use fluentpick_robot::{Actuation, EeState, GripperAction, GripperCommand};
+use fluentpick_robot::{Actuation, EeState, GripperAction, GripperCommand, rotation_error};
 use glam::{DQuat, DVec3};
 
 use crate::config::{Envelope, Limits, ShimConfig};
@@ -126,15 +126,6 @@ pub struct ShimCore {
 
 fn finite(v: &[f64]) -> bool {
     v.iter().all(|x| x.is_finite())
-}
-
-/// Shortest rotation vector taking `from` to `to` (base frame).
-fn rot_error(to: DQuat, from: DQuat) -> DVec3 {
-    let mut d = to * from.inverse();
-    if d.w < 0.0 {
-        d = -d;
-    }
-    d.to_scaled_axis()
 }
 
 impl ShimCore {
@@ -322,7 +313,7 @@ impl ShimCore {
                     clamps.push("attractor too far from the end effector");
                 }
                 let mut tq = q;
-                let angle = rot_error(q, m.orientation).length();
+                let angle = rotation_error(q, m.orientation).length();
                 if angle > self.env.max_rotation_distance {
                     tq = m
                         .orientation
@@ -582,7 +573,7 @@ impl ShimCore {
         );
         let kr = limit(
             self.k.1,
-            rot_error(eq.orientation, m.orientation),
+            rotation_error(eq.orientation, m.orientation),
             self.env.max_rotation_distance,
             self.env.max_torque,
         );

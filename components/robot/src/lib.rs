@@ -29,6 +29,16 @@ impl Actuation {
     }
 }
 
+/// Shortest rotation vector taking `from` to `to` (base frame): the orientation error the
+/// impedance law and the safety envelope work on.
+pub fn rotation_error(to: DQuat, from: DQuat) -> DVec3 {
+    let mut d = to * from.inverse();
+    if d.w < 0.0 {
+        d = -d;
+    }
+    d.to_scaled_axis()
+}
+
 /// The end effector's measured state.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct EeState {

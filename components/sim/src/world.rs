@@ -7,6 +7,7 @@ use rand_chacha::ChaCha8Rng;
 use crate::gripper::{GripperAction, GripperCommand, GripperStatus, Hand, sample_delay};
 use crate::object::{HandFrame, Object, ObjectState, circle_rect, hand_parts, overlaps};
 use crate::scenario::Scenario;
+use fluentpick_robot::rotation_error;
 pub use fluentpick_robot::{Actuation, EeState};
 
 /// Standard gravity, m/s².
@@ -65,11 +66,7 @@ impl HandTwist {
 
     /// The torque the wrist applies to an end effector at `orientation`, turning at `angular`.
     fn torque(&self, orientation: DQuat, angular: DVec3) -> DVec3 {
-        let mut q_err = self.target * orientation.inverse();
-        if q_err.w < 0.0 {
-            q_err = -q_err;
-        }
-        (self.stiffness * q_err.to_scaled_axis() - self.damping * angular)
+        (self.stiffness * rotation_error(self.target, orientation) - self.damping * angular)
             .clamp_length_max(self.max_torque)
     }
 }
@@ -467,13 +464,10 @@ impl World {
         let mut x = e.position + v * dt;
 
         // Rotation: the same law on the rotation vector from the current to the attractor pose.
-        let mut q_err = a.attractor_orientation * e.orientation.inverse();
-        if q_err.w < 0.0 {
-            q_err = -q_err;
-        }
         let kr = a.stiffness_rotational;
         let dr = 2.0 * r.rotational_damping_ratio * (kr * inertia).map(f64::sqrt);
-        let tau = kr * q_err.to_scaled_axis() - dr * e.angular_velocity;
+        let tau =
+            kr * rotation_error(a.attractor_orientation, e.orientation) - dr * e.angular_velocity;
         let w = e.angular_velocity + (tau + tau_ext) / inertia * dt;
         let q = (DQuat::from_scaled_axis(w * dt) * e.orientation).normalize();
 
