@@ -495,7 +495,7 @@ impl Person {
         let hand = self.hand(now_us, Some(target));
         match orientation {
             Some(q) => SimHand {
-                target_orientation: [q.w, q.x, q.y, q.z],
+                target_orientation: fluentpick_attractor::frame::quat_to_wxyz(q),
                 rotational_stiffness: WRIST_STIFFNESS,
                 max_torque: WRIST_MAX_TORQUE,
                 ..hand

@@ -10,6 +10,7 @@
 //! feeds it a log file.
 
 use anyhow::Context;
+use fluentpick_attractor::frame::quat_from_wxyz;
 use fluentpick_lcm::Message;
 use fluentpick_lcm::log::{LogReader, LogRecord};
 use fluentpick_msgs::fluentpick::{Episode, FrankaState, GripperState, NamedPose};
@@ -133,11 +134,9 @@ impl PickAnalyzer {
         if !speed.is_finite() {
             return;
         }
-        let [w, x, y, z] = state.orientation;
-        let q = DQuat::from_xyzw(x, y, z, w);
         let p = DVec3::from_array(state.position);
-        if p.is_finite() && q.is_finite() && q.length() > 1e-6 {
-            self.hand = Some((p, q.normalize(), v));
+        if let Some(q) = quat_from_wxyz(state.orientation).filter(|_| p.is_finite()) {
+            self.hand = Some((p, q, v));
         }
         self.speeds.push_back((state.utime, speed));
         while self
@@ -161,19 +160,16 @@ impl PickAnalyzer {
     fn object_from_hand(&self) -> Option<(f64, f64)> {
         let ((p, q, v), o) = (self.hand?, self.object?);
         let d = (o - p).with_z(0.0);
-        let moving = v.with_z(0.0);
-        let along = if moving.length() >= STILL_SPEED {
-            moving.normalize()
+        let travel = v.with_z(0.0);
+        let moving = travel.length() >= STILL_SPEED;
+        let along = if moving {
+            travel.normalize()
         } else {
             (q * DVec3::X).with_z(0.0).try_normalize()?
         };
         let ahead = d.dot(along);
-        let ahead = if moving.length() >= STILL_SPEED {
-            ahead
-        } else {
-            ahead.abs()
-        };
-        Some((ahead, (d - along * d.dot(along)).length()))
+        let beside = (d - along * ahead).length();
+        Some((if moving { ahead } else { ahead.abs() }, beside))
     }
 
     pub fn gripper(&mut self, state: &GripperState) {

@@ -2,7 +2,7 @@
 //! load the compliant arm sags under.
 
 use super::*;
-use fluentpick_sim::scenario::quat_wxyz;
+use fluentpick_attractor::frame::quat_from_wxyz;
 use std::f64::consts::{FRAC_PI_2, PI};
 
 /// How the person's wrist holds the end effector while demonstrating.
@@ -40,14 +40,6 @@ impl Wrist {
     }
 }
 
-/// The robot's orientation as measured, if it is one (a state with a zero quaternion says
-/// nothing of where the hand points).
-fn measured_orientation(r: &FrankaState) -> Option<DQuat> {
-    let q = quat_wxyz(r.orientation);
-    let n = q.length();
-    (n.is_finite() && n > 1e-6).then(|| q / n)
-}
-
 /// The end effector has stopped turning below this, rad/s.
 const TURNED_RATE: f64 = 0.05;
 /// How long past the turn's own duration the hand waits for the end effector to follow, s.
@@ -61,7 +53,7 @@ impl Person {
         let tolerance = self.temper.turn_tolerance_deg.to_radians();
         self.wrist = sight
             .robot
-            .and_then(measured_orientation)
+            .and_then(|r| quat_from_wxyz(r.orientation))
             .map(|q| Wrist::turning_for(q, self.approach_direction()))
             .filter(|w| w.turn() >= tolerance);
         self.press(Teleop::CMD_RECORD_START);
@@ -94,7 +86,7 @@ impl Person {
         let s = (elapsed / duration).clamp(0.0, 1.0);
         let tolerance = self.temper.turn_tolerance_deg.to_radians();
         let turned = sight.robot.is_some_and(|r| {
-            measured_orientation(r).is_some_and(|q| q.angle_between(w.grip) < tolerance)
+            quat_from_wxyz(r.orientation).is_some_and(|q| q.angle_between(w.grip) < tolerance)
                 && DVec3::from_array(r.angular_velocity).length() < TURNED_RATE
         });
         if s >= 1.0 && (turned || elapsed >= duration + TURN_SETTLE_S) {

@@ -88,17 +88,14 @@ fn recv(place: &str) -> &str {
 
 /// The `Reader` method that decodes a whole innermost fixed-size array of a number type at once
 /// (strings and booleans go element by element).
-fn numeric_array_fn(ty: &TypeRef, rest: &[Dim]) -> Option<&'static str> {
-    if !rest.is_empty() {
-        return None;
-    }
+fn numeric_array_fn(ty: &TypeRef, rest: &[Dim]) -> Option<String> {
+    use Primitive::*;
     match ty {
-        TypeRef::Primitive(Primitive::Int8) => Some("i8s"),
-        TypeRef::Primitive(Primitive::Int16) => Some("i16s"),
-        TypeRef::Primitive(Primitive::Int32) => Some("i32s"),
-        TypeRef::Primitive(Primitive::Int64) => Some("i64s"),
-        TypeRef::Primitive(Primitive::Float) => Some("f32s"),
-        TypeRef::Primitive(Primitive::Double) => Some("f64s"),
+        TypeRef::Primitive(p @ (Int8 | Int16 | Int32 | Int64 | Float | Double))
+            if rest.is_empty() =>
+        {
+            Some(format!("{}s", prim_fn(*p)))
+        }
         _ => None,
     }
 }
