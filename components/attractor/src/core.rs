@@ -710,15 +710,8 @@ impl AttractorCore {
             } else {
                 "dead-man released"
             };
-            self.end_execution(now_us, Episode::OUTCOME_ABORTED, why, out);
-            out.command = Some(self.command(
-                state,
-                FrankaCommand::KIND_HOLD,
-                x,
-                q,
-                self.cfg.hold_stiffness,
-                false,
-            ));
+            let ended = (Episode::OUTCOME_ABORTED, why);
+            self.end_and_hold(now_us, state, (x, q), ended, false, out);
             return;
         }
         if self.frame.arrest {
@@ -922,18 +915,39 @@ impl AttractorCore {
         &mut self,
         now_us: i64,
         state: &FrankaState,
-        (x, q): (DVec3, DQuat),
+        pose: (DVec3, DQuat),
         note: &str,
         out: &mut Outputs,
     ) {
-        self.end_execution(now_us, Episode::OUTCOME_ARRESTED, note, out);
+        self.end_and_hold(
+            now_us,
+            state,
+            pose,
+            (Episode::OUTCOME_ARRESTED, note),
+            true,
+            out,
+        );
+    }
+
+    /// Ends the execution with its outcome and why, and holds the robot where it is, with the
+    /// dead-man as the pad has it.
+    fn end_and_hold(
+        &mut self,
+        now_us: i64,
+        state: &FrankaState,
+        (x, q): (DVec3, DQuat),
+        (outcome, why): (i8, &str),
+        deadman: bool,
+        out: &mut Outputs,
+    ) {
+        self.end_execution(now_us, outcome, why, out);
         out.command = Some(self.command(
             state,
             FrankaCommand::KIND_HOLD,
             x,
             q,
             self.cfg.hold_stiffness,
-            true,
+            deadman,
         ));
     }
 
