@@ -15,6 +15,10 @@ mod robot_cmd;
 mod run_cmd;
 mod signals;
 
+#[global_allocator]
+// mimalloc, also under the C++ planner (why: the workspace manifest).
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 #[derive(Debug, Parser)]
 #[command(
     name = "fluentpick",
