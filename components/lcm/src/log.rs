@@ -4,8 +4,10 @@
 //! [`LogReader`] survives damage: when the bytes at the expected place are not a plausible event
 //! it scans for the next sync word that starts one, reports what it skipped ([`Damage`]), and
 //! goes on. An event is taken as is when it ends at the end of the file or where another sync
-//! word starts; when it ends elsewhere, its lengths are trusted only if no plausible event starts
-//! inside it (so a corrupted length cannot swallow the intact events after it).
+//! word starts, unless the event there is not the next in number and one inside it is (a length
+//! corrupted by exactly the size of the events after it); when it ends elsewhere, its lengths
+//! are trusted only if no plausible event starts inside it (so a corrupted length cannot
+//! swallow the intact events after it).
 
 use std::fs::File;
 use std::io::{self, BufReader, BufWriter, Read, Seek, SeekFrom, Write};
@@ -127,7 +129,13 @@ impl<R: Read + Seek> LogReader<R> {
         if let Some(h) = self.header_at(start)? {
             let end = start + h.total_len();
             let confirmed = end == self.len || self.sync_at(end)?;
-            let trusted = confirmed || {
+            let trusted = if confirmed {
+                // A length corrupted by exactly the size of the events after it also ends on a
+                // sync word (or at the end): trust it when the event there is the next one in
+                // number, or when none inside it is.
+                self.numbered_after_at(end, h.event_number)?
+                    || !self.numbered_after_inside(start + 1, end, h.event_number)?
+            } else {
                 // Does a plausible event start inside this one? Then its lengths are corrupt.
                 match self.next_plausible(start + 1)? {
                     Some(q) => q >= end,
@@ -209,6 +217,25 @@ impl<R: Read + Seek> LogReader<R> {
             channel: String::from_utf8_lossy(&channel).into_owned(),
             data,
         })
+    }
+
+    /// Whether the event at `pos` is numbered right after `number`.
+    fn numbered_after_at(&mut self, pos: u64, number: i64) -> io::Result<bool> {
+        Ok(self
+            .header_at(pos)?
+            .is_some_and(|h| h.event_number == number.wrapping_add(1)))
+    }
+
+    /// Whether a plausible event numbered right after `number` starts in `from..end`.
+    fn numbered_after_inside(&mut self, from: u64, end: u64, number: i64) -> io::Result<bool> {
+        let mut at = from;
+        while let Some(q) = self.next_plausible(at)?.filter(|&q| q < end) {
+            if self.numbered_after_at(q, number)? {
+                return Ok(true);
+            }
+            at = q + 1;
+        }
+        Ok(false)
     }
 
     /// The first offset at or after `from` where a plausible event header starts.
@@ -487,6 +514,34 @@ mod tests {
                 skipped: 79
             }]
         );
+    }
+
+    #[test]
+    fn a_length_grown_by_exactly_the_next_event_does_not_swallow_it() {
+        // Event 2 is 128 bytes long; one flipped bit makes event 1's data 128 bytes longer, so
+        // it ends right where event 3 starts, on a sync word.
+        let events = vec![
+            ev(0, "C", &[1; 10]),
+            ev(1, "C", &[2; 10]),
+            ev(2, "C", &[3; 99]),
+            ev(3, "C", &[4; 10]),
+        ];
+        let mut bytes = write_all(&events);
+        let event_1 = 39;
+        assert_eq!(
+            u32::from_be_bytes(bytes[event_1..event_1 + 4].try_into().unwrap()),
+            SYNC
+        );
+        bytes[event_1 + 27] ^= 0x80;
+        let (got, damage) = read_all(bytes);
+        assert_eq!(
+            got,
+            vec![events[0].clone(), events[2].clone(), events[3].clone()]
+        );
+        assert_eq!(damage.len(), 1);
+        // Events numbered with gaps (a log cut by channel) are still taken as they are.
+        let gaps: Vec<_> = [0, 5, 9].iter().map(|&i| ev(i, "C", &[7; 20])).collect();
+        assert_eq!(read_all(write_all(&gaps)).0, gaps);
     }
 
     #[test]
