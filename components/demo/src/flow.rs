@@ -179,7 +179,10 @@ impl Node for Recorder {
 /// What `fluentpick demo` reports: the paper's Table I columns.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct Summary {
+    /// The last demonstration's duration, and how many were given (more than one when the
+    /// teacher started over at the round limit).
     pub demo_time_s: f64,
+    pub demonstrations: usize,
     pub rounds: usize,
     pub feedback_time_s: f64,
     pub training_time_s: f64,
@@ -203,6 +206,7 @@ impl Summary {
             .count();
         Summary {
             demo_time_s,
+            demonstrations: 1,
             rounds: teaching.len(),
             // (+ 0.0: an empty sum is −0.0)
             feedback_time_s: teaching.iter().map(|r| r.feedback_s).sum::<f64>() + 0.0,
@@ -487,7 +491,8 @@ pub fn run_demo(
         (Some(_), None) => f64::NAN,
         _ => teaching_end_us.unwrap_or(ls.now_us()) as f64 * 1e-6,
     };
-    let summary = Summary::from_records(p.demo_time_s(), teaching_end_s, p.records());
+    let mut summary = Summary::from_records(p.demo_time_s(), teaching_end_s, p.records());
+    summary.demonstrations = p.demonstrations();
     let after = attractor(&sys);
     let markers = [(scene.object, "object"), (scene.goal, "goal")];
     let pictures = crate::figures::render_fields(
@@ -512,16 +517,10 @@ pub fn run_demo(
     if let Some(loss) = read.loss_text() {
         tracing::warn!("the run's own log: {loss}");
     }
-    let picks = read.analysis;
-    let autonomous = |e: &crate::picks::EpisodePick| {
-        e.kind == fluentpick_msgs::fluentpick::Episode::KIND_EXECUTION
-            && p.records()
-                .iter()
-                .any(|r| r.autonomous && r.round == e.round)
-    };
+    let autonomous = p.records().iter().filter(|r| r.autonomous).count();
     Ok(DemoReport {
         summary,
-        picks: picks.summary(autonomous),
+        picks: read.analysis.last_executions(autonomous),
         records: p.records().to_vec(),
         log_path,
         policy_dir,
@@ -573,6 +572,7 @@ mod tests {
             ),
             (2, 1.5, 3.0, 4.0, 0.5)
         );
+        assert_eq!(s.demonstrations, 1);
         let json = serde_json::to_value(&s).unwrap();
         let mut keys: Vec<&str> = json
             .as_object()
@@ -585,6 +585,7 @@ mod tests {
             keys,
             [
                 "demo_time_s",
+                "demonstrations",
                 "exec_time_s",
                 "feedback_time_s",
                 "rounds",

@@ -183,6 +183,25 @@ struct Plan {
 }
 
 impl Plan {
+    /// The plan for the first round of a teaching, with what the person knows of the
+    /// gripper's timing and of how gently the object wants meeting.
+    fn first(close_lead_s: f64, contact_speed: f64) -> Self {
+        Plan {
+            speed_up: true,
+            slow_down_near_object: false,
+            close_lead_s,
+            contact_speed,
+            trial: false,
+            trial_times_s: Vec::new(),
+            steer_near: None,
+            steer_approach: None,
+            best_s: None,
+            plateau_s: Vec::new(),
+            settled_s: None,
+            last_set_mean_s: None,
+        }
+    }
+
     /// A successful corrected round of `t` s: is the policy still getting faster?
     fn note_speed(&mut self, t: f64, temper: &Temperament) {
         match self.best_s {
@@ -248,8 +267,14 @@ pub struct Person {
     resets: i32,
     demo_time_s: f64,
     plan: Plan,
-    /// Teaching rounds allowed before giving up on the targets.
+    /// Teaching rounds allowed per demonstration before giving up on the targets ...
     max_rounds: usize,
+    /// ... the teaching round the current attempt ends at, and the fresh starts left.
+    round_limit: usize,
+    restarts_left: u32,
+    /// Demonstrations given, and whether the next round is a new one.
+    demonstrations: usize,
+    demonstrate_next: bool,
     autonomous_runs: usize,
     /// `None` while teaching; then how many autonomous executions are left.
     autonomous_left: Option<usize>,
@@ -340,6 +365,7 @@ impl Person {
         let legs = demonstration_legs(&scene, &temper);
         let close_lead_s = temper.close_lead_s;
         let contact_speed = temper.contact_speed;
+        let restarts = temper.restarts;
         Self {
             scene,
             temper,
@@ -355,21 +381,12 @@ impl Person {
             release_since_us: None,
             resets: 0,
             demo_time_s: 0.0,
-            plan: Plan {
-                speed_up: true,
-                slow_down_near_object: false,
-                close_lead_s,
-                contact_speed,
-                trial: false,
-                trial_times_s: Vec::new(),
-                steer_near: None,
-                steer_approach: None,
-                best_s: None,
-                plateau_s: Vec::new(),
-                settled_s: None,
-                last_set_mean_s: None,
-            },
+            plan: Plan::first(close_lead_s, contact_speed),
             max_rounds,
+            round_limit: max_rounds,
+            restarts_left: restarts,
+            demonstrations: 1,
+            demonstrate_next: false,
             autonomous_runs: autonomous,
             autonomous_left: None,
             records: Vec::new(),
@@ -423,6 +440,8 @@ impl Person {
     ) -> Self {
         let mut p = Person::new(scene, temper, max_rounds, autonomous);
         p.demo_time_s = demo_time_s;
+        // Adapting is the point: no fresh demonstration at the round limit.
+        p.restarts_left = 0;
         p.start_round(0);
         p
     }
@@ -446,6 +465,28 @@ impl Person {
 
     pub fn demo_time_s(&self) -> f64 {
         self.demo_time_s
+    }
+
+    /// Demonstrations given: the first, and one for each fresh start.
+    pub fn demonstrations(&self) -> usize {
+        self.demonstrations
+    }
+
+    /// Starts over after the round limit: the next round is a new demonstration, with the
+    /// round limit's rounds after it. What was learned of the object and the gripper stays.
+    fn start_over(&mut self) {
+        self.restarts_left -= 1;
+        self.round_limit = self.teaching_rounds() + self.max_rounds;
+        self.demonstrations += 1;
+        self.demonstrate_next = true;
+        self.plan = Plan::first(self.plan.close_lead_s, self.plan.contact_speed);
+        self.open_pressed = false;
+        self.release_seen_us = None;
+        self.leg_rest_since_us = None;
+        tracing::info!(
+            demonstration = self.demonstrations,
+            "teacher: round limit reached; starting over with a new demonstration"
+        );
     }
 
     pub fn records(&self) -> &[RoundRecord] {
@@ -725,9 +766,14 @@ impl Person {
                         sequence: self.resets,
                     });
                 } else if home && object_ready && reset_us.is_some_and(|t| now_us - t > 300_000) {
-                    self.press(Teleop::CMD_EXECUTE);
-                    self.this_round = ThisRound::default();
-                    self.stage = Stage::Execute { since_us: now_us };
+                    if std::mem::take(&mut self.demonstrate_next) {
+                        let at = ee.map_or(self.scene.start, |e| e.0);
+                        self.begin_demonstration(now_us, sight, at);
+                    } else {
+                        self.press(Teleop::CMD_EXECUTE);
+                        self.this_round = ThisRound::default();
+                        self.stage = Stage::Execute { since_us: now_us };
+                    }
                 }
                 teleop = self.teleop(now_us, true);
             }

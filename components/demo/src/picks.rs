@@ -280,6 +280,21 @@ impl PickAnalyzer {
         )
     }
 
+    /// The last `n` executions in the log, summed up: a run's autonomous ones, which end it
+    /// (the episodes' round numbers start again at a new demonstration).
+    pub fn last_executions(&self, n: usize) -> PickSummary {
+        let episodes = self.episodes();
+        let executions: Vec<&EpisodePick> = episodes
+            .iter()
+            .filter(|e| e.kind == Episode::KIND_EXECUTION)
+            .collect();
+        Self::sum(
+            executions[executions.len().saturating_sub(n)..]
+                .iter()
+                .copied(),
+        )
+    }
+
     /// The episodes `include` selects, summed up.
     pub fn summary(&self, include: impl Fn(&EpisodePick) -> bool) -> PickSummary {
         Self::sum(self.episodes().iter().filter(|e| include(e)))
@@ -817,6 +832,11 @@ mod tests {
         }
         assert_eq!(a.episodes().len(), plan.len());
         assert_eq!(a.executions().executions, 3);
+        // A run's own autonomous executions are its last ones, whatever their numbers; never
+        // more than the log has.
+        assert_eq!(a.last_executions(2).executions, 2);
+        assert_eq!(a.last_executions(9).executions, 6);
+        assert_eq!(a.last_executions(0).executions, 0);
         let firsts = a.summary(|e| e.kind == Episode::KIND_DEMONSTRATION);
         assert_eq!((firsts.executions, firsts.grasped), (2, 2));
     }

@@ -111,11 +111,19 @@ fn row(t: &Teachings) -> [String; 6] {
 }
 
 fn limits(t: &Teachings) -> String {
-    match (t.round_limit, t.unfinished) {
-        (0, 0) => String::new(),
-        (r, 0) => format!(" ({r} at the round limit)"),
-        (0, u) => format!(" ({u} unfinished)"),
-        (r, u) => format!(" ({r} at the round limit, {u} unfinished)"),
+    let notes: Vec<String> = [
+        (t.started_over, "started over"),
+        (t.round_limit, "at the round limit"),
+        (t.unfinished, "unfinished"),
+    ]
+    .into_iter()
+    .filter(|(n, _)| *n > 0)
+    .map(|(n, what)| format!("{n} {what}"))
+    .collect();
+    if notes.is_empty() {
+        String::new()
+    } else {
+        format!(" ({})", notes.join(", "))
     }
 }
 
@@ -466,6 +474,15 @@ pub fn markdown(r: &Report, command: &str) -> String {
                 .map(|(k, v)| format!("{v} {k}"))
                 .collect();
             let mut notes = outcomes;
+            if run.started_over() {
+                notes.insert(
+                    0,
+                    format!(
+                        "{} demonstrations (started over at the round limit)",
+                        run.demonstrations
+                    ),
+                );
+            }
             notes.extend(run.missed.text());
             notes.extend(over_target(&run.timing, run.execution_s));
             let note = run.error.clone().unwrap_or_else(|| notes.join("; "));
@@ -511,6 +528,18 @@ mod tests {
         grasp_s: 1.9,
         after_grasp_s: 1.5,
     };
+
+    #[test]
+    fn the_table_says_how_many_started_over_gave_up_or_did_not_finish() {
+        let mut t = Teachings::of(&[], 25);
+        assert_eq!(limits(&t), "");
+        t.started_over = 2;
+        t.round_limit = 1;
+        assert_eq!(limits(&t), " (2 started over, 1 at the round limit)");
+        t.started_over = 0;
+        t.unfinished = 3;
+        assert_eq!(limits(&t), " (1 at the round limit, 3 unfinished)");
+    }
 
     #[test]
     fn a_prompt_close_held_as_the_fingers_came_waited_only_for_the_gripper() {

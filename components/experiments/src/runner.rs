@@ -37,7 +37,10 @@ impl Run {
 pub struct RunResult {
     pub label: String,
     pub seed: u64,
+    /// The last demonstration's duration, and how many were given (the teacher starts over
+    /// at the round limit, `restarts` in the teacher model).
     pub demo_s: f64,
+    pub demonstrations: usize,
     pub rounds: usize,
     pub feedback_s: f64,
     /// From the start of the demonstration to the end of the last teaching round.
@@ -76,6 +79,7 @@ impl RunResult {
             label: run.label.clone(),
             seed,
             demo_s: f64::NAN,
+            demonstrations: 0,
             rounds: run.opts.max_rounds,
             feedback_s: f64::NAN,
             training_s: f64::NAN,
@@ -95,9 +99,15 @@ impl RunResult {
         }
     }
 
-    /// Whether teaching gave up at the round limit.
+    /// Whether teaching gave up at the round limit: the last demonstration's rounds reached
+    /// it (each demonstration has `max_rounds`).
     pub fn hit_round_limit(&self, max_rounds: usize) -> bool {
-        self.rounds >= max_rounds
+        self.rounds >= max_rounds * self.demonstrations.max(1)
+    }
+
+    /// Whether the teacher started over with a new demonstration.
+    pub fn started_over(&self) -> bool {
+        self.demonstrations > 1
     }
 }
 
@@ -126,6 +136,7 @@ pub fn run_one(run: &Run, dir: &Path, keep_log: bool) -> RunResult {
         label: run.label.clone(),
         seed,
         demo_s: s.demo_time_s,
+        demonstrations: s.demonstrations,
         rounds: s.rounds,
         feedback_s: s.feedback_time_s,
         training_s: s.training_time_s,

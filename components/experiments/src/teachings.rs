@@ -21,7 +21,9 @@ pub struct Teachings {
     pub executions: usize,
     pub successes: usize,
     pub on_the_move: usize,
-    /// Teachings that gave up at the round limit.
+    /// Teachings that started over with a new demonstration at the round limit ...
+    pub started_over: usize,
+    /// ... and that gave up at it.
     pub round_limit: usize,
     /// Teachings that did not finish in their simulated time (no executions).
     pub unfinished: usize,
@@ -47,6 +49,7 @@ impl Teachings {
             executions: results.iter().map(|r| r.executions).sum(),
             successes,
             on_the_move: results.iter().map(|r| r.on_the_move).sum(),
+            started_over: results.iter().filter(|r| r.started_over()).count(),
             round_limit: results
                 .iter()
                 .filter(|r| r.error.is_none() && r.hit_round_limit(max_rounds))
@@ -81,6 +84,7 @@ mod tests {
             label: "r".into(),
             seed: 1,
             demo_s: 10.0,
+            demonstrations: 1,
             rounds,
             feedback_s: 2.0,
             training_s: 100.0,
@@ -114,5 +118,17 @@ mod tests {
         let t = Teachings::of(&[&a, &c], 25);
         assert_eq!((t.round_limit, t.unfinished), (0, 1));
         assert!(Teachings::of(&[&a], 25).every_teaching_on_target);
+    }
+
+    #[test]
+    fn a_teaching_that_started_over_reaches_the_round_limit_only_at_its_last_demonstration() {
+        let over = |rounds| RunResult {
+            demonstrations: 2,
+            ..result(rounds, 1.0, false)
+        };
+        let (done, gave_up) = (over(38), over(50));
+        let t = Teachings::of(&[&done, &gave_up, &result(25, 0.5, false)], 25);
+        assert_eq!((t.started_over, t.round_limit), (2, 2));
+        assert!(!done.hit_round_limit(25) && gave_up.hit_round_limit(25));
     }
 }

@@ -24,7 +24,8 @@ pub struct DemoArgs {
     /// Also publish every message on this LCM URL (e.g. udpm://239.255.76.67:7667?ttl=0 for lcm-spy).
     #[arg(long)]
     pub lcm_url: Option<String>,
-    /// Teaching rounds before giving up on the targets.
+    /// Teaching rounds per demonstration before giving up on the targets (the teacher model's
+    /// `restarts` then starts over with a new demonstration).
     #[arg(long, default_value_t = 25)]
     pub max_rounds: usize,
     /// Autonomous executions after the teaching.

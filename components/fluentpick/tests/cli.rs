@@ -149,6 +149,9 @@ fn demo_json_has_exactly_the_table_fields_and_the_outputs_are_written() {
     let dir = tempfile::tempdir().unwrap();
     let scenario = renamed_scenario(dir.path());
     let out_dir = dir.path().join("out");
+    // One round and no fresh start at the limit: a short run.
+    let teacher = dir.path().join("teacher.toml");
+    std::fs::write(&teacher, "restarts = 0\n").unwrap();
     let out = fluentpick(&[
         "demo",
         "--scenario",
@@ -157,6 +160,8 @@ fn demo_json_has_exactly_the_table_fields_and_the_outputs_are_written() {
         "3",
         "--max-rounds",
         "1",
+        "--teacher-model",
+        teacher.to_str().unwrap(),
         "--json",
         "--out",
         out_dir.to_str().unwrap(),
@@ -187,6 +192,7 @@ fn demo_json_has_exactly_the_table_fields_and_the_outputs_are_written() {
         keys,
         [
             "demo_time_s",
+            "demonstrations",
             "exec_time_s",
             "feedback_time_s",
             "rounds",
@@ -196,6 +202,7 @@ fn demo_json_has_exactly_the_table_fields_and_the_outputs_are_written() {
         ]
     );
     assert_eq!(json["rounds"], 1, "--max-rounds");
+    assert_eq!(json["demonstrations"], 1, "restarts = 0");
     for file in [
         "demo.lcmlog",
         "policies/object.policy.json",

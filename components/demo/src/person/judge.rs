@@ -107,9 +107,13 @@ impl Person {
         } else {
             self.plan.trial_times_s.clear();
         }
-        if self.teaching_rounds() >= self.max_rounds {
+        if self.teaching_rounds() >= self.round_limit {
+            if self.restarts_left > 0 {
+                self.start_over();
+                return;
+            }
             tracing::warn!(
-                rounds = self.max_rounds,
+                rounds = self.teaching_rounds(),
                 "teacher: round limit reached; running the autonomous executions"
             );
             self.begin_autonomous();
@@ -177,6 +181,7 @@ impl Person {
     /// From now on: the dead-man held, no corrections.
     pub(super) fn begin_autonomous(&mut self) {
         self.autonomous_left = Some(self.autonomous_runs);
+        self.demonstrate_next = false;
         if self.autonomous_runs == 0 {
             self.stage = Stage::Finished;
         }

@@ -106,6 +106,12 @@ pub struct Temperament {
     pub close_presses: u32,
     /// Fingers narrower than this (m) without having held anything: the grasp closed on air.
     pub closed_width: f64,
+    /// A teaching that reaches the round limit is started over with a new demonstration this
+    /// many times, each with the limit's rounds again: corrections cannot always undo what
+    /// went wrong early (a gripper field closed along the whole way in, a speed field that
+    /// crawls), and a person would start afresh rather than give up. What they learned of the
+    /// object (how gently to meet it) and of the gripper's timing, they keep.
+    pub restarts: u32,
     /// Fraction of the targets a corrected round must reach before the person tries the policy
     /// hands-off: corrections make a round faster than the policy alone.
     pub aim: f64,
@@ -201,6 +207,7 @@ impl Default for Temperament {
             early_close_s: 0.2,
             close_presses: 2,
             closed_width: 0.01,
+            restarts: 1,
             aim: 0.95,
             trial_aim: 0.95,
             trials: 3,

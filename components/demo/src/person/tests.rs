@@ -226,9 +226,17 @@ fn a_corrected_round_alone_never_ends_the_teaching() {
     }
 }
 
+/// A teacher who gives up at the round limit instead of starting over.
+fn no_restarts() -> Temperament {
+    Temperament {
+        restarts: 0,
+        ..Temperament::default()
+    }
+}
+
 #[test]
 fn the_round_limit_holds_even_when_the_last_round_earns_a_trial() {
-    let mut p = Person::new(scene(), Temperament::default(), 3, 10);
+    let mut p = Person::new(scene(), no_restarts(), 3, 10);
     p.demo_time_s = 13.0;
     let placed = Some(SimWorld::STATE_PLACED);
     p.judge(Some(SimWorld::STATE_TOPPLED), (2.0, 1.0), None);
@@ -238,12 +246,67 @@ fn the_round_limit_holds_even_when_the_last_round_earns_a_trial() {
     assert!(!p.teaching());
     assert_eq!(p.teaching_rounds(), 3);
     // A good corrected round as the last allowed one ends it too, with no trial after it.
-    let mut p = Person::new(scene(), Temperament::default(), 2, 10);
+    let mut p = Person::new(scene(), no_restarts(), 2, 10);
     p.demo_time_s = 13.0;
     p.judge(Some(SimWorld::STATE_TOPPLED), (2.0, 1.0), None);
     p.judge(placed, (2.7, 1.0), None);
     assert!(!p.teaching() && !p.plan.trial);
     assert_eq!(p.teaching_rounds(), 2);
+}
+
+#[test]
+fn at_the_round_limit_the_person_starts_over_once_with_a_new_demonstration() {
+    let mut p = Person::new(scene(), Temperament::default(), 2, 10);
+    p.demo_time_s = 13.0;
+    let toppled = Some(SimWorld::STATE_TOPPLED);
+    p.judge(toppled, (2.0, 1.0), None);
+    p.plan.close_lead_s = 0.3;
+    p.plan.contact_speed = 0.1;
+    p.plan.speed_up = false;
+    p.judge(toppled, (2.0, 1.0), None);
+    // Still teaching, with a fresh plan but what was learned of the object and the gripper.
+    assert!(p.teaching());
+    assert_eq!(p.demonstrations(), 2);
+    assert!(p.plan.speed_up);
+    assert_eq!((p.plan.close_lead_s, p.plan.contact_speed), (0.3, 0.1));
+    // The next round: home, the object put back, then a demonstration instead of an execution.
+    p.start_round(0);
+    let (w, hand, status) = (world(SimWorld::STATE_UPRIGHT), open_hand(), idle());
+    let home = robot(scene().start, DVec3::ZERO);
+    let mut presses = Vec::new();
+    for t_ms in (300..2000).step_by(10) {
+        let a = p.step(
+            t_ms * 1000,
+            &Sight {
+                robot: Some(&home),
+                world: Some(&w),
+                gripper: Some(&hand),
+                status: Some(&status),
+                episodes: &[],
+            },
+        );
+        presses.push(press(&a));
+    }
+    assert!(presses.contains(&Teleop::CMD_RECORD_START), "{presses:?}");
+    assert!(!presses.contains(&Teleop::CMD_EXECUTE));
+    assert!(matches!(
+        p.stage,
+        Stage::Demonstrate { .. } | Stage::Turn { .. }
+    ));
+    // The new demonstration gets the limit's rounds again; at its end there is no third.
+    p.judge(toppled, (2.0, 1.0), None);
+    assert!(p.teaching());
+    p.judge(toppled, (2.0, 1.0), None);
+    assert!(!p.teaching());
+    assert_eq!((p.teaching_rounds(), p.demonstrations()), (4, 2));
+}
+
+#[test]
+fn a_person_adapting_taught_policies_never_starts_over() {
+    let mut p = Person::adapting_taught(scene(), Temperament::default(), 1, 10, 13.0);
+    p.judge(Some(SimWorld::STATE_TOPPLED), (2.0, 1.0), None);
+    assert!(!p.teaching());
+    assert_eq!(p.demonstrations(), 1);
 }
 
 /// Demonstrates with the robot following the hand's aim exactly, except `sag` lower, and
