@@ -107,6 +107,14 @@ pub fn run(args: DemoArgs) -> Result<()> {
         writeln!(out, "{}", serde_json::to_string(s)?)?;
     } else {
         print_table(&mut out, s)?;
+        if s.demonstrations > 1 {
+            writeln!(
+                out,
+                "teacher:  started over at the round limit: {} demonstrations (the demo time is \
+                 the last one's; the rounds count every one's)",
+                s.demonstrations
+            )?;
+        }
         let k = &report.picks;
         writeln!(
             out,

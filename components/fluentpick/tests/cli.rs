@@ -245,6 +245,11 @@ fn demo_table_reports_the_run_and_a_seed_reproduces_it() {
         a.contains("| demo [s] | rounds |") && a.contains("picks:"),
         "{a}"
     );
+    // One round per demonstration: the teacher started over once at the limit.
+    assert!(
+        a.contains("started over at the round limit: 2 demonstrations"),
+        "{a}"
+    );
     let table = |s: &str| s.lines().take(3).collect::<Vec<_>>().join("\n");
     assert_eq!(table(&a), table(&b), "one seed, one result");
     assert_ne!(table(&a), table(&c), "another seed, another run");
