@@ -207,6 +207,16 @@ impl FrameSwitcher {
         self.switch_utime
     }
 
+    /// Whether a step with this grasp report (`None`: none arrived) may read the end-effector
+    /// position: only the confidence check of a switch on grasp does, while it is awaited or
+    /// while a grasp may complete one. A node can leave the robot state undecoded otherwise.
+    pub fn reads_ee_position(&self, grasped: Option<bool>) -> bool {
+        self.pending.is_some()
+            || (self.cfg.mode == Mode::ObjectGoal
+                && self.frame == Frame::Object
+                && (self.raw_grasped || grasped == Some(true)))
+    }
+
     /// Whether a confidence answer for the current frame is still awaited.
     pub fn awaiting_confidence(&self) -> bool {
         self.pending.is_some()

@@ -433,3 +433,32 @@ fn world_mode_never_switches() {
             .all(|m| m.frame == Frame::World && !m.arrest && m.pose == Pose::IDENTITY)
     );
 }
+
+#[test]
+fn the_end_effector_is_read_only_around_a_switch_that_checks_confidence() {
+    let mut s = switcher();
+    run(&mut s, 0, 10, false, &confident);
+    // Open hand in the object frame: no use for it.
+    assert!(!s.reads_ee_position(None) && !s.reads_ee_position(Some(false)));
+    // A grasp report, and then the debounce that may switch on it.
+    assert!(s.reads_ee_position(Some(true)));
+    run(&mut s, 100_000, 2, true, &confident);
+    assert!(s.reads_ee_position(None));
+    // Switched and answered: the goal frame has no more use for it ...
+    run(&mut s, 120_000, 10, true, &confident);
+    assert_eq!(s.frame(), Frame::Goal);
+    assert!(!s.reads_ee_position(None));
+    // ... unless an answer is still awaited.
+    let mut s = switcher();
+    run(&mut s, 0, 10, false, &confident);
+    run(&mut s, 100_000, 10, true, &|_: &str, _: DVec3| None);
+    assert!(s.awaiting_confidence() && s.reads_ee_position(None));
+    // The world mode never checks.
+    let mut s = FrameSwitcher::new(Config {
+        mode: Mode::World,
+        ..Config::default()
+    });
+    assert!(!s.reads_ee_position(Some(true)));
+    run(&mut s, 0, 10, true, &confident);
+    assert!(!s.reads_ee_position(None));
+}

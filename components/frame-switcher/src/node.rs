@@ -3,7 +3,7 @@
 
 use crate::config::Config;
 use crate::core::{ActiveFrame, Confidence, Fingers, FrameSwitcher, Inputs, Pose, PoseUpdate};
-use fluentpick_lcm::{Lcm, LcmError, Message, TypedSubscription, literal_channel};
+use fluentpick_lcm::{Lcm, LcmError, Message, ReceivedMessage, TypedSubscription, literal_channel};
 use fluentpick_msgs::fluentpick::{
     ActiveFrame as ActiveFrameMsg, FrankaState, GripperState, MudsStatus, NamedPose, Teleop,
 };
@@ -56,6 +56,8 @@ pub struct FrameSwitcherNode {
     status: TypedSubscription<MudsStatus>,
     teleop: TypedSubscription<Teleop>,
     bus_confidence: StatusConfidence,
+    /// The newest FRANKA_STATE not yet decoded.
+    newest_state: Option<ReceivedMessage>,
     /// In-process confidence (the attractor's policies); the bus answer is used when it has none.
     confidence: Option<Box<dyn Confidence + Send>>,
     last_command_sequence: Option<i32>,
@@ -101,6 +103,7 @@ impl FrameSwitcherNode {
             lcm: lcm.clone(),
             core: FrameSwitcher::new(cfg),
             bus_confidence: StatusConfidence::default(),
+            newest_state: None,
             confidence: None,
             last_command_sequence: None,
         })
@@ -131,7 +134,17 @@ impl FrameSwitcherNode {
                 busy: g.busy,
             });
         }
-        if let Some((_, s)) = self.state.latest() {
+        // The robot state is needed only for a confidence check (the newest is kept, and
+        // decoded then): at 1 kHz it is most of what the node would decode.
+        if let Some(m) = self.state.newest_undecoded() {
+            self.newest_state = Some(m);
+        }
+        if self.core.reads_ee_position(inputs.grasped)
+            && let Some((_, s)) = self
+                .newest_state
+                .take()
+                .and_then(|m| self.state.decode_received(m))
+        {
             inputs.ee_position = Some(DVec3::from_array(s.position));
         }
         while let Some((_, p)) = self.object.try_recv() {

@@ -185,6 +185,49 @@ fn in_process_confidence_is_asked_at_the_switch() {
 }
 
 #[test]
+fn the_check_at_the_switch_sees_the_newest_robot_state_even_one_left_undecoded() {
+    let bus = Bus::new();
+    let asked = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
+    let log = asked.clone();
+    let probe = move |frame: &str, p: DVec3| {
+        log.lock().unwrap().push(p);
+        (frame == "goal").then_some(0.1)
+    };
+    let mut node =
+        FrameSwitcherNode::with_confidence(Config::default(), &bus.lcm, Box::new(probe)).unwrap();
+    run(&bus, &mut node, 0, 100_000, false, None);
+    // The robot moves on while the hand is open (the switcher has no use for it then) ...
+    let moved = FrankaState {
+        utime: 100_000,
+        position: [0.5, -0.2, 0.1],
+        orientation: [1.0, 0.0, 0.0, 0.0],
+        ..Default::default()
+    };
+    bus.lcm.publish("FRANKA_STATE", &moved).unwrap();
+    node.step(100_000).unwrap();
+    // ... then the grasp is reported, with no newer state: the switch asks where it went.
+    let grasp = GripperState {
+        utime: 110_000,
+        is_grasped: true,
+        width: 0.065,
+        max_width: 0.08,
+        last_sequence: -1,
+        ..Default::default()
+    };
+    for t in (110_000..300_000).step_by(10_000) {
+        bus.lcm.publish("FRANKA_GRIPPER_STATE", &grasp).unwrap();
+        node.step(t).unwrap();
+    }
+    assert_eq!(node.core().frame().name(), "goal");
+    let asked = asked.lock().unwrap();
+    // In the goal frame (at y = 0.3): the moved end effector is 0.5 m short of it.
+    assert!(
+        asked.first().is_some_and(|p| (p.y + 0.5).abs() < 1e-9),
+        "{asked:?}"
+    );
+}
+
+#[test]
 fn a_status_from_before_the_switch_does_not_answer() {
     let bus = Bus::new();
     let mut node = FrameSwitcherNode::new(Config::default(), &bus.lcm).unwrap();

@@ -381,6 +381,23 @@ impl<M: Message> TypedSubscription<M> {
         None
     }
 
+    /// Drains the queue and returns its newest message undecoded: for a state stream a node
+    /// reads only now and then, decoding it ([`decode_received`](Self::decode_received)) only
+    /// when it needs the value.
+    pub fn newest_undecoded(&self) -> Option<ReceivedMessage> {
+        let mut newest = self.sub.try_recv()?;
+        while let Some(m) = self.sub.try_recv() {
+            newest = m;
+        }
+        Some(newest)
+    }
+
+    /// Decodes a message taken with [`newest_undecoded`](Self::newest_undecoded) (counted and
+    /// logged when it does not decode).
+    pub fn decode_received(&self, m: ReceivedMessage) -> Option<(Arc<str>, M)> {
+        self.decode(m)
+    }
+
     /// Waits at most `timeout` for the next decodable message.
     pub fn recv_timeout(&self, timeout: Duration) -> Option<(Arc<str>, M)> {
         let deadline = Instant::now() + timeout;
