@@ -239,7 +239,7 @@ pub(crate) struct Dispatcher {
     entries: RwLock<Vec<Entry>>,
     /// Which queues each channel name goes to: regex matching once per channel, not per message.
     /// Cleared whenever a subscription comes or goes (and when it grows past `MATCH_CACHE_MAX`).
-    matches: Mutex<HashMap<String, Route>>,
+    matches: Mutex<HashMap<String, Route, foldhash::fast::RandomState>>,
     next_id: AtomicU64,
     pub stats: StatsCounters,
     /// The provider has stopped (bus dropped, or file playback finished).
@@ -311,7 +311,7 @@ impl Dispatcher {
     pub fn new() -> Arc<Self> {
         Arc::new(Dispatcher {
             entries: RwLock::new(Vec::new()),
-            matches: Mutex::new(HashMap::new()),
+            matches: Mutex::new(HashMap::default()),
             next_id: AtomicU64::new(1),
             stats: StatsCounters::default(),
             closed: AtomicBool::new(false),
@@ -355,11 +355,18 @@ impl Dispatcher {
         self.has_start_hook.store(true, Ordering::Release);
     }
 
+    /// Every receive call passes here: a plain load, inlined, and the hook's run out of line.
+    #[inline]
     fn run_start_hook(&self) {
-        // A plain load first: the hook is set once, and every receive call passes here.
-        if self.has_start_hook.load(Ordering::Acquire)
-            && self.has_start_hook.swap(false, Ordering::AcqRel)
-        {
+        if self.has_start_hook.load(Ordering::Acquire) {
+            self.take_and_run_start_hook();
+        }
+    }
+
+    #[cold]
+    fn take_and_run_start_hook(&self) {
+        // The hook is set once.
+        if self.has_start_hook.swap(false, Ordering::AcqRel) {
             let hook = self
                 .start_hook
                 .lock()
