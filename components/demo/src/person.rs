@@ -480,9 +480,6 @@ impl Person {
         self.demonstrations += 1;
         self.demonstrate_next = true;
         self.plan = Plan::first(self.plan.close_lead_s, self.plan.contact_speed);
-        self.open_pressed = false;
-        self.release_seen_us = None;
-        self.leg_rest_since_us = None;
         tracing::info!(
             demonstration = self.demonstrations,
             "teacher: round limit reached; starting over with a new demonstration"

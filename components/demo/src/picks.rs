@@ -296,7 +296,8 @@ impl PickAnalyzer {
     }
 
     /// The episodes `include` selects, summed up.
-    pub fn summary(&self, include: impl Fn(&EpisodePick) -> bool) -> PickSummary {
+    #[cfg(test)]
+    fn summary(&self, include: impl Fn(&EpisodePick) -> bool) -> PickSummary {
         Self::sum(self.episodes().iter().filter(|e| include(e)))
     }
 

@@ -50,6 +50,11 @@ impl Person {
     /// when the turn is worth making; a smaller one the fingers' clearance takes, and the hand
     /// does not turn the robot at all.
     pub(super) fn begin_demonstration(&mut self, now_us: i64, sight: &Sight<'_>, at: DVec3) {
+        // What a demonstration keeps of its own progress starts afresh (a second one too,
+        // after starting over).
+        self.open_pressed = false;
+        self.release_seen_us = None;
+        self.leg_rest_since_us = None;
         let tolerance = self.temper.turn_tolerance_deg.to_radians();
         self.wrist = sight
             .robot
