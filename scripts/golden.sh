@@ -9,8 +9,11 @@ cd "$root"
 cargo build --release --locked -p fluentpick
 out="$(mktemp -d)"
 trap 'rm -rf "$out"' EXIT
+# One demonstration only: at the one-round limit the teacher would otherwise start over.
+echo "restarts = 0" >"$out/teacher-model.toml"
 for scenario in grocery table2-rigid-900g; do
     target/release/fluentpick demo --scenario "config/scenarios/$scenario.toml" \
+        --teacher-model "$out/teacher-model.toml" \
         --max-rounds 1 --executions 1 --out "$out/$scenario" >/dev/null
     gzip -9 -n -c "$out/$scenario/demo.lcmlog" >"tests/golden/$scenario.lcmlog.gz"
     echo "tests/golden/$scenario.lcmlog.gz: $(stat -c %s "tests/golden/$scenario.lcmlog.gz") bytes"

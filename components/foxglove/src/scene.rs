@@ -616,13 +616,14 @@ mod tests {
         .unwrap()
     }
 
-    /// A policy taught by a 2 s straight demonstration along x in the object frame.
+    /// A policy taught by a 2 s straight demonstration along x in the object frame, at 0.3 m/s:
+    /// its Δx labels reach the 4 cm bound, where the bounded and unbounded fields differ.
     fn straight_policy() -> FramePolicy {
         use fluentpick_attractor::recorder::FrameSegment;
         let samples = (0..=200)
             .map(|i| {
                 let t = f64::from(i) * 0.01;
-                (t, DVec3::new(0.1 * t, 0.0, 0.2), DQuat::IDENTITY, 0.08)
+                (t, DVec3::new(0.3 * t, 0.0, 0.2), DQuat::IDENTITY, 0.08)
             })
             .collect();
         let seg = FrameSegment {

@@ -423,8 +423,11 @@ impl MudsPolicy {
             AttractorMode::AttractorOnly => 1.0,
         };
         let g = self.ws.grad_variance();
+        // Capped at F_max everywhere, as the paper states it ("never higher than a set
+        // threshold"): α's probes alone let it reach 2.6 F_max a few cm beside the data, more
+        // than the largest correction (K·bound) can oppose, so no stick could reshape there.
         let force = if c.stabilize {
-            -self.alpha * DVec3::new(g[0], g[1], g[2])
+            (-self.alpha * DVec3::new(g[0], g[1], g[2])).clamp_length_max(c.f_max)
         } else {
             DVec3::ZERO
         };

@@ -88,6 +88,45 @@ fn alpha_caps_the_stabilising_force_at_f_max() {
     assert!((c2.attractor - c.attractor).x > 0.0);
 }
 
+#[test]
+fn the_stabilising_force_never_exceeds_f_max_beside_the_data() {
+    let mut p = policy(1.0, &config());
+    let f_max = p.config().f_max;
+    let l = p.hyper().lengthscales.clone();
+    // Beside the demonstration (along ±y at x 0.5, z 0.3), off it across every axis by up to
+    // three length-scales: the probe rule alone lets the force peak between its probes.
+    let mut peak: f64 = 0.0;
+    for i in 0..=30 {
+        for (ax, az) in [(1.0, 0.0), (0.0, 1.0), (0.7, 0.7), (-1.0, 0.0)] {
+            let s = i as f64 * 0.1;
+            let x = DVec3::new(0.5 + ax * s * l[0], 0.3, 0.3 + az * s * l[2]);
+            let f = p.query(x, DQuat::IDENTITY).stabilizing_force.length();
+            assert!(f <= f_max * (1.0 + 1e-12), "{f} N at {x}");
+            peak = peak.max(f);
+        }
+    }
+    assert!(
+        peak > 0.99 * f_max,
+        "the cap is reached beside the data: {peak} N"
+    );
+}
+
+#[test]
+fn a_held_correction_moves_the_attractor_over_beside_the_data() {
+    // As the stick is held across the motion a few centimetres beside the demonstration, the
+    // correction's pull (at most K·bound) must outgrow the stabilising force back (at most
+    // F_max), or the motion cannot be reshaped sideways.
+    let mut p = policy(1.0, &config());
+    // Half a length-scale off, where the probe rule alone lets the force back reach twice
+    // F_max (there the held stick moved the attractor over by 1.4 mm, not 19).
+    let x = DVec3::new(0.5 + 0.5 * p.hyper().lengthscales[0], 0.3, 0.3);
+    for _ in 0..100 {
+        p.correct_attractor(x, DVec3::new(1.0, 0.0, 0.0)).unwrap();
+    }
+    let c = p.query(x, DQuat::IDENTITY);
+    assert!(c.attractor.x > 0.01, "{:?}", c.attractor);
+}
+
 fn check_bound_rule(c: &fluentpick_policy::MudsCommand, cfg: &MudsConfig, mu_times_gamma: DVec3) {
     for a in 0..3 {
         let f = cfg.stiffness * mu_times_gamma[a] + c.stabilizing_force[a];
