@@ -14,9 +14,12 @@ use glam::{DQuat, DVec3};
 
 mod correct;
 mod demonstrate;
+mod execute;
 mod judge;
+mod round;
 mod temperament;
-use demonstrate::{Wrist, demonstration_legs, min_jerk};
+use demonstrate::{Wrist, demonstration_legs};
+use round::{Plan, ThisRound};
 pub use temperament::{DEFAULT_TEACHER_MODEL_TOML, Temperament};
 
 /// What the person knows of the scene before starting (they can see the table).
@@ -151,104 +154,13 @@ enum Arrival {
     Open,
 }
 
-/// What the person learned from the last round, and how they will correct the next.
-#[derive(Debug, Clone, PartialEq)]
-struct Plan {
-    /// Press γ+ along the transfers this round.
-    speed_up: bool,
-    /// Press γ− near the object (the object fell over).
-    slow_down_near_object: bool,
-    /// Press "close" this long before reaching the object, s.
-    close_lead_s: f64,
-    /// The fastest the hand may meet the object, m/s: what the person has learned of it.
-    contact_speed: f64,
-    /// Hands off this round: see what the policy does alone.
-    trial: bool,
-    /// The execution times of the hands-off trials so far in a row.
-    trial_times_s: Vec<f64>,
-    /// Where the last round let the object go where it could not stand: the person steers
-    /// it near there this round.
-    steer_near: Option<DVec3>,
-    /// How far to the side of the fingers the object was when the last round's grasp closed
-    /// beside it (horizontal, across the approach): the person steers the approach over by it.
-    steer_approach: Option<DVec3>,
-    /// The fastest successful corrected round so far, s, and the successful corrected rounds
-    /// since that were not faster than it by `plateau_gain_s`.
-    best_s: Option<f64>,
-    plateau_s: Vec<f64>,
-    /// The person takes this (the mean of a plateau's rounds, s) as the speed the set-up allows.
-    settled_s: Option<f64>,
-    /// The mean of the last successful set of hands-off trials since settling, s.
-    last_set_mean_s: Option<f64>,
-}
-
-impl Plan {
-    /// The plan for the first round of a teaching, with what the person knows of the
-    /// gripper's timing and of how gently the object wants meeting.
-    fn first(close_lead_s: f64, contact_speed: f64) -> Self {
-        Plan {
-            speed_up: true,
-            slow_down_near_object: false,
-            close_lead_s,
-            contact_speed,
-            trial: false,
-            trial_times_s: Vec::new(),
-            steer_near: None,
-            steer_approach: None,
-            best_s: None,
-            plateau_s: Vec::new(),
-            settled_s: None,
-            last_set_mean_s: None,
-        }
-    }
-
-    /// A successful corrected round of `t` s: is the policy still getting faster?
-    fn note_speed(&mut self, t: f64, temper: &Temperament) {
-        match self.best_s {
-            Some(best) if t > best - temper.plateau_gain_s => {
-                self.best_s = Some(best.min(t));
-                self.plateau_s.push(t);
-            }
-            _ => {
-                self.best_s = Some(t);
-                self.plateau_s.clear();
-            }
-        }
-        if self.plateau_s.len() >= temper.plateau_rounds as usize {
-            let n = self.plateau_s.len() as f64;
-            self.settled_s = Some(self.plateau_s.iter().sum::<f64>() / n);
-        }
-    }
-}
-
-/// What the person has seen and done in one round: all of it starts afresh at each execute.
-#[derive(Debug, Default, Clone, PartialEq)]
-struct ThisRound {
-    /// Gripper presses given: close, and open against an early closing.
-    gripper_presses: u32,
-    open_presses: u32,
-    /// The fingers were seen moving closed ...
-    fingers_seen_closing: bool,
-    /// ... with the object this far ahead of the hand along the approach, m, and this far to
-    /// its side (horizontal, across the approach).
-    object_ahead_at_closing: Option<f64>,
-    object_beside_at_closing: Option<DVec3>,
-    grasped_seen: bool,
-    /// Where the hand let the object go.
-    released_at: Option<DVec3>,
-    /// The one γ+ against standing at the object has been given.
-    unstuck_pressed: bool,
-    toppled_seen: bool,
-    stop_pressed: bool,
-    still_since_us: Option<i64>,
-    /// Time spent correcting, per aspect: the attractor (the stick), γ, the gripper, µs.
-    feedback_us: [i64; 3],
-    /// The hand guided the robot back this round, and is guiding it now ...
-    guided: bool,
-    guiding: bool,
-    /// ... leading it on over the goal, from where it stood still with the object.
-    leading_on: bool,
-    last_correction_us: Option<i64>,
+/// What the person makes of one step's sight: the end effector (position, velocity) and the
+/// object (state, position).
+#[derive(Debug, Clone, Copy)]
+struct Seen {
+    ee: Option<(DVec3, DVec3)>,
+    object_state: Option<i8>,
+    object_pos: Option<DVec3>,
 }
 
 pub struct Person {
@@ -600,6 +512,11 @@ impl Person {
             }
             self.this_round.fingers_seen_closing = true;
         }
+        let seen = Seen {
+            ee,
+            object_state,
+            object_pos,
+        };
         let mut teleop = self.teleop(now_us, true);
         if let Stage::Demonstrate {
             leg: 0,
@@ -619,93 +536,12 @@ impl Person {
                 leg,
                 leg_start_us,
                 from,
-            } => {
-                let to = self.legs[leg].to;
-                let duration = (to.distance(from) / self.temper.demo_speed).max(0.5);
-                let s = ((now_us - leg_start_us) as f64 * 1e-6 / duration).clamp(0.0, 1.0);
-                acts.hand = Some(self.demonstrating_hand(
-                    now_us,
-                    from.lerp(to, min_jerk(s)),
-                    self.wrist.map(|w| w.grip),
-                ));
-                // People let go as the object touches down, not after stopping: the open
-                // samples then lie at the bottom of the descent, the closed ones above.
-                if self.legs[leg].then == Arrival::Open && s >= 0.8 && !self.open_pressed {
-                    teleop.gripper_step = 1;
-                    self.open_pressed = true;
-                }
-                // Arrived when the robot is there, or has come to rest under the hand: a heavy
-                // object sags the compliant arm below the hand's aim, and a person accepts that.
-                let resting = ee.is_some_and(|(_, v)| v.length() < 0.02);
-                if s < 1.0 || !resting {
-                    self.leg_rest_since_us = None;
-                } else if self.leg_rest_since_us.is_none() {
-                    self.leg_rest_since_us = Some(now_us);
-                }
-                let rested_for = self.leg_rest_since_us.map_or(0, |t| now_us - t);
-                let arrived = resting
-                    && s >= 1.0
-                    && (ee.is_some_and(|(p, _)| p.distance(to) < 0.01)
-                        || rested_for >= (self.temper.sag_rest_s * 1e6) as i64);
-                if arrived {
-                    match self.legs[leg].then {
-                        Arrival::Continue => self.next_leg(leg, now_us, to),
-                        Arrival::Close => {
-                            if now_us - leg_start_us
-                                >= ((duration + self.temper.pause_s) * 1e6) as i64
-                            {
-                                teleop.gripper_step = -1;
-                                self.stage = Stage::WaitGrasp { since_us: now_us };
-                            }
-                        }
-                        Arrival::Open => self.stage = Stage::WaitRelease { since_us: now_us },
-                    }
-                }
-            }
+            } => acts.hand = self.walk_leg(now_us, seen, (leg, leg_start_us, from), &mut teleop),
             Stage::WaitGrasp { since_us } => {
-                // Nobody holds perfectly still: the hand drifts on a little while the fingers
-                // close, so the closed samples lie just past the open ones.
-                let drift =
-                    ((now_us - since_us) as f64 * 1e-6 / self.temper.grasp_wait_s).min(1.0) * 0.01;
-                let touch = self.legs[self.leg_of(Arrival::Close)].to;
-                acts.hand = Some(self.demonstrating_hand(
-                    now_us,
-                    touch + self.approach_direction() * drift,
-                    self.wrist.map(|w| w.grip),
-                ));
-                let held = sight.gripper.is_some_and(|g| g.is_grasped);
-                if (held && now_us - since_us > 300_000)
-                    || now_us - since_us > (self.temper.grasp_wait_s * 1e6) as i64
-                {
-                    let leg = self.leg_of(Arrival::Close);
-                    self.next_leg(leg, now_us, self.legs[leg].to);
-                }
+                acts.hand = Some(self.wait_for_grasp(now_us, sight, since_us));
             }
             Stage::WaitRelease { since_us } => {
-                // Once the fingers have opened, draw the hand back out of the shelf, the way the
-                // object came in (lifting would retrace the descent, where it was still closed).
-                let place = self.place();
-                let open = sight.gripper.is_some_and(|g| g.width > 0.075 && !g.busy);
-                let opened_for = if open { now_us - since_us } else { 0 };
-                if open && self.release_seen_us.is_none() {
-                    self.release_seen_us = Some(now_us);
-                }
-                let back = self
-                    .release_seen_us
-                    .map_or(0.0, |t| min_jerk((now_us - t) as f64 * 1e-6));
-                acts.hand = Some(self.demonstrating_hand(
-                    now_us,
-                    place.lerp(self.demonstration_end(), back),
-                    self.wrist.map(|w| w.grip),
-                ));
-                // Then hold still a moment before stopping: the motion is taught to end here.
-                let lifted = self.release_seen_us.is_some_and(|t| now_us - t > 2_300_000);
-                if lifted || (opened_for == 0 && now_us - since_us > 4_000_000) {
-                    self.press(Teleop::CMD_RECORD_STOP);
-                    teleop = self.teleop(now_us, true);
-                    acts.hand = Some(self.hand(now_us, None));
-                    self.stage = Stage::AwaitTraining;
-                }
+                acts.hand = Some(self.wait_for_release(now_us, sight, since_us, &mut teleop));
             }
             Stage::AwaitTraining => {
                 if let Some(e) = sight
@@ -722,132 +558,11 @@ impl Person {
                 sent_home,
                 reset_us,
             } => {
-                let home = sent_home
-                    && now_us - since_us > 1_000_000
-                    && sight
-                        .status
-                        .is_none_or(|s| s.phase == MudsStatus::PHASE_IDLE)
-                    && ee.is_some_and(|(_, v)| v.length() < 0.01)
-                    && sight.gripper.is_some_and(|g| !g.busy && g.width > 0.075);
-                let object_ready = object_state.is_none_or(|s| s == SimWorld::STATE_UPRIGHT);
-                if !sent_home && now_us - since_us > 200_000 {
-                    if std::mem::take(&mut self.stay_put) {
-                        // Where it stands is the start this time.
-                    } else {
-                        self.press(Teleop::CMD_GO_TO_START);
-                    }
-                    self.stage = Stage::Prepare {
-                        since_us,
-                        sent_home: true,
-                        reset_us,
-                    };
-                } else if home && reset_us.is_none() {
-                    self.resets += 1;
-                    acts.reset = Some(SimReset {
-                        utime: now_us,
-                        sequence: self.resets,
-                    });
-                    self.stage = Stage::Prepare {
-                        since_us,
-                        sent_home,
-                        reset_us: Some(now_us),
-                    };
-                } else if home
-                    && !object_ready
-                    && reset_us.is_some_and(|t| now_us - t > RESET_REPEAT_US)
-                {
-                    // The world has not reset: the request was lost. The same one again, each
-                    // step until it has (its sequence makes it one reset).
-                    acts.reset = Some(SimReset {
-                        utime: now_us,
-                        sequence: self.resets,
-                    });
-                } else if home && object_ready && reset_us.is_some_and(|t| now_us - t > 300_000) {
-                    if std::mem::take(&mut self.demonstrate_next) {
-                        let at = ee.map_or(self.scene.start, |e| e.0);
-                        self.begin_demonstration(now_us, sight, at);
-                    } else {
-                        self.press(Teleop::CMD_EXECUTE);
-                        self.this_round = ThisRound::default();
-                        self.stage = Stage::Execute { since_us: now_us };
-                    }
-                }
+                acts.reset = self.prepare(now_us, sight, seen, (since_us, sent_home, reset_us));
                 teleop = self.teleop(now_us, true);
             }
             Stage::Execute { since_us } => {
-                // A person stops a round that has failed rather than watch it for long.
-                let failed = matches!(
-                    object_state,
-                    Some(SimWorld::STATE_TOPPLED | SimWorld::STATE_DROPPED)
-                );
-                // The person takes the arm back when it stops for uncertainty, or stands still
-                // where the status line shows the policy unsure, and leads it until the policy
-                // is sure again.
-                let arrested = sight.status.is_some_and(|s| s.arrested);
-                let unsure = arrested
-                    || sight
-                        .status
-                        .is_some_and(|s| s.normalised_variance > self.temper.guide_variance);
-                let still_s = self
-                    .this_round
-                    .still_since_us
-                    .map_or(0.0, |t| (now_us - t) as f64 * 1e-6);
-                let uncertain = arrested
-                    || (unsure
-                        && (self.this_round.guiding || still_s >= self.temper.guide_still_s));
-                if let (Some(g), Some((p, _))) = (self.guide_back, ee) {
-                    // Holding the object at rest short of the shelf where the policy is sure
-                    // but does not carry it on: the person leads it on over the goal, where the
-                    // demonstration went, as they lead it out of an uncertain region.
-                    let over_goal = self.over_goal();
-                    let lead_on = self.holding
-                        && object_pos.is_some_and(|o| !self.at_the_shelf(o))
-                        && (self.this_round.leading_on
-                            || (!unsure && still_s >= self.temper.guide_still_s))
-                        && p.distance(over_goal) > self.temper.guide_lead;
-                    self.this_round.leading_on = lead_on;
-                    // Where the demonstration passed: by the object before the pick, on the way
-                    // to the goal while carrying it.
-                    let to = if lead_on {
-                        Some(over_goal)
-                    } else if self.holding {
-                        Some(self.scene.goal + g.from_goal)
-                    } else if !self.this_round.grasped_seen {
-                        Some(object_pos.unwrap_or(self.scene.object) + g.from_object)
-                    } else {
-                        None
-                    };
-                    let p_to = to.unwrap_or(p);
-                    acts.hand = self.guide(now_us, p, p_to, (uncertain || lead_on) && to.is_some());
-                }
-                let moving = ee.is_some_and(|(_, v)| v.length() > 0.01);
-                if moving || self.this_round.still_since_us.is_none() {
-                    self.this_round.still_since_us = Some(now_us);
-                }
-                let stalled = self
-                    .this_round
-                    .still_since_us
-                    .is_some_and(|t| now_us - t > (self.temper.stall_s * 1e6) as i64);
-                if (failed || stalled) && !self.this_round.stop_pressed {
-                    self.press(Teleop::CMD_STOP);
-                    self.this_round.stop_pressed = true;
-                }
-                teleop = self.teleop(now_us, true);
-                if let Some(e) = sight
-                    .episodes
-                    .iter()
-                    .find(|e| e.kind != Episode::KIND_DEMONSTRATION)
-                {
-                    self.stage = Stage::Settle {
-                        since_us: now_us,
-                        episode: (e.duration_s, e.feedback_s),
-                    };
-                } else if self.teaching() && !self.plan.trial && now_us - since_us > 300_000 {
-                    if let Some((p, v)) = ee {
-                        self.correct(now_us, p, v, object_pos, &mut teleop);
-                        self.count_feedback(now_us, &teleop);
-                    }
-                }
+                acts.hand = self.watch_execution(now_us, sight, seen, since_us, &mut teleop);
             }
             Stage::Settle { since_us, episode } => {
                 let settled = object_state.is_some_and(|s| {
@@ -890,71 +605,6 @@ impl Person {
 
     fn teaching(&self) -> bool {
         self.autonomous_left.is_none()
-    }
-
-    fn leg_of(&self, arrival: Arrival) -> usize {
-        self.legs
-            .iter()
-            .position(|l| l.then == arrival)
-            .unwrap_or(0)
-    }
-
-    fn next_leg(&mut self, leg: usize, now_us: i64, from: DVec3) {
-        if leg + 1 < self.legs.len() {
-            self.stage = Stage::Demonstrate {
-                leg: leg + 1,
-                leg_start_us: now_us,
-                from,
-            };
-        }
-    }
-
-    /// The hand while guiding an arrested robot: it leads the end effector toward `to` at the
-    /// demonstration's pace and lets go once the policy is certain again.
-    fn guide(&mut self, now_us: i64, p: DVec3, to: DVec3, arrested: bool) -> Option<SimHand> {
-        let r = &mut self.this_round;
-        if arrested {
-            r.guided = true;
-            r.guiding = true;
-            let lead = (to - p).clamp_length_max(self.temper.guide_lead);
-            return Some(self.hand(now_us, Some(p + lead)));
-        }
-        std::mem::take(&mut r.guiding).then(|| self.hand(now_us, None))
-    }
-
-    /// Adds this step to the time spent on each aspect the pad message corrects.
-    fn count_feedback(&mut self, now_us: i64, teleop: &Teleop) {
-        let r = &mut self.this_round;
-        let dt = r.last_correction_us.map_or(TELEOP_PERIOD_US, |t| {
-            (now_us - t).clamp(0, 2 * TELEOP_PERIOD_US)
-        });
-        r.last_correction_us = Some(now_us);
-        let active = [
-            teleop.attractor_correction != [0.0; 3],
-            teleop.gamma_step != 0,
-            teleop.gripper_step != 0,
-        ];
-        for (t, on) in r.feedback_us.iter_mut().zip(active) {
-            if on {
-                *t += dt;
-            }
-        }
-    }
-
-    fn start_round(&mut self, now_us: i64) {
-        // Out of time for teaching: what the policy does now is what was taught.
-        if self.teaching() && self.budget_us.is_some_and(|b| now_us >= b) {
-            tracing::info!("teacher: teaching time is up; running the autonomous executions");
-            self.begin_autonomous();
-            if self.stage == Stage::Finished {
-                return;
-            }
-        }
-        self.stage = Stage::Prepare {
-            since_us: now_us,
-            sent_home: false,
-            reset_us: None,
-        };
     }
 }
 

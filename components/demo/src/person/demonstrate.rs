@@ -106,6 +106,139 @@ impl Person {
 }
 
 impl Person {
+    /// One step of walking demonstration leg `leg` (begun at `leg_start_us` from `from`): the
+    /// hand's aim along it, and on arrival what the leg ends in (on, close, open).
+    pub(super) fn walk_leg(
+        &mut self,
+        now_us: i64,
+        seen: Seen,
+        (leg, leg_start_us, from): (usize, i64, DVec3),
+        teleop: &mut Teleop,
+    ) -> Option<SimHand> {
+        let ee = seen.ee;
+        let to = self.legs[leg].to;
+        let duration = (to.distance(from) / self.temper.demo_speed).max(0.5);
+        let s = ((now_us - leg_start_us) as f64 * 1e-6 / duration).clamp(0.0, 1.0);
+        let hand = Some(self.demonstrating_hand(
+            now_us,
+            from.lerp(to, min_jerk(s)),
+            self.wrist.map(|w| w.grip),
+        ));
+        // People let go as the object touches down, not after stopping: the open
+        // samples then lie at the bottom of the descent, the closed ones above.
+        if self.legs[leg].then == Arrival::Open && s >= 0.8 && !self.open_pressed {
+            teleop.gripper_step = 1;
+            self.open_pressed = true;
+        }
+        // Arrived when the robot is there, or has come to rest under the hand: a heavy
+        // object sags the compliant arm below the hand's aim, and a person accepts that.
+        let resting = ee.is_some_and(|(_, v)| v.length() < 0.02);
+        if s < 1.0 || !resting {
+            self.leg_rest_since_us = None;
+        } else if self.leg_rest_since_us.is_none() {
+            self.leg_rest_since_us = Some(now_us);
+        }
+        let rested_for = self.leg_rest_since_us.map_or(0, |t| now_us - t);
+        let arrived = resting
+            && s >= 1.0
+            && (ee.is_some_and(|(p, _)| p.distance(to) < 0.01)
+                || rested_for >= (self.temper.sag_rest_s * 1e6) as i64);
+        if arrived {
+            match self.legs[leg].then {
+                Arrival::Continue => self.next_leg(leg, now_us, to),
+                Arrival::Close => {
+                    if now_us - leg_start_us >= ((duration + self.temper.pause_s) * 1e6) as i64 {
+                        teleop.gripper_step = -1;
+                        self.stage = Stage::WaitGrasp { since_us: now_us };
+                    }
+                }
+                Arrival::Open => self.stage = Stage::WaitRelease { since_us: now_us },
+            }
+        }
+        hand
+    }
+
+    /// Holding the hand at the object while the fingers close on it.
+    pub(super) fn wait_for_grasp(
+        &mut self,
+        now_us: i64,
+        sight: &Sight<'_>,
+        since_us: i64,
+    ) -> SimHand {
+        // Nobody holds perfectly still: the hand drifts on a little while the fingers
+        // close, so the closed samples lie just past the open ones.
+        let drift = ((now_us - since_us) as f64 * 1e-6 / self.temper.grasp_wait_s).min(1.0) * 0.01;
+        let touch = self.legs[self.leg_of(Arrival::Close)].to;
+        let hand = self.demonstrating_hand(
+            now_us,
+            touch + self.approach_direction() * drift,
+            self.wrist.map(|w| w.grip),
+        );
+        let held = sight.gripper.is_some_and(|g| g.is_grasped);
+        if (held && now_us - since_us > 300_000)
+            || now_us - since_us > (self.temper.grasp_wait_s * 1e6) as i64
+        {
+            let leg = self.leg_of(Arrival::Close);
+            self.next_leg(leg, now_us, self.legs[leg].to);
+        }
+        hand
+    }
+
+    /// At the goal: waiting for the fingers to open, drawing the hand back, then stopping the
+    /// recording.
+    pub(super) fn wait_for_release(
+        &mut self,
+        now_us: i64,
+        sight: &Sight<'_>,
+        since_us: i64,
+        teleop: &mut Teleop,
+    ) -> SimHand {
+        // Once the fingers have opened, draw the hand back out of the shelf, the way the
+        // object came in (lifting would retrace the descent, where it was still closed).
+        let place = self.place();
+        let open = sight.gripper.is_some_and(|g| g.width > 0.075 && !g.busy);
+        let opened_for = if open { now_us - since_us } else { 0 };
+        if open && self.release_seen_us.is_none() {
+            self.release_seen_us = Some(now_us);
+        }
+        let back = self
+            .release_seen_us
+            .map_or(0.0, |t| min_jerk((now_us - t) as f64 * 1e-6));
+        let mut hand = self.demonstrating_hand(
+            now_us,
+            place.lerp(self.demonstration_end(), back),
+            self.wrist.map(|w| w.grip),
+        );
+        // Then hold still a moment before stopping: the motion is taught to end here.
+        let lifted = self.release_seen_us.is_some_and(|t| now_us - t > 2_300_000);
+        if lifted || (opened_for == 0 && now_us - since_us > 4_000_000) {
+            self.press(Teleop::CMD_RECORD_STOP);
+            *teleop = self.teleop(now_us, true);
+            hand = self.hand(now_us, None);
+            self.stage = Stage::AwaitTraining;
+        }
+        hand
+    }
+
+    pub(super) fn leg_of(&self, arrival: Arrival) -> usize {
+        self.legs
+            .iter()
+            .position(|l| l.then == arrival)
+            .unwrap_or(0)
+    }
+
+    pub(super) fn next_leg(&mut self, leg: usize, now_us: i64, from: DVec3) {
+        if leg + 1 < self.legs.len() {
+            self.stage = Stage::Demonstrate {
+                leg: leg + 1,
+                leg_start_us: now_us,
+                from,
+            };
+        }
+    }
+}
+
+impl Person {
     /// Carrying, a person holds the object where they aim it: a 900 g bottle would hang the
     /// compliant arm 2 cm below their hand. They lift by what they see missing (integral
     /// action, 1/`load_rate` s), and relax again once the weight has left the hand.

@@ -1,0 +1,103 @@
+//! What the person carries from round to round (the plan) and what they see within one.
+
+use super::*;
+
+/// What the person learned from the last round, and how they will correct the next.
+#[derive(Debug, Clone, PartialEq)]
+pub(super) struct Plan {
+    /// Press γ+ along the transfers this round.
+    pub(super) speed_up: bool,
+    /// Press γ− near the object (the object fell over).
+    pub(super) slow_down_near_object: bool,
+    /// Press "close" this long before reaching the object, s.
+    pub(super) close_lead_s: f64,
+    /// The fastest the hand may meet the object, m/s: what the person has learned of it.
+    pub(super) contact_speed: f64,
+    /// Hands off this round: see what the policy does alone.
+    pub(super) trial: bool,
+    /// The execution times of the hands-off trials so far in a row.
+    pub(super) trial_times_s: Vec<f64>,
+    /// Where the last round let the object go where it could not stand: the person steers
+    /// it near there this round.
+    pub(super) steer_near: Option<DVec3>,
+    /// How far to the side of the fingers the object was when the last round's grasp closed
+    /// beside it (horizontal, across the approach): the person steers the approach over by it.
+    pub(super) steer_approach: Option<DVec3>,
+    /// The fastest successful corrected round so far, s, and the successful corrected rounds
+    /// since that were not faster than it by `plateau_gain_s`.
+    pub(super) best_s: Option<f64>,
+    pub(super) plateau_s: Vec<f64>,
+    /// The person takes this (the mean of a plateau's rounds, s) as the speed the set-up allows.
+    pub(super) settled_s: Option<f64>,
+    /// The mean of the last successful set of hands-off trials since settling, s.
+    pub(super) last_set_mean_s: Option<f64>,
+}
+
+impl Plan {
+    /// The plan for the first round of a teaching, with what the person knows of the
+    /// gripper's timing and of how gently the object wants meeting.
+    pub(super) fn first(close_lead_s: f64, contact_speed: f64) -> Self {
+        Plan {
+            speed_up: true,
+            slow_down_near_object: false,
+            close_lead_s,
+            contact_speed,
+            trial: false,
+            trial_times_s: Vec::new(),
+            steer_near: None,
+            steer_approach: None,
+            best_s: None,
+            plateau_s: Vec::new(),
+            settled_s: None,
+            last_set_mean_s: None,
+        }
+    }
+
+    /// A successful corrected round of `t` s: is the policy still getting faster?
+    pub(super) fn note_speed(&mut self, t: f64, temper: &Temperament) {
+        match self.best_s {
+            Some(best) if t > best - temper.plateau_gain_s => {
+                self.best_s = Some(best.min(t));
+                self.plateau_s.push(t);
+            }
+            _ => {
+                self.best_s = Some(t);
+                self.plateau_s.clear();
+            }
+        }
+        if self.plateau_s.len() >= temper.plateau_rounds as usize {
+            let n = self.plateau_s.len() as f64;
+            self.settled_s = Some(self.plateau_s.iter().sum::<f64>() / n);
+        }
+    }
+}
+
+/// What the person has seen and done in one round: all of it starts afresh at each execute.
+#[derive(Debug, Default, Clone, PartialEq)]
+pub(super) struct ThisRound {
+    /// Gripper presses given: close, and open against an early closing.
+    pub(super) gripper_presses: u32,
+    pub(super) open_presses: u32,
+    /// The fingers were seen moving closed ...
+    pub(super) fingers_seen_closing: bool,
+    /// ... with the object this far ahead of the hand along the approach, m, and this far to
+    /// its side (horizontal, across the approach).
+    pub(super) object_ahead_at_closing: Option<f64>,
+    pub(super) object_beside_at_closing: Option<DVec3>,
+    pub(super) grasped_seen: bool,
+    /// Where the hand let the object go.
+    pub(super) released_at: Option<DVec3>,
+    /// The one γ+ against standing at the object has been given.
+    pub(super) unstuck_pressed: bool,
+    pub(super) toppled_seen: bool,
+    pub(super) stop_pressed: bool,
+    pub(super) still_since_us: Option<i64>,
+    /// Time spent correcting, per aspect: the attractor (the stick), γ, the gripper, µs.
+    pub(super) feedback_us: [i64; 3],
+    /// The hand guided the robot back this round, and is guiding it now ...
+    pub(super) guided: bool,
+    pub(super) guiding: bool,
+    /// ... leading it on over the goal, from where it stood still with the object.
+    pub(super) leading_on: bool,
+    pub(super) last_correction_us: Option<i64>,
+}
