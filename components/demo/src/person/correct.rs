@@ -101,7 +101,7 @@ impl Person {
         if self.plan.steer_approach.is_some()
             && !self.this_round.grasped_seen
             && !self.this_round.fingers_seen_closing
-            && (object - p).truncate().length() < self.temper.steer_radius
+            && (object - p).truncate().length() < self.temper.approach_steer_radius
         {
             let along = self.approach_direction().with_z(0.0).normalize_or_zero();
             let off = (object - p).with_z(0.0);

@@ -156,6 +156,9 @@ pub struct Temperament {
     /// closed beside it: the next approach is steered over (fingers 8 cm apart take an object
     /// a little off their centre).
     pub beside_margin: f64,
+    /// ... from this far (m, horizontally) from the object on: far enough out for the hand to
+    /// come across before the fingers close on it, which it cannot in the last centimetres.
+    pub approach_steer_radius: f64,
     /// Guiding a robot that stopped for uncertainty back to where they demonstrated, the hand
     /// leads the end effector by at most this much (m): a firm, steady pull ...
     pub guide_lead: f64,
@@ -223,6 +226,7 @@ impl Default for Temperament {
             edge_margin: 0.02,
             steer_full_m: 0.05,
             beside_margin: 0.02,
+            approach_steer_radius: 0.24,
             guide_lead: 0.05,
             guide_still_s: 0.3,
             guide_variance: 0.9,
@@ -297,6 +301,7 @@ impl Temperament {
             ("release_height", self.release_height),
             ("release_still_s", self.release_still_s),
             ("steer_radius", self.steer_radius),
+            ("approach_steer_radius", self.approach_steer_radius),
             ("board_clearance", self.board_clearance),
             ("edge_margin", self.edge_margin),
         ];

@@ -1030,9 +1030,9 @@ fn a_grasp_that_closed_beside_the_object_steers_the_next_approach_over() {
     w.positions[0][1] += 0.03;
     p.stage = Stage::Execute { since_us: 0 };
     let mut steps = Vec::new();
-    for k in 0..100 {
+    for k in 0..150 {
         let t_us = 400_000 + k * 10_000;
-        let x = 0.30 + 0.2 * (t_us - 400_000) as f64 * 1e-6;
+        let x = 0.20 + 0.2 * (t_us - 400_000) as f64 * 1e-6;
         let r = robot(DVec3::new(x, -0.30, 0.10), DVec3::new(0.2, 0.0, 0.0));
         let acts = step_seeing(&mut p, t_us, &r, &w, &open_hand());
         steps.push((x, acts.teleop.unwrap().attractor_correction));
@@ -1040,13 +1040,17 @@ fn a_grasp_that_closed_beside_the_object_steers_the_next_approach_over() {
     let near: Vec<_> = steps.iter().filter(|(x, _)| *x > 0.45).collect();
     assert!(!near.is_empty());
     assert!(near.iter().all(|(_, c)| c[1] > 0.0), "{near:?}");
-    // Far from it, no steering; in line with it, none either.
+    // From `approach_steer_radius` out on, not before: the hand needs that much of the way in
+    // to come across. In line with it, no steering either.
+    let reach = Temperament::default().approach_steer_radius;
+    let (far, within): (Vec<_>, Vec<_>) = steps
+        .iter()
+        .partition(|(x, _)| (0.55 - x).hypot(0.03) >= reach);
     assert!(
-        steps
-            .iter()
-            .filter(|(x, _)| *x < 0.40)
-            .all(|(_, c)| c[1] == 0.0)
+        !far.is_empty() && far.iter().all(|(_, c)| c[1] == 0.0),
+        "{far:?}"
     );
+    assert!(within.iter().all(|(_, c)| c[1] > 0.0), "{within:?}");
     let in_line = step_seeing(
         &mut p,
         2_000_000,
