@@ -401,10 +401,9 @@ pub fn markdown(r: &Report, command: &str) -> String {
             "\nThe simulated people press exactly; stick noise, fatigue and a person's preference \
              between the trials (the paper's questionnaire) are not modelled. In T2, where γ does \
              nothing (the status line shows the unbounded style), the teacher model corrects \
-             speed with the stick along the motion instead. It does not find a policy both fast \
-             and reliable within the ten minutes: the final executions are too slow or end \
-             knocked over, dropped or missed, where the paper's people succeeded (9 of 10). \
-             T2's teaching strategy is the teacher model's open part.\n"
+             speed with the stick instead: toward where the hand should go next while the motion \
+             heads there (pushed along a motion headed elsewhere, the field would be taught to \
+             run off), and against the motion to slow it.\n"
         );
     }
     if let Some(e6) = &r.e6 {

@@ -91,9 +91,11 @@ fn the_quick_experiments_run_every_built_experiment_and_match_the_demo() {
         assert_eq!(t["name"], name);
         assert_eq!(t["teachings"]["teachings"], 2, "{t}");
         assert!(t["successes"].as_u64().unwrap() <= 2);
+        // No round starts after the budget; the last one may run to the execution timeout
+        // (30 s), with the robot's way home and the object's reset before it.
         let training = t["teachings"]["training_s"]["max"].as_f64().unwrap();
         assert!(
-            training < r["E5"]["budget_s"].as_f64().unwrap() + 30.0,
+            training < r["E5"]["budget_s"].as_f64().unwrap() + 30.0 + 10.0,
             "{t}"
         );
     }

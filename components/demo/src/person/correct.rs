@@ -3,6 +3,9 @@
 
 use super::*;
 
+/// Moving within about 45° of where the hand should go next is heading there.
+const HEADING_COS: f64 = 0.7;
+
 impl Person {
     /// The corrections of one 10 ms step of a teaching round.
     pub(super) fn correct(
@@ -61,10 +64,25 @@ impl Person {
             }
         }
         // Where γ does nothing (the attractor alone, unbounded), speed is corrected with the
-        // stick instead: along the motion to hurry it, against it to slow it.
+        // stick instead: against the motion to slow it, and toward where the hand should go
+        // next to hurry it, only while it is heading there (pushed along a motion that heads
+        // elsewhere, the field would be taught to run off).
         if !self.gamma_works && teleop.gamma_step != 0 {
-            let along = v.normalize_or_zero() * f64::from(teleop.gamma_step);
-            teleop.attractor_correction = (along * self.temper.push_strength).to_array();
+            let push = if teleop.gamma_step < 0 {
+                -v.normalize_or_zero()
+            } else {
+                let to = if self.this_round.grasped_seen && self.holding {
+                    self.over_goal()
+                } else if self.this_round.grasped_seen {
+                    self.demonstration_end()
+                } else {
+                    grasp_point
+                };
+                let heading = (to - p).normalize_or_zero();
+                let on_course = v.normalize_or_zero().dot(heading) > HEADING_COS;
+                if on_course { heading } else { DVec3::ZERO }
+            };
+            teleop.attractor_correction = (push * self.temper.push_strength).to_array();
             teleop.gamma_step = 0;
         }
         // Keep moving through the object rather than stopping at it (the demonstration stopped),

@@ -871,6 +871,32 @@ fn where_gamma_does_nothing_the_stick_slows_the_motion_instead() {
     );
 }
 
+#[test]
+fn where_gamma_does_nothing_the_stick_hurries_only_a_motion_heading_where_it_should() {
+    // On the way in, far from the object (no γ+ near it), at a cruising speed.
+    let hurry = |v: DVec3| {
+        let mut p = person();
+        p.gamma_works = false;
+        let object = scene().object;
+        let hand = DVec3::new(0.36, -0.30, 0.25);
+        let mut teleop = p.teleop(1_000_000, true);
+        p.correct(1_000_000, hand, v, Some(object), &mut teleop);
+        assert_eq!(teleop.gamma_step, 0);
+        (hand, DVec3::from_array(teleop.attractor_correction))
+    };
+    // Heading at the object (+x, coming down): pushed on toward where the fingers take it.
+    let (hand, on) = hurry(DVec3::new(0.2, 0.0, -0.1));
+    let p = person();
+    let toward = (p.legs[p.leg_of(Arrival::Close)].to - hand).normalize();
+    assert!(
+        on.length() > 0.0 && on.normalize().dot(toward) > 0.999,
+        "{on}"
+    );
+    // Heading away from it (up and back): no push, which would teach the field to run off.
+    let (_, off) = hurry(DVec3::new(-0.1, 0.0, 0.2));
+    assert_eq!(off, DVec3::ZERO);
+}
+
 /// The person's step in an execution, seeing the status line.
 fn step_executing(p: &mut Person, now_us: i64, at: DVec3, status: &MudsStatus) -> Acts {
     p.step(
