@@ -472,8 +472,10 @@ impl Person {
         self.holding = object_state == Some(SimWorld::STATE_GRASPED);
         if self.holding {
             self.held_at = object_pos;
-        } else if was_holding && matches!(self.stage, Stage::Execute { .. }) {
-            // Where it was in the hand, not where it came to rest.
+        } else if was_holding && matches!(self.stage, Stage::Execute { .. } | Stage::Settle { .. })
+        {
+            // Where it was in the hand, not where it came to rest; a slow gripper lets go after
+            // the motion has ended.
             self.this_round.released_at = self.held_at;
         }
         self.sliding = object_state == Some(SimWorld::STATE_PUSHED);

@@ -760,6 +760,34 @@ fn the_miss_points_from_the_carried_object_to_where_it_can_be_let_down() {
 }
 
 #[test]
+fn a_release_after_the_motion_ended_is_where_the_object_was_let_go() {
+    // A slow gripper opens once the execution is over, while the person watches the object
+    // settle: that release counts as the round's, and is steered away from next round.
+    let board = scene().shelf_height();
+    let (g, h) = (scene().goal, scene().goal_half_extent);
+    let held = g.with_z(board + 0.03) - DVec3::X * (h.x + 0.03);
+    let mut p = person();
+    p.this_round.grasped_seen = true;
+    p.stage = Stage::Settle {
+        since_us: 0,
+        episode: (2.5, 1.0),
+    };
+    let at_rest = robot(held + DVec3::Z * 0.1, DVec3::ZERO);
+    let mut carried = world(SimWorld::STATE_GRASPED);
+    carried.positions[0] = held.to_array();
+    step_seeing(&mut p, 100_000, &at_rest, &carried, &open_hand());
+    assert!(p.holding && matches!(p.stage, Stage::Settle { .. }));
+    let mut fallen = world(SimWorld::STATE_DROPPED);
+    fallen.positions[0] = (held.with_z(0.0)).to_array();
+    step_seeing(&mut p, 200_000, &at_rest, &fallen, &open_hand());
+    assert_eq!(
+        p.records().last().map(|r| r.outcome),
+        Some(Outcome::Dropped)
+    );
+    assert_eq!(p.plan.steer_near, Some(held));
+}
+
+#[test]
 fn a_release_off_the_board_is_steered_near_there_next_round_and_only_then() {
     let board = scene().shelf_height();
     let (g, h) = (scene().goal, scene().goal_half_extent);
