@@ -3,9 +3,6 @@
 
 use super::*;
 
-/// Moving within about 45° of where the hand should go next is heading there.
-const HEADING_COS: f64 = 0.7;
-
 impl Person {
     /// The corrections of one 10 ms step of a teaching round.
     pub(super) fn correct(
@@ -79,7 +76,7 @@ impl Person {
                     grasp_point
                 };
                 let heading = (to - p).normalize_or_zero();
-                let on_course = v.normalize_or_zero().dot(heading) > HEADING_COS;
+                let on_course = v.normalize_or_zero().dot(heading) > self.temper.heading_min_cos;
                 if on_course { heading } else { DVec3::ZERO }
             };
             teleop.attractor_correction = (push * self.temper.push_strength).to_array();

@@ -56,6 +56,10 @@ pub struct Temperament {
     /// Below this speed near the object the person pushes the stick forward, m/s.
     pub keep_moving_speed: f64,
     pub push_strength: f64,
+    /// Where γ does nothing, the stick hurries a motion only while the cosine of the angle
+    /// between it and where the hand should go next is above this (0.7: within about 46°):
+    /// pushed along a motion headed elsewhere, the field would be taught to run off.
+    pub heading_min_cos: f64,
     /// The fastest the hand may push the object along before the fingers hold it, m/s: any
     /// faster and the object is far past its place by the time the fingers close (their delay
     /// spreads over a second).
@@ -192,6 +196,7 @@ impl Default for Temperament {
             creep_fraction: 0.8,
             keep_moving_speed: 0.03,
             push_strength: 0.35,
+            heading_min_cos: 0.7,
             push_speed: 0.05,
             stuck_speed: 0.02,
             standing_speed: 0.01,
@@ -318,6 +323,7 @@ impl Temperament {
             ("aim", self.aim),
             ("trial_aim", self.trial_aim),
             ("push_strength", self.push_strength),
+            ("heading_min_cos", self.heading_min_cos),
             ("plateau_slack", self.plateau_slack),
             ("trial_slack", self.trial_slack),
         ];
