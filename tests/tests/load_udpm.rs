@@ -5,8 +5,9 @@
 //! took. The same run without the flood comes first, as the reference. A command is stamped
 //! with the state it answers, so its age also holds the attractor's wake-up and the receive
 //! threads' scheduling: on a shared 2-core machine its p99 alone varies from 1.1 to 4.5 ms with
-//! or without the flood, so the bound on it is the one that matters to the shim: at p99 no
-//! command is older than the command period.
+//! or without the flood, and the shim's own missed cycles add to it. So the bound that matters
+//! to the shim is on the attractor's lag (the newest state out against the one a command
+//! answers): at p99 under the command period; the age gets two periods.
 //!
 //! Needs root and `ip` (skipped otherwise, unless FLUENTPICK_REQUIRE_REFERENCE=1).
 
@@ -33,6 +34,9 @@ struct Seen {
     /// FRANKA_COMMAND: receive time minus its stamp, which is the state it answers (so about a
     /// millisecond more by construction).
     command_age: Vec<i64>,
+    /// FRANKA_COMMAND: how much newer the newest state the probe had seen was than the one the
+    /// command answers: the attractor's own lag, without the shim's missed cycles in it.
+    command_lag: Vec<i64>,
     states: usize,
     commands: usize,
     floods_received: usize,
@@ -88,6 +92,7 @@ fn measure(ns: &fluentpick_tests::NetNs, flood_on: bool) -> Seen {
             let mut seen = Seen {
                 latency: Vec::new(),
                 command_age: Vec::new(),
+                command_lag: Vec::new(),
                 states: 0,
                 commands: 0,
                 floods_received: 0,
@@ -107,6 +112,7 @@ fn measure(ns: &fluentpick_tests::NetNs, flood_on: bool) -> Seen {
                 while let Some(m) = commands.try_recv() {
                     let c = FrankaCommand::decode(&m.data).unwrap();
                     seen.command_age.push(m.recv_utime - c.utime);
+                    seen.command_lag.push((last.utime - c.utime).max(0));
                     seen.commands += 1;
                 }
                 while flood.try_recv().is_some() {
@@ -142,10 +148,11 @@ fn control_messages_keep_their_latency_under_a_flood_of_large_messages() {
             percentile(&mut s.latency, 1.0),
         );
         let age_p99 = percentile(&mut s.command_age, 0.99);
+        let lag_p99 = percentile(&mut s.command_lag, 0.99);
         eprintln!(
             "3 s, flood {}: {} FRANKA_STATE, {} FRANKA_COMMAND ({} taken by the shim), {} of {} \
              floods received; state latency p50 {p50} us, p99 {p99} us, max {max} us; command age \
-             p99 {age_p99} us; dropped: {} \
+             p99 {age_p99} us, lag p99 {lag_p99} us; dropped: {} \
              kernel, {} incomplete, {} queue full",
             if flood { "1 MiB x 20 Hz" } else { "off" },
             s.states,
@@ -164,8 +171,11 @@ fn control_messages_keep_their_latency_under_a_flood_of_large_messages() {
         // and the receivers: 87-92 % of its 3,000 cycles alone, 79 % once in the full suite).
         assert!(s.states > 2200, "{} states in 3 s", s.states);
         assert!(p99 < 2000, "state latency p99 {p99} us");
-        // A command answers a state younger than one command period (100 Hz).
-        assert!(age_p99 < 10_000, "command age p99 {age_p99} us");
+        // A command answers a state younger than one command period (100 Hz) than the newest
+        // one out; its age from the state's stamp also holds the shim's own missed cycles
+        // (under the flood it ran 84-92 % of them), so that gets a second period.
+        assert!(lag_p99 < 10_000, "command lag p99 {lag_p99} us");
+        assert!(age_p99 < 20_000, "command age p99 {age_p99} us");
         assert!(
             (s.taken - s.commands as i32).abs() <= 2,
             "the shim took {} of {} commands",
