@@ -192,7 +192,14 @@ pub struct Summary {
 }
 
 impl Summary {
-    pub fn from_records(demo_time_s: f64, teaching_end_s: f64, records: &[RoundRecord]) -> Self {
+    /// The columns from the person's records: the last demonstration's time, how many
+    /// demonstrations there were, and when the teaching ended.
+    pub fn from_records(
+        demo_time_s: f64,
+        demonstrations: usize,
+        teaching_end_s: f64,
+        records: &[RoundRecord],
+    ) -> Self {
         let teaching: Vec<&RoundRecord> = records.iter().filter(|r| !r.autonomous).collect();
         let autonomous: Vec<&RoundRecord> = records.iter().filter(|r| r.autonomous).collect();
         let exec_time_s = if autonomous.is_empty() {
@@ -206,7 +213,7 @@ impl Summary {
             .count();
         Summary {
             demo_time_s,
-            demonstrations: 1,
+            demonstrations,
             rounds: teaching.len(),
             // (+ 0.0: an empty sum is −0.0)
             feedback_time_s: teaching.iter().map(|r| r.feedback_s).sum::<f64>() + 0.0,
@@ -491,8 +498,12 @@ pub fn run_demo(
         (Some(_), None) => f64::NAN,
         _ => teaching_end_us.unwrap_or(ls.now_us()) as f64 * 1e-6,
     };
-    let mut summary = Summary::from_records(p.demo_time_s(), teaching_end_s, p.records());
-    summary.demonstrations = p.demonstrations();
+    let summary = Summary::from_records(
+        p.demo_time_s(),
+        p.demonstrations(),
+        teaching_end_s,
+        p.records(),
+    );
     let after = attractor(&sys);
     let markers = [(scene.object, "object"), (scene.goal, "goal")];
     let pictures = crate::figures::render_fields(
@@ -561,7 +572,7 @@ mod tests {
             rec(3, true, 2.0, 0.0, Outcome::Success),
             rec(4, true, 4.0, 0.0, Outcome::Toppled),
         ];
-        let s = Summary::from_records(12.0, 60.0, &records);
+        let s = Summary::from_records(12.0, 2, 60.0, &records);
         assert_eq!(
             (
                 s.rounds,
@@ -572,7 +583,7 @@ mod tests {
             ),
             (2, 1.5, 3.0, 4.0, 0.5)
         );
-        assert_eq!(s.demonstrations, 1);
+        assert_eq!(s.demonstrations, 2);
         let json = serde_json::to_value(&s).unwrap();
         let mut keys: Vec<&str> = json
             .as_object()

@@ -874,17 +874,22 @@ fn out_of_teaching_time_the_next_round_is_an_autonomous_execution() {
     assert_eq!(p.teaching_rounds(), 1);
 }
 
+/// What a person, with γ working or not, puts in the pad's message correcting once with the
+/// hand at `hand` moving at `v` (the object where the scene has it).
+fn correcting_once(gamma_works: bool, hand: DVec3, v: DVec3) -> Teleop {
+    let mut p = person();
+    p.gamma_works = gamma_works;
+    let mut teleop = p.teleop(1_000_000, true);
+    p.correct(1_000_000, hand, v, Some(scene().object), &mut teleop);
+    teleop
+}
+
 #[test]
 fn where_gamma_does_nothing_the_stick_slows_the_motion_instead() {
     let slow_down = |gamma_works: bool| {
-        let mut p = person();
-        p.gamma_works = gamma_works;
-        let object = scene().object;
         // Rushing at the object: 0.5 m/s, 5 cm short of it.
-        let hand = object + DVec3::new(-0.05, 0.0, 0.1);
-        let v = DVec3::new(0.5, 0.0, 0.0);
-        let mut teleop = p.teleop(1_000_000, true);
-        p.correct(1_000_000, hand, v, Some(object), &mut teleop);
+        let hand = scene().object + DVec3::new(-0.05, 0.0, 0.1);
+        let teleop = correcting_once(gamma_works, hand, DVec3::new(0.5, 0.0, 0.0));
         (
             teleop.gamma_step,
             DVec3::from_array(teleop.attractor_correction),
@@ -902,18 +907,14 @@ fn where_gamma_does_nothing_the_stick_slows_the_motion_instead() {
 #[test]
 fn where_gamma_does_nothing_the_stick_hurries_only_a_motion_heading_where_it_should() {
     // On the way in, far from the object (no γ+ near it), at a cruising speed.
+    let hand = DVec3::new(0.36, -0.30, 0.25);
     let hurry = |v: DVec3| {
-        let mut p = person();
-        p.gamma_works = false;
-        let object = scene().object;
-        let hand = DVec3::new(0.36, -0.30, 0.25);
-        let mut teleop = p.teleop(1_000_000, true);
-        p.correct(1_000_000, hand, v, Some(object), &mut teleop);
+        let teleop = correcting_once(false, hand, v);
         assert_eq!(teleop.gamma_step, 0);
-        (hand, DVec3::from_array(teleop.attractor_correction))
+        DVec3::from_array(teleop.attractor_correction)
     };
     // Heading at the object (+x, coming down): pushed on toward where the fingers take it.
-    let (hand, on) = hurry(DVec3::new(0.2, 0.0, -0.1));
+    let on = hurry(DVec3::new(0.2, 0.0, -0.1));
     let p = person();
     let toward = (p.legs[p.leg_of(Arrival::Close)].to - hand).normalize();
     assert!(
@@ -921,7 +922,7 @@ fn where_gamma_does_nothing_the_stick_hurries_only_a_motion_heading_where_it_sho
         "{on}"
     );
     // Heading away from it (up and back): no push, which would teach the field to run off.
-    let (_, off) = hurry(DVec3::new(-0.1, 0.0, 0.2));
+    let off = hurry(DVec3::new(-0.1, 0.0, 0.2));
     assert_eq!(off, DVec3::ZERO);
 }
 
