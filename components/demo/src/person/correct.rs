@@ -22,43 +22,57 @@ impl Person {
         // still the object, not the transfer, however far it went).
         let near = (to_object.length() < self.temper.gentle_radius || touching)
             && !self.this_round.grasped_seen;
-        let press_due =
-            now_us - self.last_gamma_press_us >= (self.temper.gamma_press_period_s * 1e6) as i64;
-        if press_due {
-            // Coming at the object too fast knocks it over: slow the approach down.
-            let rushing = near && v.length() > self.plan.contact_speed;
-            // Pushing it along (touching an object already pushed from its place) faster than
-            // the fingers can follow: it goes off past its place.
-            let pushing = touching && self.sliding && !self.this_round.grasped_seen;
-            // (No γ+ while pushing, but for the one below: it spreads back along the approach,
-            // and the next hands-off approach knocks a light object over.)
-            let shoving = pushing && v.length() > self.temper.push_speed;
-            // Creeping up to it wastes the time the fingers have to close on it.
-            let creeping = near
-                && !touching
-                && self.plan.speed_up
-                && !self.plan.slow_down_near_object
-                && v.length() < self.temper.creep_fraction * self.plan.contact_speed;
-            if rushing || shoving || (near && self.plan.slow_down_near_object) {
-                teleop.gamma_step = -1;
-                self.last_gamma_press_us = now_us;
-            } else if creeping
-                || (!near && self.plan.speed_up && v.length() > self.temper.cruise_speed)
-            {
-                teleop.gamma_step = 1;
-                self.last_gamma_press_us = now_us;
-            } else if pushing
-                && v.length() < self.temper.standing_speed
-                && !self.this_round.fingers_seen_closing
-                && !self.this_round.unstuck_pressed
-                && self.gamma_shown < self.temper.lowest_gamma
-            {
-                // Standing against the object with γ as low as it goes: the stick cannot push
-                // harder, so one γ+ a round (more would spread back along the approach).
-                teleop.gamma_step = 1;
-                self.last_gamma_press_us = now_us;
-                self.this_round.unstuck_pressed = true;
-            }
+        // Presses come at the usual rate, or faster the further off the speed is (the last
+        // round this much too slow; meeting the object this much too fast).
+        let since_press_us = now_us - self.last_gamma_press_us;
+        let due =
+            |rate: f64| since_press_us >= (self.temper.gamma_press_period_s / rate * 1e6) as i64;
+        let speed = v.length();
+        // Coming at the object too fast knocks it over: slow the approach down.
+        let rushing = near && speed > self.plan.contact_speed;
+        // Pushing it along (touching an object already pushed from its place) faster than
+        // the fingers can follow: it goes off past its place.
+        let pushing = touching && self.sliding && !self.this_round.grasped_seen;
+        // (No γ+ while pushing, but for the one below: it spreads back along the approach,
+        // and the next hands-off approach knocks a light object over.)
+        let shoving = pushing && speed > self.temper.push_speed;
+        // Creeping up to it wastes the time the fingers have to close on it.
+        let creeping = near
+            && !touching
+            && self.plan.speed_up
+            && !self.plan.slow_down_near_object
+            && speed < self.temper.creep_fraction * self.plan.contact_speed;
+        let cruising = !near && self.plan.speed_up && speed > self.temper.cruise_speed;
+        // Standing against the object with γ as low as it goes: the stick cannot push
+        // harder, so one γ+ a round (more would spread back along the approach).
+        let standing = pushing
+            && speed < self.temper.standing_speed
+            && !self.this_round.fingers_seen_closing
+            && !self.this_round.unstuck_pressed
+            && self.gamma_shown < self.temper.lowest_gamma;
+        // (Where γ does nothing the presses become stick pushes: those keep the usual rate,
+        // as held longer they teach the field to run off.)
+        let max_rate = if self.gamma_works {
+            self.temper.max_press_rate
+        } else {
+            1.0
+        };
+        let rush_rate = (speed / self.plan.contact_speed).clamp(1.0, max_rate);
+        let slowing = (rushing && due(rush_rate))
+            || ((shoving || (near && self.plan.slow_down_near_object)) && due(1.0));
+        let step = if slowing {
+            -1
+        } else if cruising && due(self.plan.hurry.min(max_rate)) {
+            1
+        } else if (creeping || standing) && due(1.0) {
+            self.this_round.unstuck_pressed |= standing && !creeping;
+            1
+        } else {
+            0
+        };
+        if step != 0 {
+            teleop.gamma_step = step;
+            self.last_gamma_press_us = now_us;
         }
         // Where γ does nothing (the attractor alone, unbounded), speed is corrected with the
         // stick instead: against the motion to slow it, and toward where the hand should go

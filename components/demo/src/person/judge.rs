@@ -34,6 +34,7 @@ impl Person {
         tracing::info!(
             round = self.round,
             autonomous,
+            trial = self.plan.trial,
             exec_time_s,
             outcome = outcome.name(),
             "teacher: round judged"
@@ -143,6 +144,15 @@ impl Person {
             _ => self.plan.steer_approach,
         };
         self.plan.speed_up = !fast_enough;
+        // The further off the speed, the more often the person presses γ+ next round.
+        if success {
+            let target = self
+                .temper
+                .target_time_s
+                .min(self.demo_time_s / self.temper.target_speedup)
+                * aim;
+            self.plan.hurry = (exec_time_s / target).clamp(1.0, self.temper.max_press_rate);
+        }
         self.plan.slow_down_near_object = outcome == Outcome::Toppled;
         match outcome {
             // Closed on nothing: too early if the object was still ahead of the fingers when

@@ -7,6 +7,9 @@ use super::*;
 pub(super) struct Plan {
     /// Press γ+ along the transfers this round.
     pub(super) speed_up: bool,
+    /// How many times as often as usual γ+ is pressed: the last successful round took this
+    /// many times the target.
+    pub(super) hurry: f64,
     /// Press γ− near the object (the object fell over).
     pub(super) slow_down_near_object: bool,
     /// Press "close" this long before reaching the object, s.
@@ -39,6 +42,7 @@ impl Plan {
     pub(super) fn first(close_lead_s: f64, contact_speed: f64) -> Self {
         Plan {
             speed_up: true,
+            hurry: 1.0,
             slow_down_near_object: false,
             close_lead_s,
             contact_speed,

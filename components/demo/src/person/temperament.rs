@@ -42,8 +42,12 @@ pub struct Temperament {
     /// The execution time to reach, s, and the speed-up over the demonstration.
     pub target_time_s: f64,
     pub target_speedup: f64,
-    /// Seconds between two γ presses while speeding up.
+    /// Seconds between two γ presses while speeding up ...
     pub gamma_press_period_s: f64,
+    /// ... or down to this many times as often, the further the speed is off: the last round
+    /// taking that many times the target, the hand meeting the object at that many times the
+    /// contact speed.
+    pub max_press_rate: f64,
     /// Keep away from the object by this much when pressing γ (m): the approach stays gentle.
     pub gentle_radius: f64,
     /// The hand is at the object within its radius plus this (m).
@@ -190,6 +194,7 @@ impl Default for Temperament {
             target_time_s: 3.0,
             target_speedup: 4.0,
             gamma_press_period_s: 0.1,
+            max_press_rate: 2.0,
             gentle_radius: 0.08,
             touch_margin: 0.03,
             cruise_speed: 0.02,
@@ -332,6 +337,12 @@ impl Temperament {
                 return bad(key, format!("= {v}: must be a fraction in [0, 1]"));
             }
         }
+        if !(self.max_press_rate.is_finite() && self.max_press_rate >= 1.0) {
+            return bad(
+                "max_press_rate",
+                format!("= {}: must be at least 1", self.max_press_rate),
+            );
+        }
         if !(self.min_close_lead_s <= self.close_lead_s
             && self.close_lead_s <= self.max_close_lead_s)
         {
@@ -394,6 +405,10 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(why.contains("`plateau_rounds`"), "{why}");
+        let why = Temperament::from_toml_str("max_press_rate = 0.5", "me.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(why.contains("`max_press_rate`"), "{why}");
         // A partial file is the default person with those values changed.
         let t = Temperament::from_toml_str("demo_speed = 0.2", "me.toml").unwrap();
         assert_eq!(t.demo_speed, 0.2);

@@ -1205,3 +1205,38 @@ fn coming_at_the_object_from_the_side_the_hand_turns_the_robot_first_where_it_st
     }
     assert!(matches!(p.stage, Stage::Demonstrate { .. }));
 }
+
+/// The γ presses of a person correcting `steps` 10 ms steps with the hand at `hand` moving
+/// at `v`, after judging a successful round of `last_round_s` (the target is 2.85 s).
+fn gamma_presses(last_round_s: f64, hand: DVec3, v: DVec3, steps: i64) -> Vec<i8> {
+    let mut p = person();
+    p.judge(Some(SimWorld::STATE_PLACED), (last_round_s, 1.0), None);
+    assert!(p.plan.speed_up);
+    (0..steps)
+        .map(|k| {
+            let now_us = 1_000_000 + k * 10_000;
+            let mut teleop = p.teleop(now_us, true);
+            p.correct(now_us, hand, v, Some(scene().object), &mut teleop);
+            teleop.gamma_step
+        })
+        .filter(|&g| g != 0)
+        .collect()
+}
+
+#[test]
+fn the_further_off_the_speed_the_more_often_gamma_is_pressed() {
+    // Cruising far from the object after a round a little too slow: the usual 10 a second.
+    let far = DVec3::new(0.36, -0.30, 0.25);
+    let cruise = DVec3::new(0.2, 0.0, 0.0);
+    assert_eq!(gamma_presses(3.0, far, cruise, 100), vec![1; 10]);
+    // After one that took 1.5 times the target, 15; after one of three times it, at most 20.
+    assert_eq!(gamma_presses(2.85 * 1.5, far, cruise, 100).len(), 15);
+    assert_eq!(gamma_presses(2.85 * 3.0, far, cruise, 100), vec![1; 20]);
+    // Coming at the object just over the contact speed (0.25 m/s): γ− 10 a second; at twice
+    // it, twice as often, and no more at four times it.
+    let near = scene().object + DVec3::new(-0.06, 0.0, 0.1);
+    let at = |speed: f64| gamma_presses(3.0, near, DVec3::new(speed, 0.0, 0.0), 100);
+    assert_eq!(at(0.26), vec![-1; 10]);
+    assert_eq!(at(0.5), vec![-1; 20]);
+    assert_eq!(at(1.0), vec![-1; 20]);
+}
