@@ -556,6 +556,7 @@ mod tests {
         RoundRecord {
             round,
             autonomous,
+            trial: false,
             exec_time_s: t,
             feedback_s: fb,
             feedback_by_aspect_s: [fb, 0.0, 0.0],

@@ -65,6 +65,8 @@ pub struct Acts {
 pub struct RoundRecord {
     pub round: i32,
     pub autonomous: bool,
+    /// A teaching round the person left hands-off, to see what the policy does alone.
+    pub trial: bool,
     pub exec_time_s: f64,
     pub feedback_s: f64,
     /// The person's own count of the time they corrected each aspect: the attractor (the

@@ -463,6 +463,12 @@ pub fn markdown(r: &Report, command: &str) -> String {
         }
         let _ = writeln!(
             m,
+            "\nWhere the held-out teachings' rounds went, per teaching: {} (a hands-off round is \
+             one of the trials the person runs before ending the teaching).",
+            h.teachings.rounds_by_kind_text()
+        );
+        let _ = writeln!(
+            m,
             "\n| scenario | rounds | execution [s] | success | note |\n|---|---:|---:|---:|---|"
         );
         for (d, run) in h.scenarios.iter().zip(&h.runs) {

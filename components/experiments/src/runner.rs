@@ -58,6 +58,9 @@ pub struct RunResult {
     /// Autonomous executions in which the person guided the robot back into the certain
     /// region.
     pub guided: usize,
+    /// The teaching rounds by kind and outcome: "corrected success", "hands-off missed", ...
+    /// (where the rounds went).
+    pub teaching_rounds: BTreeMap<String, usize>,
     /// The teacher's correction time in each teaching round (Fig. 2).
     pub round_feedback_s: Vec<f64>,
     /// ... split by aspect as the teacher counted it: the attractor, γ, the gripper.
@@ -89,6 +92,7 @@ impl RunResult {
             executions: 0,
             outcomes: BTreeMap::new(),
             on_the_move: 0,
+            teaching_rounds: BTreeMap::new(),
             round_feedback_s: Vec::new(),
             round_feedback_by_aspect_s: Vec::new(),
             guided: 0,
@@ -129,8 +133,17 @@ pub fn run_one(run: &Run, dir: &Path, keep_log: bool) -> RunResult {
     }
     let s = &report.summary;
     let mut outcomes = BTreeMap::new();
-    for r in report.records.iter().filter(|r| r.autonomous) {
-        *outcomes.entry(r.outcome.name().to_string()).or_insert(0) += 1;
+    let mut teaching_rounds = BTreeMap::new();
+    for r in &report.records {
+        let outcome = r.outcome.name();
+        if r.autonomous {
+            *outcomes.entry(outcome.to_string()).or_insert(0) += 1;
+        } else {
+            let kind = if r.trial { "hands-off" } else { "corrected" };
+            *teaching_rounds
+                .entry(format!("{kind} {outcome}"))
+                .or_insert(0) += 1;
+        }
     }
     RunResult {
         label: run.label.clone(),
@@ -146,6 +159,7 @@ pub fn run_one(run: &Run, dir: &Path, keep_log: bool) -> RunResult {
         executions: report.picks.executions,
         outcomes,
         on_the_move: report.picks.on_the_move,
+        teaching_rounds,
         guided: report
             .records
             .iter()

@@ -3,6 +3,7 @@
 use crate::runner::RunResult;
 use crate::stats::Spread;
 use serde::Serialize;
+use std::collections::BTreeMap;
 
 /// The success share every teaching of a set must reach (the targets of docs/RESULTS.md).
 pub const SUCCESS_TARGET: f64 = 0.95;
@@ -29,6 +30,8 @@ pub struct Teachings {
     pub unfinished: usize,
     /// Every teaching's executions at least [`SUCCESS_TARGET`] successful.
     pub every_teaching_on_target: bool,
+    /// Teaching rounds per teaching, mean, by kind and outcome ("corrected success", ...).
+    pub rounds_by_kind: BTreeMap<String, f64>,
 }
 
 impl Teachings {
@@ -38,6 +41,13 @@ impl Teachings {
             .iter()
             .map(|r| r.outcomes.get("success").copied().unwrap_or(0))
             .sum();
+        let mut rounds_by_kind = BTreeMap::new();
+        for r in results {
+            for (kind, n) in &r.teaching_rounds {
+                *rounds_by_kind.entry(kind.clone()).or_insert(0.0) +=
+                    *n as f64 / results.len() as f64;
+            }
+        }
         Teachings {
             teachings: results.len(),
             demo_s: f(|r| r.demo_s),
@@ -57,7 +67,20 @@ impl Teachings {
             unfinished: results.iter().filter(|r| r.error.is_some()).count(),
             every_teaching_on_target: !results.is_empty()
                 && results.iter().all(|r| r.success >= SUCCESS_TARGET),
+            rounds_by_kind,
         }
+    }
+
+    /// Where the teaching rounds went, most first: `7.2 corrected success, 4.1 hands-off
+    /// success, ...` (means per teaching).
+    pub fn rounds_by_kind_text(&self) -> String {
+        let mut kinds: Vec<_> = self.rounds_by_kind.iter().collect();
+        kinds.sort_by(|a, b| b.1.total_cmp(a.1).then(a.0.cmp(b.0)));
+        kinds
+            .iter()
+            .map(|(kind, n)| format!("{n:.1} {kind}"))
+            .collect::<Vec<_>>()
+            .join(", ")
     }
 
     /// `successes of executions (share)`.
@@ -94,6 +117,10 @@ mod tests {
             executions: 10,
             outcomes: BTreeMap::from([("success".to_string(), (success * 10.0) as usize)]),
             on_the_move: 10,
+            teaching_rounds: BTreeMap::from([
+                ("corrected success".to_string(), rounds - 3),
+                ("hands-off success".to_string(), 3),
+            ]),
             round_feedback_s: vec![],
             round_feedback_by_aspect_s: vec![],
             guided: 0,
@@ -114,6 +141,11 @@ mod tests {
         assert_eq!(t.success_text(), "19 of 20 (95 %)");
         assert!(!t.every_teaching_on_target);
         assert_eq!(t.rounds.mean, 15.0);
+        // Rounds 2 and 22 corrected, 3 and 3 hands-off: means per teaching, most first.
+        assert_eq!(
+            t.rounds_by_kind_text(),
+            "12.0 corrected success, 3.0 hands-off success"
+        );
         let c = result(25, 0.0, true);
         let t = Teachings::of(&[&a, &c], 25);
         assert_eq!((t.round_limit, t.unfinished), (0, 1));

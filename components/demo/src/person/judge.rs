@@ -25,6 +25,7 @@ impl Person {
         self.records.push(RoundRecord {
             round: self.round,
             autonomous,
+            trial: self.plan.trial,
             exec_time_s,
             feedback_s,
             feedback_by_aspect_s: self.this_round.feedback_us.map(|us| us as f64 * 1e-6),

@@ -1240,3 +1240,14 @@ fn the_further_off_the_speed_the_more_often_gamma_is_pressed() {
     assert_eq!(at(0.5), vec![-1; 20]);
     assert_eq!(at(1.0), vec![-1; 20]);
 }
+
+#[test]
+fn a_hands_off_trial_is_recorded_as_one() {
+    let mut p = person();
+    let placed = Some(SimWorld::STATE_PLACED);
+    // A corrected round inside the targets (3 s at 0.95), then the hands-off trial it earns.
+    p.judge(placed, (2.7, 1.0), None);
+    p.judge(placed, (2.8, 0.0), None);
+    let trials: Vec<bool> = p.records.iter().map(|r| r.trial).collect();
+    assert_eq!(trials, [false, true]);
+}
