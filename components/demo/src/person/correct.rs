@@ -57,7 +57,7 @@ impl Person {
         } else {
             1.0
         };
-        let rush_rate = (speed / self.plan.contact_speed).clamp(1.0, max_rate);
+        let rush_rate = (speed / self.plan.contact_speed).max(1.0).min(max_rate);
         let slowing = (rushing && due(rush_rate))
             || ((shoving || (near && self.plan.slow_down_near_object)) && due(1.0));
         let step = if slowing {

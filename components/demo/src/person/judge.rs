@@ -152,7 +152,10 @@ impl Person {
                 .target_time_s
                 .min(self.demo_time_s / self.temper.target_speedup)
                 * aim;
-            self.plan.hurry = (exec_time_s / target).clamp(1.0, self.temper.max_press_rate);
+            // (`max` first: a time that is not a number leaves the usual rate.)
+            self.plan.hurry = (exec_time_s / target)
+                .max(1.0)
+                .min(self.temper.max_press_rate);
         }
         self.plan.slow_down_near_object = outcome == Outcome::Toppled;
         match outcome {

@@ -1232,6 +1232,8 @@ fn the_further_off_the_speed_the_more_often_gamma_is_pressed() {
     // After one that took 1.5 times the target, 15; after one of three times it, at most 20.
     assert_eq!(gamma_presses(2.85 * 1.5, far, cruise, 100).len(), 15);
     assert_eq!(gamma_presses(2.85 * 3.0, far, cruise, 100), vec![1; 20]);
+    // A round time that is not a number leaves the usual rate.
+    assert_eq!(gamma_presses(f64::NAN, far, cruise, 100), vec![1; 10]);
     // Coming at the object just over the contact speed (0.25 m/s): γ− 10 a second; at twice
     // it, twice as often, and no more at four times it.
     let near = scene().object + DVec3::new(-0.06, 0.0, 0.1);
