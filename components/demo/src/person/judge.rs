@@ -21,11 +21,13 @@ impl Person {
             _ => Outcome::Stopped,
         };
         let autonomous = !self.teaching();
+        // A hands-off trial is a round of the teaching the person left alone.
+        let trial = std::mem::take(&mut self.plan.trial);
         self.round += 1;
         self.records.push(RoundRecord {
             round: self.round,
             autonomous,
-            trial: self.plan.trial,
+            trial,
             exec_time_s,
             feedback_s,
             feedback_by_aspect_s: self.this_round.feedback_us.map(|us| us as f64 * 1e-6),
@@ -35,7 +37,7 @@ impl Person {
         tracing::info!(
             round = self.round,
             autonomous,
-            trial = self.plan.trial,
+            trial,
             exec_time_s,
             outcome = outcome.name(),
             "teacher: round judged"
@@ -52,7 +54,6 @@ impl Person {
         // gripper's delay (a pick on the move pushes the object until the fingers hold it, so
         // the draw sets the time), so the person judges the mean of `trials` successful trials
         // in a row.
-        let trial = std::mem::take(&mut self.plan.trial);
         let aim = if trial {
             self.temper.trial_aim
         } else {
@@ -67,11 +68,12 @@ impl Person {
             .plan
             .settled_s
             .map(|s| s * (1.0 + self.temper.plateau_slack));
-        let meets = |t: f64, aim: f64| {
-            (t <= self.temper.target_time_s * aim
-                && t * self.temper.target_speedup <= self.demo_time_s * aim)
-                || settled.is_some_and(|s| t <= s)
-        };
+        // The target time: the set one, or the demonstration sped up as much, if shorter.
+        let target_s = self
+            .temper
+            .target_time_s
+            .min(self.demo_time_s / self.temper.target_speedup);
+        let meets = |t: f64, aim: f64| t <= target_s * aim || settled.is_some_and(|s| t <= s);
         let mut fast_enough = meets(exec_time_s, aim);
         let mut more_trials = false;
         if trial && success {
@@ -147,13 +149,8 @@ impl Person {
         self.plan.speed_up = !fast_enough;
         // The further off the speed, the more often the person presses γ+ next round.
         if success {
-            let target = self
-                .temper
-                .target_time_s
-                .min(self.demo_time_s / self.temper.target_speedup)
-                * aim;
             // (`max` first: a time that is not a number leaves the usual rate.)
-            self.plan.hurry = (exec_time_s / target)
+            self.plan.hurry = (exec_time_s / (target_s * aim))
                 .max(1.0)
                 .min(self.temper.max_press_rate);
         }
