@@ -61,7 +61,15 @@ impl Person {
         };
         let success = outcome == Outcome::Success;
         if success && !trial && !autonomous {
-            self.plan.note_speed(exec_time_s, &self.temper);
+            let pushed_s = match (
+                self.this_round.pushed_since_us,
+                self.this_round.held_since_us,
+            ) {
+                (Some(from), Some(to)) => (to - from).max(0) as f64 * 1e-6,
+                _ => 0.0,
+            };
+            self.plan
+                .note_speed(exec_time_s, exec_time_s - pushed_s, &self.temper);
         }
         // The targets, or, once the rounds stopped getting faster, the speed they settled at.
         let settled = self
@@ -124,7 +132,10 @@ impl Person {
             return;
         }
         if more_trials || (!trial && success && fast_enough) {
+            // Fast enough: should a trial fail (a grasp, not the speed), the person corrects
+            // the next round without hurrying it.
             self.plan.trial = true;
+            self.plan.speed_up = false;
             return;
         }
         // Adjust the plan for the next round (the paper's order: speed, then gripper timing).
@@ -146,9 +157,16 @@ impl Person {
             _ if self.this_round.grasped_seen => None,
             _ => self.plan.steer_approach,
         };
-        self.plan.speed_up = !fast_enough;
-        // The further off the speed, the more often the person presses γ+ next round.
+        // A round that failed says nothing of the speed (it ended early, or slow): the person
+        // goes on speeding up, or not, as before it. But where γ does nothing, they hurry
+        // with the stick, which the field spreads along the way in too: after knocking the
+        // object over they stop hurrying until a round succeeds. The further off the speed,
+        // the more often they press γ+.
+        if outcome == Outcome::Toppled && !self.gamma_works {
+            self.plan.speed_up = false;
+        }
         if success {
+            self.plan.speed_up = !fast_enough;
             // (`max` first: a time that is not a number leaves the usual rate.)
             self.plan.hurry = (exec_time_s / (target_s * aim))
                 .max(1.0)

@@ -5,7 +5,8 @@ use super::*;
 /// What the person learned from the last round, and how they will correct the next.
 #[derive(Debug, Clone, PartialEq)]
 pub(super) struct Plan {
-    /// Press γ+ along the transfers this round.
+    /// Press γ+ along the transfers this round: the last successful round (or set of
+    /// trials) was not fast enough.
     pub(super) speed_up: bool,
     /// How many times as often as usual γ+ is pressed: the last successful round took this
     /// many times the target.
@@ -26,9 +27,11 @@ pub(super) struct Plan {
     /// How far to the side of the fingers the object was when the last round's grasp closed
     /// beside it (horizontal, across the approach): the person steers the approach over by it.
     pub(super) steer_approach: Option<DVec3>,
-    /// The fastest successful corrected round so far, s, and the successful corrected rounds
-    /// since that were not faster than it by `plateau_gain_s`.
-    pub(super) best_s: Option<f64>,
+    /// The quickest motion of a successful corrected round so far, s (its time less the
+    /// time the hand pushed the object waiting for the fingers, which the gripper's delay
+    /// sets), and the execution times of the successful corrected rounds since whose motion
+    /// was not quicker than it by `plateau_gain_s`.
+    pub(super) best_motion_s: Option<f64>,
     pub(super) plateau_s: Vec<f64>,
     /// The person takes this (the mean of a plateau's rounds, s) as the speed the set-up allows.
     pub(super) settled_s: Option<f64>,
@@ -50,22 +53,24 @@ impl Plan {
             trial_times_s: Vec::new(),
             steer_near: None,
             steer_approach: None,
-            best_s: None,
+            best_motion_s: None,
             plateau_s: Vec::new(),
             settled_s: None,
             last_set_mean_s: None,
         }
     }
 
-    /// A successful corrected round of `t` s: is the policy still getting faster?
-    pub(super) fn note_speed(&mut self, t: f64, temper: &Temperament) {
-        match self.best_s {
-            Some(best) if t > best - temper.plateau_gain_s => {
-                self.best_s = Some(best.min(t));
+    /// A successful corrected round of `t` s whose motion took `motion_s`: is the policy
+    /// still getting faster? The motion, not the time, tells: one draw of the gripper's delay
+    /// moves the time by more than a round of corrections does.
+    pub(super) fn note_speed(&mut self, t: f64, motion_s: f64, temper: &Temperament) {
+        match self.best_motion_s {
+            Some(best) if motion_s > best - temper.plateau_gain_s => {
+                self.best_motion_s = Some(best.min(motion_s));
                 self.plateau_s.push(t);
             }
             _ => {
-                self.best_s = Some(t);
+                self.best_motion_s = Some(motion_s);
                 self.plateau_s.clear();
             }
         }
@@ -89,6 +94,9 @@ pub(super) struct ThisRound {
     pub(super) object_ahead_at_closing: Option<f64>,
     pub(super) object_beside_at_closing: Option<DVec3>,
     pub(super) grasped_seen: bool,
+    /// When the hand began pushing the object along, and when the fingers took hold of it.
+    pub(super) pushed_since_us: Option<i64>,
+    pub(super) held_since_us: Option<i64>,
     /// Where the hand let the object go.
     pub(super) released_at: Option<DVec3>,
     /// The one γ+ against standing at the object has been given.

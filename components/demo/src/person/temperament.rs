@@ -222,7 +222,7 @@ impl Default for Temperament {
             closed_width: 0.01,
             restarts: 1,
             aim: 0.95,
-            trial_aim: 0.95,
+            trial_aim: 1.0,
             trials: 3,
             trial_slack: 0.1,
             plateau_rounds: 3,

@@ -180,7 +180,7 @@ fn hands_off_trials_decide_the_end_of_the_teaching() {
         && t.gripper_step == 0
         && t.attractor_correction == [0.0; 3]));
     // One slow draw of the gripper's delay (3.05 s) does not end the trials: the targets are
-    // about the mean (2.83 s over these three, under 95 % of 3 s).
+    // about the mean (2.83 s over these three, under 3 s).
     for t in [3.05, 2.7] {
         p.judge(placed, (t, 0.0), None);
         assert!(p.plan.trial && p.teaching());
@@ -195,8 +195,8 @@ fn three_trials_whose_mean_is_slow_send_the_teacher_back() {
     let mut p = person();
     let placed = Some(SimWorld::STATE_PLACED);
     p.judge(placed, (2.7, 1.0), None);
-    // Each under 3 s, but their mean (2.95 s) over 95 % of it: back to correcting, faster.
-    for t in [2.9, 2.98, 2.97] {
+    // Each within 10 % of 3 s, but their mean (3.05 s) over it: back to correcting, faster.
+    for t in [3.0, 3.08, 3.07] {
         p.judge(placed, (t, 0.0), None);
     }
     assert!(p.teaching() && !p.plan.trial && p.plan.speed_up);
@@ -667,6 +667,59 @@ fn rounds_that_stop_getting_faster_settle_the_speed_the_trials_are_judged_by() {
 }
 
 #[test]
+fn the_plateau_is_judged_on_the_motion_not_on_the_wait_for_the_fingers() {
+    let mut p = person();
+    let placed = Some(SimWorld::STATE_PLACED);
+    // (execution time, how long the hand pushed the object waiting for the fingers), s: the
+    // gripper's delay scatters the times by half a second, the motion (the rest) is 3.0 s in
+    // every round after the first.
+    for (i, (t, pushed)) in [(4.0, 0.4), (3.5, 0.5), (3.0, 0.0), (3.7, 0.7), (3.4, 0.4)]
+        .into_iter()
+        .enumerate()
+    {
+        p.this_round.pushed_since_us = Some(1_000_000);
+        p.this_round.held_since_us = Some(1_000_000 + (pushed * 1e6) as i64);
+        p.judge(placed, (t, 1.0), None);
+        // The 3.0 s round, half a second quicker than the one before, is no quicker a motion.
+        assert_eq!(p.plan.settled_s.is_some(), i == 4, "round {i}");
+    }
+    let settled = p.plan.settled_s.expect("settled");
+    assert!(
+        (settled - (3.0 + 3.7 + 3.4) / 3.0).abs() < 1e-12,
+        "{settled}"
+    );
+    assert!(p.plan.trial, "trials next");
+}
+
+#[test]
+fn a_failed_round_says_nothing_of_the_speed() {
+    let mut p = person();
+    // Too slow: speed up next round ...
+    p.judge(Some(SimWorld::STATE_PLACED), (5.0, 1.0), None);
+    assert!(p.plan.speed_up);
+    // ... and after a round that ended 1.1 s in, the object knocked over, still: its time
+    // is not a speed.
+    p.judge(Some(SimWorld::STATE_TOPPLED), (1.1, 0.2), None);
+    assert!(p.plan.speed_up && p.plan.slow_down_near_object);
+    // Fast enough: no more speed-up, and a trial that then fails, slowly, changes nothing ...
+    p.judge(Some(SimWorld::STATE_PLACED), (2.5, 1.0), None);
+    assert!(p.plan.trial && !p.plan.speed_up);
+    p.judge(Some(SimWorld::STATE_DROPPED), (6.0, 0.0), None);
+    assert!(!p.plan.trial && !p.plan.speed_up);
+    // ... while a trial that succeeds slowly does.
+    p.judge(Some(SimWorld::STATE_PLACED), (2.5, 1.0), None);
+    p.judge(Some(SimWorld::STATE_PLACED), (3.5, 0.0), None);
+    assert!(!p.plan.trial && p.plan.speed_up);
+    // Where γ does nothing the hurry is the stick, which speeds the way in too: after a
+    // topple, no hurry until a round succeeds.
+    p.gamma_works = false;
+    p.judge(Some(SimWorld::STATE_TOPPLED), (1.1, 0.2), None);
+    assert!(!p.plan.speed_up);
+    p.judge(Some(SimWorld::STATE_PLACED), (5.0, 1.0), None);
+    assert!(p.plan.speed_up);
+}
+
+#[test]
 fn a_second_set_of_trials_no_faster_than_the_first_ends_a_settled_teaching() {
     let mut p = person();
     let placed = Some(SimWorld::STATE_PLACED);
@@ -695,15 +748,15 @@ fn one_trial_plainly_slower_than_the_targets_ends_the_trials() {
     let placed = Some(SimWorld::STATE_PLACED);
     p.judge(placed, (2.8, 1.0), None);
     assert!(p.plan.trial);
-    // 3.2 s is more than 10 % over the 2.85 s aimed at: no second trial.
-    p.judge(placed, (3.2, 0.0), None);
+    // 3.4 s is more than 10 % over the 3 s aimed at: no second trial.
+    p.judge(placed, (3.4, 0.0), None);
     assert!(p.teaching() && !p.plan.trial && p.plan.speed_up);
     assert!(p.plan.trial_times_s.is_empty());
-    // After a fast one too: two trials are not a set, whatever their mean (2.8 s here).
+    // After a fast one too: two trials are not a set, whatever their mean (2.9 s here).
     p.judge(placed, (2.8, 1.0), None);
     p.judge(placed, (2.4, 0.0), None);
     assert!(p.plan.trial);
-    p.judge(placed, (3.2, 0.0), None);
+    p.judge(placed, (3.4, 0.0), None);
     assert!(p.teaching() && !p.plan.trial, "ended on two trials");
 }
 
