@@ -61,15 +61,8 @@ impl Person {
         };
         let success = outcome == Outcome::Success;
         if success && !trial && !autonomous {
-            let pushed_s = match (
-                self.this_round.pushed_since_us,
-                self.this_round.held_since_us,
-            ) {
-                (Some(from), Some(to)) => (to - from).max(0) as f64 * 1e-6,
-                _ => 0.0,
-            };
-            self.plan
-                .note_speed(exec_time_s, exec_time_s - pushed_s, &self.temper);
+            let motion_s = exec_time_s - self.this_round.pushed_s();
+            self.plan.note_speed(exec_time_s, motion_s, &self.temper);
         }
         // The targets, or, once the rounds stopped getting faster, the speed they settled at.
         let settled = self

@@ -113,3 +113,14 @@ pub(super) struct ThisRound {
     pub(super) leading_on: bool,
     pub(super) last_correction_us: Option<i64>,
 }
+
+impl ThisRound {
+    /// How long the hand pushed the object along before the fingers held it, s: the time
+    /// the gripper's delay set (0 when it did not push it, or nothing held it).
+    pub(super) fn pushed_s(&self) -> f64 {
+        match (self.pushed_since_us, self.held_since_us) {
+            (Some(from), Some(to)) => (to - from).max(0) as f64 * 1e-6,
+            _ => 0.0,
+        }
+    }
+}

@@ -132,9 +132,10 @@ pub struct Temperament {
     /// A hands-off trial slower than the targets by more than this fraction ends the trials
     /// (before the person has settled): the policy is plainly not there yet.
     pub trial_slack: f64,
-    /// After this many successful corrected rounds in a row that were not faster, by
+    /// After this many successful corrected rounds in a row whose motion (the round less the
+    /// time the hand pushed the object waiting for the fingers) was not quicker, by
     /// `plateau_gain_s`, than the best before them, the person takes the speed as what this
-    /// set-up allows (a slower gripper sets it) ...
+    /// set-up allows (a slower gripper sets it, or γ at its ceiling) ...
     pub plateau_rounds: u32,
     pub plateau_gain_s: f64,
     /// ... and ends the teaching on hands-off trials whose mean is within this fraction above
