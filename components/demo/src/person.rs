@@ -486,17 +486,16 @@ impl Person {
             // γ scales the motion only where the status says the attractor is γ-bounded.
             self.gamma_works = st.correction_style == MudsStatus::STYLE_GAMMA_BOUNDED;
         }
-        if matches!(self.stage, Stage::Execute { .. }) {
-            let r = &mut self.this_round;
-            if self.sliding && !r.grasped_seen {
-                r.pushed_since_us.get_or_insert(now_us);
-            }
-            if self.holding {
-                r.held_since_us.get_or_insert(now_us);
-            }
+        let executing = matches!(self.stage, Stage::Execute { .. });
+        let r = &mut self.this_round;
+        if executing && self.sliding && !r.grasped_seen {
+            r.pushed_since_us.get_or_insert(now_us);
         }
         if self.holding {
-            self.this_round.grasped_seen = true;
+            if executing {
+                r.held_since_us.get_or_insert(now_us);
+            }
+            r.grasped_seen = true;
         }
         if object_state == Some(SimWorld::STATE_TOPPLED) {
             if !self.this_round.toppled_seen

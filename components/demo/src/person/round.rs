@@ -6,7 +6,7 @@ use super::*;
 #[derive(Debug, Clone, PartialEq)]
 pub(super) struct Plan {
     /// Press γ+ along the transfers this round: the last successful round (or set of
-    /// trials) was not fast enough.
+    /// trials) was not fast enough, and, where γ does nothing, no topple came since.
     pub(super) speed_up: bool,
     /// How many times as often as usual γ+ is pressed: the last successful round took this
     /// many times the target.
