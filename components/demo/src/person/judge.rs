@@ -84,7 +84,15 @@ impl Person {
             // person sees the policy is not there yet.
             let clearly_slow =
                 settled.is_none() && !meets(exec_time_s / (1.0 + self.temper.trial_slack), aim);
-            if n >= self.temper.trials as usize {
+            // In doubt (a trial of the teaching failed, or one of this set missed the targets),
+            // the person watches more of them.
+            let missed_targets = self.plan.trial_times_s.iter().any(|&t| !meets(t, aim));
+            let wanted = if self.plan.trial_failed || missed_targets {
+                self.temper.trials_in_doubt
+            } else {
+                self.temper.trials
+            };
+            if n >= wanted as usize {
                 let mean = self.plan.trial_times_s.iter().sum::<f64>() / n as f64;
                 // Settled, hands-off no faster than the last hands-off set: the corrections
                 // in between did not speed the policy up either, so this is as fast as it gets.
@@ -110,6 +118,7 @@ impl Person {
                 more_trials = true;
             }
         } else {
+            self.plan.trial_failed |= trial;
             self.plan.trial_times_s.clear();
         }
         if self.teaching_rounds() >= self.round_limit {

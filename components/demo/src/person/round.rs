@@ -21,6 +21,8 @@ pub(super) struct Plan {
     pub(super) trial: bool,
     /// The execution times of the hands-off trials so far in a row.
     pub(super) trial_times_s: Vec<f64>,
+    /// A hands-off trial of this teaching failed.
+    pub(super) trial_failed: bool,
     /// Where the last round let the object go where it could not stand: the person steers
     /// it near there this round.
     pub(super) steer_near: Option<DVec3>,
@@ -51,6 +53,7 @@ impl Plan {
             contact_speed,
             trial: false,
             trial_times_s: Vec::new(),
+            trial_failed: false,
             steer_near: None,
             steer_approach: None,
             best_motion_s: None,

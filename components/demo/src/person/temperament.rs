@@ -127,8 +127,12 @@ pub struct Temperament {
     /// reach to end the teaching (each trial a success).
     pub trial_aim: f64,
     /// How many trials: one trial is one draw of the gripper's delay, and a lucky draw would
-    /// end the teaching on a policy slower than it looked.
+    /// end the teaching on a policy slower than it looked. Two clean ones in a row satisfy the
+    /// person; a third costs a round in every teaching for little more certainty.
     pub trials: u32,
+    /// ... or this many in doubt: once a hands-off trial of the teaching has failed (the person
+    /// has seen the policy fail alone), or when one of the set missed the targets.
+    pub trials_in_doubt: u32,
     /// A hands-off trial slower than the targets by more than this fraction ends the trials
     /// (before the person has settled): the policy is plainly not there yet.
     pub trial_slack: f64,
@@ -224,7 +228,8 @@ impl Default for Temperament {
             restarts: 1,
             aim: 0.95,
             trial_aim: 1.0,
-            trials: 3,
+            trials: 2,
+            trials_in_doubt: 3,
             trial_slack: 0.1,
             plateau_rounds: 3,
             plateau_gain_s: 0.1,
@@ -355,6 +360,7 @@ impl Temperament {
         for (key, n) in [
             ("close_presses", self.close_presses),
             ("trials", self.trials),
+            ("trials_in_doubt", self.trials_in_doubt),
             ("plateau_rounds", self.plateau_rounds),
         ] {
             if n == 0 {

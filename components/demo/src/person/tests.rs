@@ -14,8 +14,17 @@ fn scene() -> Scene {
     }
 }
 
+/// The default teacher, but judging sets of three hands-off trials: the trial rules are the
+/// same for any count, and three show what a set's mean does.
 fn person() -> Person {
-    let mut p = Person::new(scene(), Temperament::default(), 25, 10);
+    person_with(Temperament {
+        trials: 3,
+        ..Temperament::default()
+    })
+}
+
+fn person_with(temper: Temperament) -> Person {
+    let mut p = Person::new(scene(), temper, 25, 10);
     p.demo_time_s = 13.0;
     p
 }
@@ -188,6 +197,44 @@ fn hands_off_trials_decide_the_end_of_the_teaching() {
     p.judge(placed, (2.75, 0.0), None);
     assert!(!p.teaching(), "trusted alone");
     assert_eq!(p.teaching_rounds(), 4);
+}
+
+#[test]
+fn the_default_teacher_trusts_two_hands_off_trials_in_a_row() {
+    let mut p = person_with(Temperament::default());
+    let placed = Some(SimWorld::STATE_PLACED);
+    p.judge(placed, (2.8, 1.0), None);
+    p.judge(placed, (2.9, 0.0), None);
+    assert!(p.plan.trial && p.teaching(), "one trial is not a set");
+    p.judge(placed, (2.95, 0.0), None);
+    assert!(!p.teaching(), "two in a row inside the targets end it");
+    assert_eq!(p.teaching_rounds(), 3);
+    // One over the targets puts the person in doubt: a third, and the mean of the three
+    // (3.02 s here) sends them back to correcting.
+    let mut p = person_with(Temperament::default());
+    p.judge(placed, (2.8, 1.0), None);
+    p.judge(placed, (3.05, 0.0), None);
+    p.judge(placed, (2.9, 0.0), None);
+    assert!(p.plan.trial && p.teaching(), "in doubt, two are not enough");
+    p.judge(placed, (3.1, 0.0), None);
+    assert!(p.teaching() && !p.plan.trial && p.plan.speed_up);
+}
+
+#[test]
+fn after_a_failed_trial_the_person_wants_one_more_in_a_row() {
+    let mut p = person_with(Temperament::default());
+    let placed = Some(SimWorld::STATE_PLACED);
+    p.judge(placed, (2.8, 1.0), None);
+    // The trial fails: the object fell over.
+    p.judge(Some(SimWorld::STATE_TOPPLED), (1.5, 0.0), None);
+    assert!(p.teaching() && !p.plan.trial && p.plan.trial_failed);
+    p.judge(placed, (2.8, 1.0), None);
+    for t in [2.7, 2.8] {
+        p.judge(placed, (t, 0.0), None);
+        assert!(p.teaching(), "two are no longer enough");
+    }
+    p.judge(placed, (2.75, 0.0), None);
+    assert!(!p.teaching(), "three in a row are");
 }
 
 #[test]
