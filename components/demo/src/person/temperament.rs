@@ -367,6 +367,12 @@ impl Temperament {
                 return bad(key, "= 0: must be at least 1".into());
             }
         }
+        if self.trials_in_doubt < self.trials {
+            return bad(
+                "trials_in_doubt",
+                format!("= {}: must be at least trials", self.trials_in_doubt),
+            );
+        }
         Ok(())
     }
 }
@@ -416,6 +422,10 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(why.contains("`max_press_rate`"), "{why}");
+        let why = Temperament::from_toml_str("trials = 3\ntrials_in_doubt = 2", "me.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(why.contains("`trials_in_doubt`"), "{why}");
         // A partial file is the default person with those values changed.
         let t = Temperament::from_toml_str("demo_speed = 0.2", "me.toml").unwrap();
         assert_eq!(t.demo_speed, 0.2);
