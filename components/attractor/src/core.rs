@@ -809,7 +809,16 @@ impl AttractorCore {
             query.attractor_norm = (c.attractor - x_local).length();
             query.arrested = false;
         }
-        let reached = self.final_frame.as_deref() == Some(frame_name.as_str())
+        let final_frame = self.final_frame.as_deref() == Some(frame_name.as_str());
+        // Once the object is let go in the last frame, what is left is coming to rest where
+        // the motion was taught to end: not a point to pass through.
+        let letting_go = query.gripper_width >= self.cfg.close_threshold;
+        if final_frame && letting_go && style != CorrectionStyle::Dmp {
+            if let Some(heading) = policy.taught_end_heading(self.cfg.goal_tolerance_m) {
+                query.hold_at_end(x_local, taught_end, heading, self.cfg.muds.attractor_bound);
+            }
+        }
+        let reached = final_frame
             && (x_local - taught_end).length() < self.cfg.goal_tolerance_m
             && speed < self.cfg.goal_speed_m_s;
         let closing_distance = policy.closing_distance(x_local, self.cfg.close_threshold);

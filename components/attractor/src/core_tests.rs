@@ -240,6 +240,55 @@ fn executes_toward_the_taught_motion_and_stops_at_the_goal() {
 }
 
 #[test]
+fn a_hurried_motion_is_held_at_its_taught_end_and_comes_to_rest_there() {
+    let (mut core, mut t, mut us) = trained();
+    execute_from(&mut core, &mut t, &mut us, START);
+    let heading = (END - START).normalize();
+    // A 1 kg hand on the commanded spring, critically damped at the base stiffness: it has
+    // momentum, so a target past the end carries it past.
+    let (mut p, mut v) = (START, DVec3::ZERO);
+    let mut episodes = Vec::new();
+    let mut furthest = f64::NEG_INFINITY;
+    for step in 0..2000 {
+        us += 10_000;
+        // γ+ all along the way, up to its ceiling of 5.
+        let hurry = Teleop {
+            gamma_step: 1,
+            ..t.hold(us)
+        };
+        let out = core.step(
+            us,
+            Inputs {
+                state: Some(&state(us, p, v)),
+                teleop: &[hurry],
+                ..Default::default()
+            },
+        );
+        episodes.extend(out.episodes);
+        if core.phase() != Phase::Executing {
+            break;
+        }
+        let cmd = out.command.unwrap();
+        let target = DVec3::from_array(cmd.attractor_position);
+        assert!(
+            (target - END).dot(heading) <= 1e-9,
+            "the attractor points past the end at step {step}: {target:?}"
+        );
+        let k = DVec3::from_array(cmd.stiffness_translational);
+        let d = 2.0 * DVec3::splat(600.0_f64.sqrt());
+        for _ in 0..10 {
+            v += (k * (target - p) - d * v) * 1e-3;
+            p += v * 1e-3;
+        }
+        furthest = furthest.max((p - END).dot(heading));
+    }
+    assert_eq!(episodes.len(), 1);
+    assert_eq!(episodes[0].note, "goal reached");
+    assert!(p.distance(END) < 0.02, "came to rest at {p:?}");
+    assert!(furthest < 0.005, "went {furthest} m past the end");
+}
+
+#[test]
 fn releasing_the_deadman_aborts_and_holds() {
     let (mut core, mut t, mut us) = trained();
     execute_from(&mut core, &mut t, &mut us, START);

@@ -27,6 +27,24 @@ pub struct Query {
     pub arrested: bool,
 }
 
+impl Query {
+    /// Keeps the target from passing the plane through `end`, where the taught motion came to
+    /// rest, across `heading`, the way the motion came in there: a target beyond the plane is
+    /// taken to the end itself, at most `bound` (the attractor's) per axis from the robot at `x`.
+    /// γ scales the way to the end, not past it: a target held ahead by the bound at raised
+    /// stiffness carries the arm on past the end, and the field there swings it back and forth
+    /// instead of letting it settle. Says whether it held the target back.
+    pub fn hold_at_end(&mut self, x: DVec3, end: DVec3, heading: DVec3, bound: f64) -> bool {
+        let beyond = (self.position - end).dot(heading);
+        if beyond.is_nan() || beyond <= 0.0 {
+            return false;
+        }
+        self.position = x + (end - x).clamp(DVec3::splat(-bound), DVec3::splat(bound));
+        self.attractor_norm = (self.position - x).length();
+        true
+    }
+}
+
 /// What the generator keeps beside a frame's policy. Saved as `<frame>.meta.json`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -250,6 +268,17 @@ impl FramePolicy {
         self.demo_point(self.meta.demo_points.saturating_sub(1))
     }
 
+    /// The way the frame's taught motion came in to its end (a unit vector, frame coordinates),
+    /// over its last `over` metres; none if it never moved that far.
+    pub fn taught_end_heading(&self, over: f64) -> Option<DVec3> {
+        let end = self.taught_end_local();
+        (0..self.meta.demo_points)
+            .rev()
+            .map(|i| end - self.demo_point(i))
+            .find(|d| d.length() >= over)
+            .map(DVec3::normalize)
+    }
+
     /// Where the whole demonstration began, in the base frame.
     pub fn recording_start(&self) -> (DVec3, DQuat) {
         let q = crate::frame::quat_from_wxyz(self.meta.recording_start_orientation_wxyz)
@@ -361,6 +390,40 @@ pub(crate) mod tests {
         cfg.muds.restarts = 1;
         let start = (DVec3::new(0.4, 0.0, 0.2), DQuat::IDENTITY);
         FramePolicy::train(&segment(), start, &cfg, CorrectionStyle::GammaBounded, 3).unwrap()
+    }
+
+    #[test]
+    fn a_target_past_the_taught_end_is_taken_to_the_end_within_the_bound() {
+        let query = |position: DVec3| Query {
+            position,
+            orientation: DQuat::IDENTITY,
+            stiffness_translational: [600.0; 3],
+            stiffness_rotational: 30.0,
+            gripper_width: 0.08,
+            gamma: 5.0,
+            normalised_variance: 0.0,
+            attractor_norm: 0.0,
+            arrested: false,
+        };
+        let (end, heading) = (DVec3::new(0.55, 0.0, 0.2), DVec3::X);
+        // Short of the end's plane: left alone.
+        let mut q = query(DVec3::new(0.54, 0.01, 0.2));
+        assert!(!q.hold_at_end(DVec3::new(0.52, 0.0, 0.2), end, heading, 0.04));
+        assert_eq!(q.position, DVec3::new(0.54, 0.01, 0.2));
+        // Past it: the end itself, ...
+        let x = DVec3::new(0.53, 0.01, 0.2);
+        let mut q = query(DVec3::new(0.57, 0.02, 0.2));
+        assert!(q.hold_at_end(x, end, heading, 0.04));
+        assert!(q.position.distance(end) < 1e-12);
+        assert!((q.attractor_norm - x.distance(end)).abs() < 1e-12);
+        // ... or toward it by the bound per axis when further off (the hand swung past it).
+        let x = DVec3::new(0.62, -0.06, 0.2);
+        let mut q = query(DVec3::new(0.64, -0.06, 0.2));
+        assert!(q.hold_at_end(x, end, heading, 0.04));
+        assert!(q.position.distance(DVec3::new(0.58, -0.02, 0.2)) < 1e-12);
+        // The taught segment came in to its end along x.
+        let heading = trained().taught_end_heading(0.02).expect("it moved");
+        assert!(heading.distance(DVec3::X) < 1e-9, "{heading:?}");
     }
 
     #[test]
