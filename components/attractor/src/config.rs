@@ -41,6 +41,10 @@ pub struct AttractorConfig {
     pub goal_tolerance_m: f64,
     /// ...and slower than this.
     pub goal_speed_m_s: f64,
+    /// Once the object is let go in the last frame, a target past the taught end is taken to
+    /// it (`Query::hold_at_end`): a hurried motion then comes to rest there instead of
+    /// swinging about it. Off by default: see docs/RESULTS.md for what it changes.
+    pub hold_at_taught_end: bool,
     /// An execution that has not reached the goal by then is stopped.
     pub execution_timeout_s: f64,
     /// TELEOP older than this counts as a released dead-man.
@@ -106,6 +110,7 @@ impl Default for AttractorConfig {
             load_on_start: true,
             goal_tolerance_m: 0.02,
             goal_speed_m_s: 0.03,
+            hold_at_taught_end: false,
             execution_timeout_s: 30.0,
             teleop_timeout_s: 0.25,
             state_timeout_s: 0.1,

@@ -813,7 +813,8 @@ impl AttractorCore {
         // Once the object is let go in the last frame, what is left is coming to rest where
         // the motion was taught to end: not a point to pass through.
         let letting_go = query.gripper_width >= self.cfg.close_threshold;
-        if final_frame && letting_go && style != CorrectionStyle::Dmp {
+        if self.cfg.hold_at_taught_end && final_frame && letting_go && style != CorrectionStyle::Dmp
+        {
             if let Some(heading) = policy.taught_end_heading(self.cfg.goal_tolerance_m) {
                 query.hold_at_end(x_local, taught_end, heading, self.cfg.muds.attractor_bound);
             }

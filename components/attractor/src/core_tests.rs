@@ -241,7 +241,10 @@ fn executes_toward_the_taught_motion_and_stops_at_the_goal() {
 
 #[test]
 fn a_hurried_motion_is_held_at_its_taught_end_and_comes_to_rest_there() {
-    let (mut core, mut t, mut us) = trained();
+    let (mut core, mut t, mut us) = trained_with(AttractorConfig {
+        hold_at_taught_end: true,
+        ..cfg()
+    });
     execute_from(&mut core, &mut t, &mut us, START);
     let heading = (END - START).normalize();
     // A 1 kg hand on the commanded spring, critically damped at the base stiffness: it has
