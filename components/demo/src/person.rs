@@ -511,18 +511,24 @@ impl Person {
             self.this_round.toppled_seen = true;
         }
         if sight.gripper.is_some_and(|g| g.moving && g.width < 0.079) {
-            if !self.this_round.fingers_seen_closing {
-                // Where the object was when the fingers started: still ahead of them (early),
-                // or already at or past them (late).
-                if let (Some((p, _)), Some(o)) = (ee, object_pos) {
-                    let along = self.approach_direction().with_z(0.0).normalize_or_zero();
-                    let off = (o - p).with_z(0.0);
-                    let ahead = off.dot(along);
-                    self.this_round.object_ahead_at_closing = Some(ahead);
-                    self.this_round.object_beside_at_closing = Some(off - along * ahead);
-                }
-            }
             self.this_round.fingers_seen_closing = true;
+        }
+        // Where the object was when the fingers shut past its width without holding it:
+        // still ahead of them (they closed early), or at or past them, or to their side.
+        if executing
+            && self.this_round.fingers_seen_closing
+            && sight
+                .gripper
+                .is_some_and(|g| g.width < 2.0 * self.scene.object_radius)
+            && !self.this_round.grasped_seen
+            && self.this_round.object_ahead_at_closing.is_none()
+            && let (Some((p, _)), Some(o)) = (ee, object_pos)
+        {
+            let along = self.approach_direction().with_z(0.0).normalize_or_zero();
+            let off = (o - p).with_z(0.0);
+            let ahead = off.dot(along);
+            self.this_round.object_ahead_at_closing = Some(ahead);
+            self.this_round.object_beside_at_closing = Some(off - along * ahead);
         }
         let seen = Seen {
             ee,

@@ -177,7 +177,7 @@ impl Person {
         self.plan.slow_down_near_object = outcome == Outcome::Toppled;
         match outcome {
             // Closed on nothing: too early if the object was still ahead of the fingers when
-            // they started (close later), too late if it was already between or past them and
+            // they shut (close later), too late if it was already between or past them and
             // got away (close earlier).
             Outcome::Missed if self.closed_too_late() => {
                 self.plan.close_lead_s = (self.plan.close_lead_s + self.temper.close_lead_step_s)
@@ -218,8 +218,8 @@ impl Person {
         }
     }
 
-    /// The fingers started closing with the object already at or past them (not ahead by
-    /// more than its radius and the touch margin): a miss then came from closing too late.
+    /// The fingers shut past the object's width with it already at or past them (not ahead
+    /// by more than its radius and the touch margin): a miss then came from closing too late.
     fn closed_too_late(&self) -> bool {
         self.this_round
             .object_ahead_at_closing

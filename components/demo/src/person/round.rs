@@ -90,10 +90,11 @@ pub(super) struct ThisRound {
     /// Gripper presses given: close, and open against an early closing.
     pub(super) gripper_presses: u32,
     pub(super) open_presses: u32,
-    /// The fingers were seen moving closed ...
+    /// The fingers were seen moving closed.
     pub(super) fingers_seen_closing: bool,
-    /// ... with the object this far ahead of the hand along the approach, m, and this far to
-    /// its side (horizontal, across the approach).
+    /// When they shut past the object's width without holding it, the object was this far
+    /// ahead of the hand along the approach, m, and this far to its side (horizontal, across
+    /// the approach).
     pub(super) object_ahead_at_closing: Option<f64>,
     pub(super) object_beside_at_closing: Option<DVec3>,
     pub(super) grasped_seen: bool,

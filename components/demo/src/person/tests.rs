@@ -1151,7 +1151,7 @@ fn a_grasp_on_air_moves_the_closing_the_way_the_object_was_seen() {
     };
     let standing = Some(SimWorld::STATE_UPRIGHT);
     let step = Temperament::default().close_lead_step_s;
-    // The object still well ahead of the fingers when they started: too early, close later.
+    // The object still well ahead of the fingers when they shut: too early, close later.
     let mut p = person();
     let lead = p.plan.close_lead_s;
     p.this_round.object_ahead_at_closing = Some(0.10);
@@ -1163,6 +1163,52 @@ fn a_grasp_on_air_moves_the_closing_the_way_the_object_was_seen() {
     p.judge(standing, (3.0, 1.0), Some(&closed));
     assert!((p.plan.close_lead_s - (lead + step)).abs() < 1e-12);
     assert_eq!(p.records.last().map(|r| r.outcome), Some(Outcome::Missed));
+}
+
+#[test]
+fn the_fingers_are_judged_where_they_shut_not_where_they_started() {
+    // The fingers start closing with the bottle 10 cm ahead, but the hand comes on fast and
+    // they shut past its width with it between them: it got away, so they were late.
+    let shut_with_the_hand_at = |ahead_at_start: f64, ahead_at_shut: f64| {
+        let mut p = person();
+        p.stage = Stage::Execute { since_us: 0 };
+        let w = world(SimWorld::STATE_UPRIGHT);
+        let o = scene().object;
+        let at = |ahead: f64| robot(DVec3::new(o.x - ahead, o.y, 0.10), DVec3::X * 0.3);
+        let width = |w: f64| GripperState {
+            width: w,
+            moving: true,
+            ..open_hand()
+        };
+        step_seeing(&mut p, 1_000_000, &at(ahead_at_start), &w, &width(0.078));
+        step_seeing(
+            &mut p,
+            1_010_000,
+            &at(0.5 * (ahead_at_start + ahead_at_shut)),
+            &w,
+            &width(0.07),
+        );
+        step_seeing(&mut p, 1_020_000, &at(ahead_at_shut), &w, &width(0.06));
+        let lead = p.plan.close_lead_s;
+        p.judge(
+            Some(SimWorld::STATE_UPRIGHT),
+            (3.0, 1.0),
+            Some(&GripperState {
+                width: 0.0,
+                ..open_hand()
+            }),
+        );
+        p.plan.close_lead_s - lead
+    };
+    let step = Temperament::default().close_lead_step_s;
+    assert!(
+        (shut_with_the_hand_at(0.10, 0.01) - step).abs() < 1e-12,
+        "late: close earlier"
+    );
+    assert!(
+        (shut_with_the_hand_at(0.12, 0.10) + step).abs() < 1e-12,
+        "early: close later"
+    );
 }
 
 #[test]
