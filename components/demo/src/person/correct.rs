@@ -173,10 +173,13 @@ impl Person {
             return;
         }
         // Close a fixed time before contact, which moves the closing point out as the motion
-        // gets faster: one gesture of `close_presses` steps, once per round.
+        // gets faster: one gesture of `close_presses` steps, once per round. A hand coming
+        // faster than the contact speed will be slowed to it, so the time is taken at that
+        // speed (timed at the rushing speed, the press lands far out, where the hand then
+        // brakes, and the fingers close short of the object).
         let closing_speed = v.truncate().dot(to_object.truncate().normalize_or_zero());
         let time_to_contact = if closing_speed > self.temper.min_closing_speed {
-            to_object.length() / closing_speed
+            to_object.length() / closing_speed.min(self.plan.contact_speed)
         } else {
             f64::INFINITY
         };

@@ -152,7 +152,7 @@ fn approach(p: &mut Person, speed: f64) -> Vec<(i64, f64, Teleop)> {
 }
 
 #[test]
-fn close_is_one_gesture_a_fixed_time_before_contact() {
+fn close_is_one_gesture_a_fixed_time_before_contact_at_the_speed_it_will_meet_the_object() {
     let mut p = person();
     let steps = approach(&mut p, 0.2);
     let presses: Vec<_> = steps.iter().filter(|s| s.2.gripper_step == -1).collect();
@@ -166,14 +166,24 @@ fn close_is_one_gesture_a_fixed_time_before_contact() {
         "first press {lead_s} s before contact"
     );
     assert_eq!(presses[1].0 - presses[0].0, 100_000, "one press per 0.1 s");
-    // Twice as fast: the same time before contact, twice as far out.
+    // Slower: the same time before contact, nearer.
     let mut p = person();
-    let steps = approach(&mut p, 0.4);
+    let steps = approach(&mut p, 0.15);
     let first = steps.iter().find(|s| s.2.gripper_step == -1).unwrap();
-    let lead_s = (touch - first.1) / 0.4;
+    let lead_s = (touch - first.1) / 0.15;
     assert!(
         (0.45..=0.5).contains(&lead_s),
         "first press {lead_s} s before contact"
+    );
+    // Faster than the person lets the hand meet the object: they will slow it to the contact
+    // speed, so they time the press at that speed, not 20 cm out at 0.4 m/s.
+    let mut p = person();
+    let steps = approach(&mut p, 0.4);
+    let first = steps.iter().find(|s| s.2.gripper_step == -1).unwrap();
+    let lead_s = (touch - first.1) / p.plan.contact_speed;
+    assert!(
+        (0.45..=0.5).contains(&lead_s),
+        "first press {lead_s} s before contact at the contact speed"
     );
 }
 
