@@ -327,6 +327,7 @@ pub fn scene_of(s: &fluentpick_sim::Scenario) -> anyhow::Result<Scene> {
         object: DVec3::from_array(o.position),
         object_radius: o.diameter * 0.5,
         object_height: o.height,
+        finger_length: s.hand.finger_length,
         goal: DVec3::from_array(s.goal.position),
         goal_half_extent: DVec3::from_array(s.goal.half_extent),
         start: s.start_position(),

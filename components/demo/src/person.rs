@@ -29,6 +29,9 @@ pub struct Scene {
     pub object: DVec3,
     pub object_radius: f64,
     pub object_height: f64,
+    /// The hand's fingers, from their tips up to the palm, m (the person knows the robot's
+    /// hand).
+    pub finger_length: f64,
     /// Centre of the goal region; the object's base must end inside it.
     pub goal: DVec3,
     pub goal_half_extent: DVec3,

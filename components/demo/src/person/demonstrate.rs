@@ -285,10 +285,20 @@ impl Person {
 /// How far the hand draws back out of the shelf after letting go, m.
 const RETREAT_M: f64 = 0.06;
 
+/// How high above its base the fingertips hold the object: at half its height, or lower so
+/// the palm comes `palm_overlap` below its top, but never in its lower quarter (the
+/// fingertips keep clear of the table).
+pub(super) fn grasp_height(scene: &Scene, t: &Temperament) -> f64 {
+    let h = scene.object_height;
+    (0.5 * h)
+        .min(h - scene.finger_length - t.palm_overlap)
+        .max(0.25 * h)
+}
+
 /// The demonstration's waypoints: over the object, down beside it, in to touch it (close),
 /// up, over the goal, down onto it (open).
 pub(super) fn demonstration_legs(scene: &Scene, t: &Temperament) -> Vec<Leg> {
-    let grasp_z = scene.object.z + scene.object_height * 0.5;
+    let grasp_z = scene.object.z + grasp_height(scene, t);
     let approach = DVec3::new(
         scene.start.x - scene.object.x,
         scene.start.y - scene.object.y,

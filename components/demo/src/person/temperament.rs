@@ -19,6 +19,10 @@ pub struct Temperament {
     /// The demonstration stops this far short of touching the object (m), as a careful person
     /// does: the object is then between the fingers already.
     pub grasp_standoff: f64,
+    /// It holds the object at half its height, or lower so that the palm comes at least this
+    /// far below its top (m): on the move the palm then meets the object and carries it into
+    /// the fingers, where a short object would pass under it between the open fingers.
+    pub palm_overlap: f64,
     /// It comes down this far before the object (m), then moves in.
     pub approach_distance: f64,
     /// It carries the object's base this far above the shelf board and the grasp (m) ...
@@ -190,6 +194,7 @@ impl Default for Temperament {
             pause_s: 0.8,
             grasp_wait_s: 3.0,
             grasp_standoff: 0.012,
+            palm_overlap: 0.03,
             approach_distance: 0.10,
             carry_clearance: 0.05,
             lift_fraction: 0.25,
@@ -293,6 +298,7 @@ impl Temperament {
             ("pause_s", self.pause_s),
             ("grasp_wait_s", self.grasp_wait_s),
             ("grasp_standoff", self.grasp_standoff),
+            ("palm_overlap", self.palm_overlap),
             ("approach_distance", self.approach_distance),
             ("carry_clearance", self.carry_clearance),
             ("place_height", self.place_height),

@@ -8,6 +8,7 @@ fn scene() -> Scene {
         object: DVec3::new(0.55, -0.30, 0.0),
         object_radius: 0.0325,
         object_height: 0.20,
+        finger_length: 0.054,
         goal: DVec3::new(0.50, 0.30, 0.16),
         goal_half_extent: DVec3::new(0.10, 0.08, 0.06),
         start: DVec3::new(0.35, -0.30, 0.25),
@@ -381,6 +382,34 @@ fn demonstrate(p: &mut Person, sag: f64, steps: i64) -> Vec<DVec3> {
         }
     }
     aims
+}
+
+#[test]
+fn a_short_object_is_held_low_enough_for_the_palm_to_meet_it() {
+    let t = Temperament::default();
+    let grasp_z = |height: f64| {
+        let s = Scene {
+            object_height: height,
+            ..scene()
+        };
+        let legs = demonstration_legs(&s, &t);
+        legs[legs.iter().position(|l| l.then == Arrival::Close).unwrap()]
+            .to
+            .z
+            - s.object.z
+    };
+    // A 20 cm bottle at half its height: the palm (5.4 cm above the fingertips) is 4.6 cm
+    // below its top.
+    assert!((grasp_z(0.20) - 0.10).abs() < 1e-12);
+    // A 12 cm object at half its height would leave the palm 0.6 cm below its top, which the
+    // arm's compliance lifts over it: lower, the palm 3 cm below the top.
+    let z = grasp_z(0.12);
+    assert!(
+        (0.12 - (z + 0.054) - t.palm_overlap).abs() < 1e-12,
+        "fingertips at {z}"
+    );
+    // A very short one is held no lower than its lower quarter.
+    assert!((grasp_z(0.06) - 0.015).abs() < 1e-12);
 }
 
 #[test]
