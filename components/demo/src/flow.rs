@@ -317,6 +317,28 @@ pub struct DemoReport {
     pub log_events: u64,
 }
 
+/// How long the demonstration behind a directory of taught policies took, s: from the first
+/// frame's taught start to the last frame's taught end, on the recording's clock (within the
+/// 0.1 s of the training rate of the demonstration's own duration).
+pub fn taught_demo_s(dir: &Path) -> anyhow::Result<f64> {
+    let policies =
+        fluentpick_attractor::store::load_policies(dir).context("loading the taught policies")?;
+    let start = policies
+        .values()
+        .map(|p| p.taught_start_time())
+        .fold(f64::INFINITY, f64::min);
+    let end = policies
+        .values()
+        .map(|p| p.taught_end_time())
+        .fold(f64::NEG_INFINITY, f64::max);
+    anyhow::ensure!(
+        end > start,
+        "{}: the taught policies give no demonstration time ({start} to {end} s)",
+        dir.display()
+    );
+    Ok(end - start)
+}
+
 /// The scene as the person sees it, from the scenario's first object and goal.
 pub fn scene_of(s: &fluentpick_sim::Scenario) -> anyhow::Result<Scene> {
     let o = s

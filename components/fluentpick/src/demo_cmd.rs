@@ -40,9 +40,15 @@ pub struct DemoArgs {
     #[arg(long, value_parser = parse_faults)]
     pub bus_faults: Option<fluentpick_lcm::Faults>,
     /// Execute policies taught before (a policy directory, e.g. out/demo/policies) on the
-    /// scenario, with no demonstration and no teaching: only the autonomous executions.
+    /// scenario, with no demonstration and no teaching (unless `--adapt`): only the autonomous
+    /// executions.
     #[arg(long, value_name = "DIR")]
     pub taught: Option<PathBuf>,
+    /// With `--taught`: first correct the taught policies on this scenario in teaching rounds,
+    /// as Table II's adapted rows do (no new demonstration; the targets are the
+    /// demonstration's, from the policies' taught times), then the executions.
+    #[arg(long, requires = "taught")]
+    pub adapt: bool,
     /// The simulated teacher: a teacher model file (default: config/teacher-model.toml's
     /// patient teacher); every key is optional.
     #[arg(long, value_name = "FILE")]
@@ -78,6 +84,9 @@ pub fn run(args: DemoArgs) -> Result<()> {
     opts.anticipation = args.anticipate;
     opts.mirror_url = args.lcm_url.clone();
     opts.taught = args.taught.clone();
+    if let (true, Some(dir)) = (args.adapt, &args.taught) {
+        opts.adapt_from_demo_s = Some(fluentpick_demo::flow::taught_demo_s(dir)?);
+    }
     if let Some(path) = &args.teacher_model {
         opts.temperament = fluentpick_demo::person::Temperament::from_file(path)?;
     }

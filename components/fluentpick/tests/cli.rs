@@ -256,6 +256,74 @@ fn demo_table_reports_the_run_and_a_seed_reproduces_it() {
 }
 
 #[test]
+fn demo_adapts_taught_policies_to_another_object_with_corrections_alone() {
+    let dir = tempfile::tempdir().unwrap();
+    let (source, adapted) = (dir.path().join("source"), dir.path().join("adapted"));
+    let run = |args: &[&str]| {
+        let out = fluentpick(args);
+        let err = String::from_utf8_lossy(&out.stderr).into_owned();
+        assert!(out.status.success(), "{err}");
+        serde_json::from_slice::<serde_json::Value>(&out.stdout).unwrap()
+    };
+    let taught = run(&[
+        "demo",
+        "--max-rounds",
+        "2",
+        "--executions",
+        "1",
+        "--json",
+        "--out",
+        source.to_str().unwrap(),
+    ]);
+    let policies = source.join("policies");
+    let flexible = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../config/scenarios/table2-flexible-100g.toml");
+    let adapt = run(&[
+        "demo",
+        "--scenario",
+        flexible.to_str().unwrap(),
+        "--taught",
+        policies.to_str().unwrap(),
+        "--adapt",
+        "--max-rounds",
+        "3",
+        "--executions",
+        "1",
+        "--json",
+        "--out",
+        adapted.to_str().unwrap(),
+    ]);
+    // Teaching rounds on the taught policies, against the source demonstration's targets
+    // (its duration from the policies' taught times, to the 0.1 s of the training rate).
+    let rounds = adapt["rounds"].as_u64().unwrap();
+    assert!((1..=3).contains(&rounds), "{adapt}");
+    let demo_s = |v: &serde_json::Value| v["demo_time_s"].as_f64().unwrap();
+    assert!(
+        (demo_s(&adapt) - demo_s(&taught)).abs() <= 0.1,
+        "{adapt} {taught}"
+    );
+    assert!(adapted.join("policies/object.policy.json").exists());
+    // Without taught policies there is nothing to adapt: refused before anything runs.
+    let out = fluentpick(&["demo", "--adapt", "--out", adapted.to_str().unwrap()]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--taught"));
+    // A directory without policies gets a clear error, not a panic.
+    let out = fluentpick(&[
+        "demo",
+        "--taught",
+        dir.path().to_str().unwrap(),
+        "--adapt",
+        "--out",
+        adapted.to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && err.contains("taught policies"),
+        "{err}"
+    );
+}
+
+#[test]
 fn demo_takes_a_teacher_model_file_and_refuses_a_bad_one_by_key() {
     let dir = tempfile::tempdir().unwrap();
     let demo_time = |model: Option<&std::path::Path>| {
