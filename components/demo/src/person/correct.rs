@@ -101,14 +101,14 @@ impl Person {
         // reshaped to a moved object can rest just short of it).
         if touching && !self.this_round.grasped_seen && v.length() < self.temper.keep_moving_speed {
             let dir = self.approach_direction();
-            teleop.attractor_correction = (dir * self.temper.push_strength).to_array();
+            teleop.attractor_correction = (dir * self.temper.nudge_strength).to_array();
         } else if !touching
             && !self.this_round.grasped_seen
             && v.length() < self.temper.stuck_speed
             && (grasp_point - p).dot(self.approach_direction()) > 0.0
         {
             let dir = (grasp_point - p).normalize_or_zero();
-            teleop.attractor_correction = (dir * self.temper.push_strength).to_array();
+            teleop.attractor_correction = (dir * self.temper.nudge_strength).to_array();
         }
         // After the grasp, come to rest short of where it should go on to (where the
         // demonstration ended; still holding the object away from the shelf, where it was let

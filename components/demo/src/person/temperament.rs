@@ -64,6 +64,9 @@ pub struct Temperament {
     /// Below this speed near the object the person pushes the stick forward, m/s.
     pub keep_moving_speed: f64,
     pub push_strength: f64,
+    /// On the way in, before the grasp, a nudge is gentler (of full): at the object the hand
+    /// is a centimetre or two from touching it, and a firm push there knocks it over.
+    pub nudge_strength: f64,
     /// Where γ does nothing, the stick hurries a motion only while the cosine of the angle
     /// between it and where the hand should go next is above this (0.7: within about 46°):
     /// pushed along a motion headed elsewhere, the field would be taught to run off.
@@ -211,6 +214,7 @@ impl Default for Temperament {
             creep_fraction: 0.8,
             keep_moving_speed: 0.03,
             push_strength: 0.35,
+            nudge_strength: 0.15,
             heading_min_cos: 0.7,
             push_speed: 0.05,
             stuck_speed: 0.02,
@@ -340,6 +344,7 @@ impl Temperament {
             ("aim", self.aim),
             ("trial_aim", self.trial_aim),
             ("push_strength", self.push_strength),
+            ("nudge_strength", self.nudge_strength),
             ("heading_min_cos", self.heading_min_cos),
             ("plateau_slack", self.plateau_slack),
             ("trial_slack", self.trial_slack),

@@ -648,7 +648,12 @@ fn pushing_the_object_along_the_person_keeps_the_push_slow() {
     assert_eq!((t.gamma_step, t.attractor_correction), (0, [0.0; 3]));
     let t = push(&mut p, 4, 0.01);
     assert_eq!(t.gamma_step, 0);
-    assert!(t.attractor_correction[0] > 0.3, "{t:?}");
+    // Gently: a firm push this near knocks a light object over.
+    assert!(
+        (t.attractor_correction[0] - p.temper.nudge_strength).abs() < 1e-12,
+        "{t:?}"
+    );
+    assert!(p.temper.nudge_strength < p.temper.push_strength);
     // Held: this is the transfer now, sped up rather than held back.
     p.this_round.grasped_seen = true;
     let t = push(&mut p, 5, 0.08);
@@ -665,7 +670,7 @@ fn a_robot_at_rest_short_of_the_object_is_nudged_on() {
     let u = DVec3::from_array(teleop.attractor_correction);
     let toward = (grasp_point - short).normalize();
     assert!(
-        (u - toward * p.temper.push_strength).length() < 1e-12,
+        (u - toward * p.temper.nudge_strength).length() < 1e-12,
         "{u}"
     );
     // Moving on its own, it is left alone.
@@ -678,7 +683,7 @@ fn a_robot_at_rest_short_of_the_object_is_nudged_on() {
     p.correct(3_000_000, near, DVec3::ZERO, None, &mut teleop);
     let u = DVec3::from_array(teleop.attractor_correction);
     assert!(
-        (u - p.approach_direction() * p.temper.push_strength).length() < 1e-9,
+        (u - p.approach_direction() * p.temper.nudge_strength).length() < 1e-9,
         "{u}"
     );
 }
