@@ -99,16 +99,23 @@ impl Person {
         // Keep moving through the object rather than stopping at it (the demonstration stopped),
         // and nudge on a robot that came to rest on its way there, however near (a field
         // reshaped to a moved object can rest just short of it).
+        // Gently where γ speeds the approach too; where it does nothing, the stick is all the
+        // person has to move the robot on.
+        let nudge = if self.gamma_works {
+            self.temper.nudge_strength
+        } else {
+            self.temper.push_strength
+        };
         if touching && !self.this_round.grasped_seen && v.length() < self.temper.keep_moving_speed {
             let dir = self.approach_direction();
-            teleop.attractor_correction = (dir * self.temper.nudge_strength).to_array();
+            teleop.attractor_correction = (dir * nudge).to_array();
         } else if !touching
             && !self.this_round.grasped_seen
             && v.length() < self.temper.stuck_speed
             && (grasp_point - p).dot(self.approach_direction()) > 0.0
         {
             let dir = (grasp_point - p).normalize_or_zero();
-            teleop.attractor_correction = (dir * self.temper.nudge_strength).to_array();
+            teleop.attractor_correction = (dir * nudge).to_array();
         }
         // After the grasp, come to rest short of where it should go on to (where the
         // demonstration ended; still holding the object away from the shelf, where it was let

@@ -64,8 +64,9 @@ pub struct Temperament {
     /// Below this speed near the object the person pushes the stick forward, m/s.
     pub keep_moving_speed: f64,
     pub push_strength: f64,
-    /// On the way in, before the grasp, a nudge is gentler (of full): at the object the hand
-    /// is a centimetre or two from touching it, and a firm push there knocks it over.
+    /// On the way in, before the grasp, a nudge is gentler (of full) where γ speeds the
+    /// approach too: at the object the hand is a centimetre or two from touching it, and a
+    /// firm push there knocks it over. (Where γ does nothing, the stick is all there is.)
     pub nudge_strength: f64,
     /// Where γ does nothing, the stick hurries a motion only while the cosine of the angle
     /// between it and where the hand should go next is above this (0.7: within about 46°):

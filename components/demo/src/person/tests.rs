@@ -686,6 +686,15 @@ fn a_robot_at_rest_short_of_the_object_is_nudged_on() {
         (u - p.approach_direction() * p.temper.nudge_strength).length() < 1e-9,
         "{u}"
     );
+    // Where γ does nothing the stick is all the person has: the full push.
+    p.gamma_works = false;
+    let mut teleop = p.teleop(4_000_000, true);
+    p.correct(4_000_000, near, DVec3::ZERO, None, &mut teleop);
+    let u = DVec3::from_array(teleop.attractor_correction);
+    assert!(
+        (u - p.approach_direction() * p.temper.push_strength).length() < 1e-9,
+        "{u}"
+    );
 }
 
 #[test]
