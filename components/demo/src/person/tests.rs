@@ -664,33 +664,31 @@ fn pushing_the_object_along_the_person_keeps_the_push_slow() {
 fn a_robot_at_rest_short_of_the_object_is_nudged_on() {
     let mut p = person();
     let grasp_point = p.legs[p.leg_of(Arrival::Close)].to;
+    // The stick the person gives at `at`, moving at `v`.
+    let stick = |p: &mut Person, t_s: i64, at: DVec3, v: DVec3| {
+        let mut teleop = p.teleop(t_s * 1_000_000, true);
+        p.correct(t_s * 1_000_000, at, v, None, &mut teleop);
+        DVec3::from_array(teleop.attractor_correction)
+    };
     let short = grasp_point - DVec3::new(0.12, 0.0, -0.03);
-    let mut teleop = p.teleop(1_000_000, true);
-    p.correct(1_000_000, short, DVec3::X * 0.005, None, &mut teleop);
-    let u = DVec3::from_array(teleop.attractor_correction);
+    let u = stick(&mut p, 1, short, DVec3::X * 0.005);
     let toward = (grasp_point - short).normalize();
     assert!(
         (u - toward * p.temper.nudge_strength).length() < 1e-12,
         "{u}"
     );
     // Moving on its own, it is left alone.
-    let mut teleop = p.teleop(2_000_000, true);
-    p.correct(2_000_000, short, DVec3::X * 0.1, None, &mut teleop);
-    assert_eq!(teleop.attractor_correction, [0.0; 3]);
+    assert_eq!(stick(&mut p, 2, short, DVec3::X * 0.1), DVec3::ZERO);
     // At rest near it, but not yet touching it (4 cm short of the grasp point): nudged on too.
     let near = grasp_point - p.approach_direction() * 0.04;
-    let mut teleop = p.teleop(3_000_000, true);
-    p.correct(3_000_000, near, DVec3::ZERO, None, &mut teleop);
-    let u = DVec3::from_array(teleop.attractor_correction);
+    let u = stick(&mut p, 3, near, DVec3::ZERO);
     assert!(
         (u - p.approach_direction() * p.temper.nudge_strength).length() < 1e-9,
         "{u}"
     );
     // Where γ does nothing the stick is all the person has: the full push.
     p.gamma_works = false;
-    let mut teleop = p.teleop(4_000_000, true);
-    p.correct(4_000_000, near, DVec3::ZERO, None, &mut teleop);
-    let u = DVec3::from_array(teleop.attractor_correction);
+    let u = stick(&mut p, 4, near, DVec3::ZERO);
     assert!(
         (u - p.approach_direction() * p.temper.push_strength).length() < 1e-9,
         "{u}"
