@@ -74,7 +74,7 @@ fn keep_last_save(dir: &Path) -> Result<(), PolicyError> {
     }
     let io = |path: &Path| {
         let path = path.to_path_buf();
-        move |source| PolicyError::Io { path, source }
+        move |error| PolicyError::Io { path, error }
     };
     for entry in std::fs::read_dir(dir).map_err(io(dir))?.flatten() {
         let path = entry.path();
@@ -122,9 +122,9 @@ pub fn save_policies(
              nothing saved"
         )));
     }
-    std::fs::create_dir_all(dir).map_err(|source| PolicyError::Io {
+    std::fs::create_dir_all(dir).map_err(|error| PolicyError::Io {
         path: dir.to_path_buf(),
-        source,
+        error,
     })?;
     keep_last_save(dir)?;
     let mut set = PolicySet {
@@ -193,7 +193,7 @@ fn read_set(dir: &Path, g: Generation) -> Result<Option<PolicySet>, PolicyError>
     let path = set_path(dir, g);
     match std::fs::metadata(&path) {
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
-        Err(source) => return Err(PolicyError::Io { path, source }),
+        Err(error) => return Err(PolicyError::Io { path, error }),
         Ok(_) => {}
     }
     let set: PolicySet = parse_json(&path)?;
@@ -209,9 +209,9 @@ fn read_set(dir: &Path, g: Generation) -> Result<Option<PolicySet>, PolicyError>
 
 fn read(path: &Path) -> Result<Vec<u8>, PolicyError> {
     let max = fluentpick_policy::persist::MAX_POLICY_BYTES;
-    fluentpick_config::read_limited(path, max).map_err(|source| PolicyError::Io {
+    fluentpick_config::read_limited(path, max).map_err(|error| PolicyError::Io {
         path: path.to_path_buf(),
-        source,
+        error,
     })
 }
 
@@ -236,9 +236,9 @@ fn load_generation(
     dir: &Path,
     g: Generation,
 ) -> Result<BTreeMap<String, FramePolicy>, PolicyError> {
-    let io = |source| PolicyError::Io {
+    let io = |error| PolicyError::Io {
         path: dir.to_path_buf(),
-        source,
+        error,
     };
     let mut metas: Vec<PathBuf> = std::fs::read_dir(dir)
         .map_err(io)?

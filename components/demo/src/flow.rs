@@ -323,6 +323,11 @@ pub struct DemoReport {
 pub fn taught_demo_s(dir: &Path) -> anyhow::Result<f64> {
     let policies =
         fluentpick_attractor::store::load_policies(dir).context("loading the taught policies")?;
+    anyhow::ensure!(
+        !policies.is_empty(),
+        "{}: holds no taught policies",
+        dir.display()
+    );
     let start = policies
         .values()
         .map(|p| p.taught_start_time())

@@ -318,9 +318,22 @@ fn demo_adapts_taught_policies_to_another_object_with_corrections_alone() {
     ]);
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(
-        !out.status.success() && err.contains("taught policies"),
+        !out.status.success() && err.contains("holds no taught policies"),
         "{err}"
     );
+    // One that is not there: the io error, said once.
+    let missing = dir.path().join("missing");
+    let out = fluentpick(&[
+        "demo",
+        "--taught",
+        missing.to_str().unwrap(),
+        "--adapt",
+        "--out",
+        adapted.to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "{err}");
+    assert_eq!(err.matches("os error").count(), 1, "{err}");
 }
 
 #[test]

@@ -10,11 +10,12 @@ pub enum PolicyError {
     NotPositiveDefinite { jitter: f64 },
     #[error("{path}: {message}")]
     File { path: PathBuf, message: String },
-    #[error("{path}: {source}")]
+    /// (The io error is in the message and not a `source`: shown both ways, error chains
+    /// printed it twice.)
+    #[error("{path}: {error}")]
     Io {
         path: PathBuf,
-        #[source]
-        source: std::io::Error,
+        error: std::io::Error,
     },
 }
 

@@ -59,9 +59,9 @@ fn to_file(p: &MudsPolicy, frame: Option<&str>) -> PolicyFile {
 /// fsync of the directory (so renames reach the disk in the order they were made).
 /// On any error the previous file (if any) is untouched and the temp file is removed.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    let io = |source| PolicyError::Io {
+    let io = |error| PolicyError::Io {
         path: path.to_path_buf(),
-        source,
+        error,
     };
     let dir = path
         .parent()
@@ -101,10 +101,10 @@ fn save(p: &MudsPolicy, frame: Option<&str>, path: &Path) -> Result<()> {
 pub const MAX_POLICY_BYTES: u64 = 64 << 20;
 
 fn load(path: &Path) -> Result<(MudsPolicy, Option<String>)> {
-    let bytes = fluentpick_config::read_limited(path, MAX_POLICY_BYTES).map_err(|source| {
+    let bytes = fluentpick_config::read_limited(path, MAX_POLICY_BYTES).map_err(|error| {
         PolicyError::Io {
             path: path.to_path_buf(),
-            source,
+            error,
         }
     })?;
     parse(&bytes, path)
