@@ -307,32 +307,23 @@ fn demo_adapts_taught_policies_to_another_object_with_corrections_alone() {
     let out = fluentpick(&["demo", "--adapt", "--out", adapted.to_str().unwrap()]);
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("--taught"));
-    // A directory without policies gets a clear error, not a panic.
-    let out = fluentpick(&[
-        "demo",
-        "--taught",
-        dir.path().to_str().unwrap(),
-        "--adapt",
-        "--out",
-        adapted.to_str().unwrap(),
-    ]);
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        !out.status.success() && err.contains("holds no taught policies"),
-        "{err}"
-    );
+    // Adapting what is not a policy directory fails with a clear error, not a panic.
+    let refused = |taught: &std::path::Path| {
+        let out = fluentpick(&[
+            "demo",
+            "--taught",
+            taught.to_str().unwrap(),
+            "--adapt",
+            "--out",
+            adapted.to_str().unwrap(),
+        ]);
+        assert!(!out.status.success());
+        String::from_utf8_lossy(&out.stderr).into_owned()
+    };
+    let err = refused(dir.path());
+    assert!(err.contains("holds no taught policies"), "{err}");
     // One that is not there: the io error, said once.
-    let missing = dir.path().join("missing");
-    let out = fluentpick(&[
-        "demo",
-        "--taught",
-        missing.to_str().unwrap(),
-        "--adapt",
-        "--out",
-        adapted.to_str().unwrap(),
-    ]);
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(!out.status.success(), "{err}");
+    let err = refused(&dir.path().join("missing"));
     assert_eq!(err.matches("os error").count(), 1, "{err}");
 }
 
