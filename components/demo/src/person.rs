@@ -527,11 +527,9 @@ impl Person {
             && self.this_round.object_ahead_at_closing.is_none()
             && let (Some((p, _)), Some(o)) = (ee, object_pos)
         {
-            let along = self.approach_direction().with_z(0.0).normalize_or_zero();
-            let off = (o - p).with_z(0.0);
-            let ahead = off.dot(along);
+            let (ahead, beside) = self.ahead_and_beside(p, o);
             self.this_round.object_ahead_at_closing = Some(ahead);
-            self.this_round.object_beside_at_closing = Some(off - along * ahead);
+            self.this_round.object_beside_at_closing = Some(beside);
         }
         let seen = Seen {
             ee,

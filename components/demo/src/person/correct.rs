@@ -139,9 +139,7 @@ impl Person {
             && !self.this_round.fingers_seen_closing
             && (object - p).truncate().length() < self.temper.approach_steer_radius
         {
-            let along = self.approach_direction().with_z(0.0).normalize_or_zero();
-            let off = (object - p).with_z(0.0);
-            let side = off - along * off.dot(along);
+            let (_, side) = self.ahead_and_beside(p, object);
             if side.length() > 1e-3 {
                 let strength = (side.length() / self.temper.steer_full_m).min(1.0);
                 let push = side.normalize() * strength * self.temper.push_strength;
@@ -261,6 +259,15 @@ impl Person {
             0.0
         };
         DVec3::new(-ox, -oy, dz)
+    }
+
+    /// Where `object` is from the hand at `p`, horizontally: how far ahead along the
+    /// approach (m), and how far and which way to its side, across the approach.
+    pub(super) fn ahead_and_beside(&self, p: DVec3, object: DVec3) -> (f64, DVec3) {
+        let along = self.approach_direction().with_z(0.0).normalize_or_zero();
+        let off = (object - p).with_z(0.0);
+        let ahead = off.dot(along);
+        (ahead, off - along * ahead)
     }
 
     pub(super) fn approach_direction(&self) -> DVec3 {
