@@ -320,6 +320,11 @@ impl PickAnalyzer {
                 s.missed.add(c);
             }
             if let Some(g) = e.grasp {
+                s.missed.earliest_held_start_s = if s.grasped == 0 {
+                    g.closing_start_s
+                } else {
+                    s.missed.earliest_held_start_s.min(g.closing_start_s)
+                };
                 s.grasped += 1;
                 s.on_the_move += usize::from(g.on_the_move());
                 speed += g.speed_at_grasp;
@@ -368,6 +373,13 @@ pub struct MissedClosings {
     pub ahead_min_m: f64,
     pub ahead_max_m: f64,
     pub beside_max_m: f64,
+    /// The latest they started closing, s from the episode's start, and the earliest the
+    /// fingers started in an episode whose grasp held (NaN when none held). Misses that all
+    /// started sooner than any grasp that held, with the object ahead, are the gripper's delay
+    /// drawn shorter than the hand takes to reach the object (the policy closes as the motion
+    /// starts).
+    pub latest_start_s: f64,
+    pub earliest_held_start_s: f64,
 }
 
 impl MissedClosings {
@@ -376,6 +388,8 @@ impl MissedClosings {
         ahead_min_m: f64::NAN,
         ahead_max_m: f64::NAN,
         beside_max_m: f64::NAN,
+        latest_start_s: f64::NAN,
+        earliest_held_start_s: f64::NAN,
     };
 
     fn add(&mut self, c: ClosingAt) {
@@ -385,6 +399,7 @@ impl MissedClosings {
         self.ahead_min_m = pick(self.ahead_min_m, c.object_ahead_m, f64::min);
         self.ahead_max_m = pick(self.ahead_max_m, c.object_ahead_m, f64::max);
         self.beside_max_m = pick(self.beside_max_m, c.object_beside_m, f64::max);
+        self.latest_start_s = pick(self.latest_start_s, c.closing_s, f64::max);
         self.count += 1;
     }
 
@@ -397,8 +412,16 @@ impl MissedClosings {
             } else {
                 format!("{:.1}–{:.1} cm", cm(self.ahead_min_m), cm(self.ahead_max_m))
             };
+            let sooner = if self.latest_start_s < self.earliest_held_start_s {
+                format!(
+                    ", by {:.2} s into the motion: sooner than any closing that held ({:.2} s)",
+                    self.latest_start_s, self.earliest_held_start_s
+                )
+            } else {
+                String::new()
+            };
             format!(
-                "the fingers started closing on air with the object {ahead} ahead of them and up to {:.1} cm to the side",
+                "the fingers started closing on air with the object {ahead} ahead of them and up to {:.1} cm to the side{sooner}",
                 cm(self.beside_max_m)
             )
         })
@@ -583,6 +606,46 @@ mod tests {
 
     fn grasp(a: &PickAnalyzer, i: usize) -> Grasped {
         a.episodes()[i].grasp.expect("a grasp")
+    }
+
+    #[test]
+    fn misses_that_started_sooner_than_any_grasp_that_held_say_so() {
+        let episode = |grasp_start: Option<f64>, miss_start: Option<f64>| EpisodePick {
+            round: 1,
+            kind: Episode::KIND_EXECUTION,
+            outcome: 0,
+            duration_s: 3.0,
+            grasp: grasp_start.map(|t| Grasped {
+                closing_start_s: t,
+                grasp_s: t + 0.1,
+                speed_at_grasp: 0.05,
+                min_speed_while_closing: 0.04,
+                close_command_s: 0.0,
+            }),
+            closing: miss_start.map(|t| ClosingAt {
+                closing_s: t,
+                object_ahead_m: 0.064,
+                object_beside_m: 0.007,
+            }),
+        };
+        let text =
+            |episodes: &[EpisodePick]| PickAnalyzer::sum(episodes.iter()).missed.text().unwrap();
+        // Fingers that held started at 0.74 s and later; the miss started at 0.58 s.
+        let sooner = text(&[
+            episode(Some(0.9), None),
+            episode(None, Some(0.58)),
+            episode(Some(0.74), None),
+        ]);
+        assert!(
+            sooner
+                .contains("by 0.58 s into the motion: sooner than any closing that held (0.74 s)"),
+            "{sooner}"
+        );
+        // A miss later than a grasp that held is not the delay's doing: nothing more is said.
+        let later = text(&[episode(Some(0.5), None), episode(None, Some(0.58))]);
+        assert!(!later.contains("sooner"), "{later}");
+        // Nothing held: no comparison.
+        assert!(!text(&[episode(None, Some(0.58))]).contains("sooner"));
     }
 
     #[test]
