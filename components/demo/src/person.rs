@@ -189,6 +189,9 @@ pub struct Person {
     /// ... the teaching round the current attempt ends at, and the fresh starts left.
     round_limit: usize,
     restarts_left: u32,
+    /// Adapting policies taught before (to another object, or one that moved), not teaching
+    /// from a demonstration of its own.
+    adapting: bool,
     /// Demonstrations given, and whether the next round is a new one.
     demonstrations: usize,
     demonstrate_next: bool,
@@ -302,6 +305,7 @@ impl Person {
             max_rounds,
             round_limit: max_rounds,
             restarts_left: restarts,
+            adapting: false,
             demonstrations: 1,
             demonstrate_next: false,
             autonomous_runs: autonomous,
@@ -359,6 +363,7 @@ impl Person {
         p.demo_time_s = demo_time_s;
         // Adapting is the point: no fresh demonstration at the round limit.
         p.restarts_left = 0;
+        p.adapting = true;
         p.start_round(0);
         p
     }
@@ -491,6 +496,13 @@ impl Person {
         }
         let executing = matches!(self.stage, Stage::Execute { .. });
         let r = &mut self.this_round;
+        if let (true, Some((p, v)), Some(o)) = (executing, ee, object_pos)
+            && !r.grasped_seen
+            && (p - o).truncate().length() < self.scene.object_radius + self.temper.touch_margin
+            && v.length() < self.temper.standing_speed
+        {
+            r.stood_at_object = true;
+        }
         if executing && self.sliding && !r.grasped_seen {
             r.pushed_since_us.get_or_insert(now_us);
         }

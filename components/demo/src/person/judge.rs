@@ -92,7 +92,19 @@ impl Person {
             } else {
                 self.temper.trials
             };
-            if n >= wanted as usize {
+            // A trial that stood at the object waiting for the fingers is not the pick on
+            // the move being taught: back to correcting, unless it came back as often before.
+            // A grasp that holds comes first, and more corrections can undo it: not once a
+            // round of this teaching failed, nor when adapting policies taught before (a field
+            // reshaped to a moved object is undone by a few more rounds).
+            let stood = self.this_round.stood_at_object
+                && !self.adapting
+                && self.records.iter().all(|r| r.outcome == Outcome::Success)
+                && self.plan.trials_stood < self.temper.stood_trials;
+            if stood {
+                self.plan.trials_stood += 1;
+                self.plan.trial_times_s.clear();
+            } else if n >= wanted as usize {
                 let mean = self.plan.trial_times_s.iter().sum::<f64>() / n as f64;
                 // Settled, hands-off no faster than the last hands-off set: the corrections
                 // in between did not speed the policy up either, so this is as fast as it gets.
@@ -175,24 +187,18 @@ impl Person {
                 .min(self.temper.max_press_rate);
         }
         self.plan.slow_down_near_object = outcome == Outcome::Toppled;
-        match outcome {
-            // Closed on nothing: too early if the object was still ahead of the fingers when
-            // they shut (close later), too late if it was already between or past them and
-            // got away (close earlier).
-            Outcome::Missed if self.closed_too_late() => {
-                self.plan.close_lead_s = (self.plan.close_lead_s + self.temper.close_lead_step_s)
-                    .min(self.temper.max_close_lead_s)
-            }
-            Outcome::Missed => {
-                self.plan.close_lead_s = (self.plan.close_lead_s - self.temper.close_lead_step_s)
-                    .max(self.temper.min_close_lead_s)
-            }
-            // The object slipped away before the fingers came: close earlier.
-            Outcome::Stopped if !self.this_round.grasped_seen => {
-                self.plan.close_lead_s = (self.plan.close_lead_s + self.temper.close_lead_step_s)
-                    .min(self.temper.max_close_lead_s)
-            }
-            _ => {}
+        // Closed on nothing: too early if the object was still ahead of the fingers when they
+        // shut (close later), too late if it was already between or past them and got away
+        // (close earlier). The object slipped away before the fingers came: close earlier.
+        let earlier = match outcome {
+            Outcome::Missed => Some(self.closed_too_late()),
+            Outcome::Stopped if !self.this_round.grasped_seen => Some(true),
+            _ => None,
+        };
+        if let Some(earlier) = earlier {
+            let step = if earlier { 1.0 } else { -1.0 } * self.temper.close_lead_step_s;
+            self.plan.close_lead_s = (self.plan.close_lead_s + step)
+                .clamp(self.temper.min_close_lead_s, self.temper.max_close_lead_s);
         }
     }
 

@@ -39,6 +39,9 @@ pub(super) struct Plan {
     pub(super) settled_s: Option<f64>,
     /// The mean of the last successful set of hands-off trials since settling, s.
     pub(super) last_set_mean_s: Option<f64>,
+    /// Hands-off trials of this teaching that stood still at the object waiting for the
+    /// fingers: after `stood_trials` of them the person takes it as the set-up allows.
+    pub(super) trials_stood: u32,
 }
 
 impl Plan {
@@ -60,6 +63,7 @@ impl Plan {
             plateau_s: Vec::new(),
             settled_s: None,
             last_set_mean_s: None,
+            trials_stood: 0,
         }
     }
 
@@ -106,6 +110,9 @@ pub(super) struct ThisRound {
     /// The one γ+ against standing at the object has been given.
     pub(super) unstuck_pressed: bool,
     pub(super) toppled_seen: bool,
+    /// The hand stood still at the object (slower than `standing_speed`) before the fingers
+    /// held it: not a pick on the move.
+    pub(super) stood_at_object: bool,
     pub(super) stop_pressed: bool,
     pub(super) still_since_us: Option<i64>,
     /// Time spent correcting, per aspect: the attractor (the stick), γ, the gripper, µs.

@@ -144,6 +144,11 @@ pub struct Temperament {
     /// A hands-off trial slower than the targets by more than this fraction ends the trials
     /// (before the person has settled): the policy is plainly not there yet.
     pub trial_slack: f64,
+    /// Hands-off trials that stood still at the object waiting for the fingers (not the pick
+    /// on the move being taught) send the person back to correcting this many times a
+    /// teaching; after that, it is what the set-up allows. Each costs corrected rounds, and
+    /// on a field reshaped to a moved object more corrections can undo what holds.
+    pub stood_trials: u32,
     /// After this many successful corrected rounds in a row whose motion (the round less the
     /// time the hand pushed the object waiting for the fingers) was not quicker, by
     /// `plateau_gain_s`, than the best before them, the person takes the speed as what this
@@ -241,6 +246,7 @@ impl Default for Temperament {
             trials: 2,
             trials_in_doubt: 3,
             trial_slack: 0.1,
+            stood_trials: 3,
             plateau_rounds: 3,
             plateau_gain_s: 0.1,
             plateau_slack: 0.1,

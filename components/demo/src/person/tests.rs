@@ -1450,3 +1450,56 @@ fn a_hands_off_trial_is_recorded_as_one() {
     let trials: Vec<bool> = p.records.iter().map(|r| r.trial).collect();
     assert_eq!(trials, [false, true]);
 }
+
+#[test]
+fn a_trial_that_stood_at_the_object_for_the_fingers_is_not_a_pick_on_the_move() {
+    let placed = Some(SimWorld::STATE_PLACED);
+    let o = scene().object;
+    // A hands-off trial whose hand comes to the object at `speed` while the fingers are still
+    // open, then is judged a success in 2.8 s.
+    let trial_reaching_it_at = |p: &mut Person, speed: f64| {
+        assert!(p.plan.trial);
+        p.this_round = ThisRound::default();
+        p.stage = Stage::Execute { since_us: 0 };
+        let at = robot(DVec3::new(o.x - 0.04, o.y, 0.10), DVec3::X * speed);
+        step_seeing(
+            p,
+            500_000,
+            &at,
+            &world(SimWorld::STATE_UPRIGHT),
+            &open_hand(),
+        );
+        p.judge(placed, (2.8, 0.0), None);
+    };
+    let mut p = person_with(Temperament::default());
+    p.judge(placed, (2.8, 1.0), None);
+    trial_reaching_it_at(&mut p, 0.05);
+    assert!(p.plan.trial, "moving through it: one trial of the set");
+    trial_reaching_it_at(&mut p, 0.005);
+    assert!(
+        p.teaching() && !p.plan.trial && !p.plan.speed_up,
+        "it stood at the object: back to correcting, and not for speed"
+    );
+    // Each time it stands again, the same; after `stood_trials` of them the person takes it
+    // as what the set-up allows and judges the set as before.
+    for _ in 1..Temperament::default().stood_trials {
+        p.judge(placed, (2.8, 1.0), None);
+        trial_reaching_it_at(&mut p, 0.005);
+        assert!(p.teaching() && !p.plan.trial);
+    }
+    p.judge(placed, (2.8, 1.0), None);
+    trial_reaching_it_at(&mut p, 0.005);
+    trial_reaching_it_at(&mut p, 0.005);
+    assert!(!p.teaching(), "two trials in the targets end it");
+    // Once a round of the teaching failed, a grasp that holds is what the person wants first.
+    let mut p = person_with(Temperament::default());
+    p.judge(Some(SimWorld::STATE_TOPPLED), (2.0, 1.0), None);
+    p.judge(placed, (2.8, 1.0), None);
+    trial_reaching_it_at(&mut p, 0.005);
+    assert!(p.plan.trial, "after a failed round, standing is accepted");
+    // So it is when adapting policies taught before.
+    let mut p = Person::adapting_taught(scene(), Temperament::default(), 25, 10, 13.0);
+    p.judge(placed, (2.8, 1.0), None);
+    trial_reaching_it_at(&mut p, 0.005);
+    assert!(p.plan.trial, "adapting, standing is accepted");
+}
