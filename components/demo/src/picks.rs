@@ -403,6 +403,12 @@ impl MissedClosings {
         self.count += 1;
     }
 
+    /// Every miss started closing sooner than any closing that held (false when nothing
+    /// held, or nothing missed).
+    pub fn all_sooner_than_held(&self) -> bool {
+        self.count > 0 && self.latest_start_s < self.earliest_held_start_s
+    }
+
     /// In words, for a report: where the object was as the fingers started on air.
     pub fn text(&self) -> Option<String> {
         (self.count > 0).then(|| {
@@ -412,7 +418,7 @@ impl MissedClosings {
             } else {
                 format!("{:.1}–{:.1} cm", cm(self.ahead_min_m), cm(self.ahead_max_m))
             };
-            let sooner = if self.latest_start_s < self.earliest_held_start_s {
+            let sooner = if self.all_sooner_than_held() {
                 format!(
                     ", by {:.2} s into the motion: sooner than any closing that held ({:.2} s)",
                     self.latest_start_s, self.earliest_held_start_s

@@ -266,8 +266,11 @@ pub struct HeldOut {
     pub range: HeldOutRange,
     pub scenarios: Vec<String>,
     pub teachings: Teachings,
-    /// Scenarios with at least one teaching short of the success target.
+    /// Scenarios with at least one teaching short of the success target ...
     pub off_target: Vec<String>,
+    /// ... and how many of those lost only grasps that closed on air sooner than any that
+    /// held (`RunResult::lost_only_to_short_delays`).
+    pub off_target_by_short_delays: usize,
     pub runs: Vec<RunResult>,
 }
 
@@ -912,18 +915,24 @@ pub fn run(
         let runs = of(ExperimentId::H);
         let set = scenarios::held_out(opts.held_out(), held_out_seed(opts), held_out_range())?;
         let scenarios: Vec<String> = set.into_iter().map(|(d, _)| d).collect();
+        let short = |r: &RunResult| r.success < crate::teachings::SUCCESS_TARGET;
         let off_target = runs
             .iter()
             .zip(&scenarios)
-            .filter(|(r, _)| r.success < crate::teachings::SUCCESS_TARGET)
+            .filter(|(r, _)| short(r))
             .map(|(_, d)| d.clone())
             .collect();
+        let off_target_by_short_delays = runs
+            .iter()
+            .filter(|r| short(r) && r.lost_only_to_short_delays())
+            .count();
         Some(HeldOut {
             seed: held_out_seed(opts),
             range: held_out_range(),
             teachings: teachings(&runs),
             scenarios,
             off_target,
+            off_target_by_short_delays,
             runs,
         })
     } else {

@@ -501,8 +501,10 @@ pub fn markdown(r: &Report, command: &str) -> String {
         }
         let _ = writeln!(
             m,
-            "\nGoal: every teaching ≥ 95 % successful: {} ({} of {} scenarios short of it). \
-             For executions over {TARGET_EXECUTION_S:.0} s the note gives, from the run's log, where \
+            "\nGoal: every teaching ≥ 95 % successful: {} ({} of {} scenarios short of it; {} \
+             of those lost only grasps whose fingers started closing sooner than any that held, \
+             the gripper's delay drawn shorter than the hand takes to reach the object: the \
+             policy closes as the motion starts). For executions over {TARGET_EXECUTION_S:.0} s the note gives, from the run's log, where \
              their time went (means over the hands-off executions), and says when the grasp \
              waited for nothing but the gripper's delay.\n",
             if h.off_target.is_empty() {
@@ -511,7 +513,8 @@ pub fn markdown(r: &Report, command: &str) -> String {
                 "not met"
             },
             h.off_target.len(),
-            h.scenarios.len()
+            h.scenarios.len(),
+            h.off_target_by_short_delays
         );
     }
     let _ = writeln!(

@@ -103,6 +103,17 @@ impl RunResult {
         }
     }
 
+    /// Every execution it lost closed on air sooner than any closing that held: the gripper's
+    /// delay drawn shorter than the hand takes to reach the object (false when none was lost).
+    pub fn lost_only_to_short_delays(&self) -> bool {
+        let succeeded = self.outcomes.get("success").copied().unwrap_or(0);
+        let lost = self.executions.saturating_sub(succeeded);
+        lost > 0
+            && self.outcomes.get("missed").copied() == Some(lost)
+            && self.missed.count == lost
+            && self.missed.all_sooner_than_held()
+    }
+
     /// Whether teaching gave up at the round limit: the last demonstration's rounds reached
     /// it (each demonstration has `max_rounds`).
     pub fn hit_round_limit(&self, max_rounds: usize) -> bool {

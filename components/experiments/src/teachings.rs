@@ -163,4 +163,44 @@ mod tests {
         assert_eq!((t.started_over, t.round_limit), (2, 2));
         assert!(!done.hit_round_limit(25) && gave_up.hit_round_limit(25));
     }
+
+    #[test]
+    fn a_teaching_lost_only_to_short_delays_is_told_apart() {
+        use fluentpick_demo::picks::MissedClosings;
+        // One of ten lost to a grasp on air that started at 0.58 s, the earliest that held
+        // having started at 0.67 s.
+        let missed = |latest_start_s: f64| RunResult {
+            outcomes: BTreeMap::from([("success".to_string(), 9), ("missed".to_string(), 1)]),
+            missed: MissedClosings {
+                count: 1,
+                ahead_min_m: 0.064,
+                ahead_max_m: 0.064,
+                beside_max_m: 0.007,
+                latest_start_s,
+                earliest_held_start_s: 0.67,
+            },
+            ..result(9, 0.9, false)
+        };
+        assert!(missed(0.58).lost_only_to_short_delays());
+        assert!(
+            !missed(0.8).lost_only_to_short_delays(),
+            "a later start than one that held"
+        );
+        let dropped_too = RunResult {
+            outcomes: BTreeMap::from([
+                ("success".to_string(), 8),
+                ("missed".to_string(), 1),
+                ("dropped".to_string(), 1),
+            ]),
+            ..missed(0.58)
+        };
+        assert!(
+            !dropped_too.lost_only_to_short_delays(),
+            "a drop is not the delay"
+        );
+        assert!(
+            !result(9, 1.0, false).lost_only_to_short_delays(),
+            "nothing lost"
+        );
+    }
 }

@@ -79,7 +79,8 @@ pub struct Temperament {
     /// Slower than this (m/s) short of the object, the robot has come to rest on its way there:
     /// the person nudges it on with the stick.
     pub stuck_speed: f64,
-    /// Against the object slower than this (m/s), with γ at its floor: standing there.
+    /// Against the object slower than this (m/s): standing there. With γ at its floor the
+    /// person presses γ+ once a round; in a hands-off trial it is no pick on the move.
     pub standing_speed: f64,
     /// γ shown below this on the status line is as low as it goes (the policy's floor is
     /// 0.1): standing against the object then, the person presses γ+ once a round.
