@@ -142,7 +142,8 @@ impl Person {
             let (_, side) = self.ahead_and_beside(p, object);
             if side.length() > 1e-3 {
                 let strength = (side.length() / self.temper.steer_full_m).min(1.0);
-                let push = side.normalize() * strength * self.temper.push_strength;
+                let push =
+                    side.normalize() * strength * self.temper.push_strength * self.plan.steer_gain;
                 let c = DVec3::from_array(teleop.attractor_correction) + push;
                 teleop.attractor_correction = c.to_array();
             }

@@ -162,12 +162,21 @@ impl Person {
         };
         // A grasp that closed beside the object: steer the next approach over by as much. Once
         // a grasp holds, the correction is in the policy and the steering ends.
+        // Beside on the other side from last time: the steering overshot, steer more gently.
+        let beside = self
+            .this_round
+            .object_beside_at_closing
+            .filter(|b| b.length() > self.temper.beside_margin && !self.this_round.grasped_seen);
+        if let Some(b) = beside {
+            if self.plan.last_beside.is_some_and(|last| last.dot(b) < 0.0) {
+                self.plan.steer_gain *= self.temper.overshot_steer;
+            }
+            self.plan.last_beside = Some(b);
+        }
         self.plan.steer_approach = match outcome {
-            Outcome::Missed | Outcome::Stopped if !self.this_round.grasped_seen => self
-                .this_round
-                .object_beside_at_closing
-                .filter(|b| b.length() > self.temper.beside_margin)
-                .or(self.plan.steer_approach),
+            Outcome::Missed | Outcome::Stopped if !self.this_round.grasped_seen => {
+                beside.or(self.plan.steer_approach)
+            }
             _ if self.this_round.grasped_seen => None,
             _ => self.plan.steer_approach,
         };

@@ -29,6 +29,12 @@ pub(super) struct Plan {
     /// How far to the side of the fingers the object was when the last round's grasp closed
     /// beside it (horizontal, across the approach): the person steers the approach over by it.
     pub(super) steer_approach: Option<DVec3>,
+    /// How hard the person steers the approach (of the usual): times `overshot_steer` each
+    /// time a grasp closed beside the object on the other side from the last one (the
+    /// steering overshot).
+    pub(super) steer_gain: f64,
+    /// The side the last grasp beside the object closed on.
+    pub(super) last_beside: Option<DVec3>,
     /// The quickest motion of a successful corrected round so far, s (its time less the
     /// time the hand pushed the object waiting for the fingers, which the gripper's delay
     /// sets), and the execution times of the successful corrected rounds since whose motion
@@ -59,6 +65,8 @@ impl Plan {
             trial_failed: false,
             steer_near: None,
             steer_approach: None,
+            steer_gain: 1.0,
+            last_beside: None,
             best_motion_s: None,
             plateau_s: Vec::new(),
             settled_s: None,

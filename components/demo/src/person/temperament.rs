@@ -186,6 +186,9 @@ pub struct Temperament {
     /// ... from this far (m, horizontally) from the object on: far enough out for the hand to
     /// come across before the fingers close on it, which it cannot in the last centimetres.
     pub approach_steer_radius: f64,
+    /// A grasp beside the object on the other side from the last one: the steering carried
+    /// the approach across, and the person steers this much as hard from then on (of full).
+    pub overshot_steer: f64,
     /// Guiding a robot that stopped for uncertainty back to where they demonstrated, the hand
     /// leads the end effector by at most this much (m): a firm, steady pull ...
     pub guide_lead: f64,
@@ -260,6 +263,7 @@ impl Default for Temperament {
             steer_full_m: 0.05,
             beside_margin: 0.02,
             approach_steer_radius: 0.24,
+            overshot_steer: 0.5,
             guide_lead: 0.05,
             guide_still_s: 0.3,
             guide_variance: 0.9,
@@ -353,6 +357,7 @@ impl Temperament {
             ("trial_aim", self.trial_aim),
             ("push_strength", self.push_strength),
             ("nudge_strength", self.nudge_strength),
+            ("overshot_steer", self.overshot_steer),
             ("heading_min_cos", self.heading_min_cos),
             ("plateau_slack", self.plateau_slack),
             ("trial_slack", self.trial_slack),

@@ -49,6 +49,15 @@ fn world(state: i8) -> SimWorld {
     }
 }
 
+/// Fingers shut on nothing.
+fn closed_hand() -> GripperState {
+    GripperState {
+        width: 0.0,
+        max_width: 0.08,
+        ..Default::default()
+    }
+}
+
 fn open_hand() -> GripperState {
     GripperState {
         width: 0.08,
@@ -1195,11 +1204,7 @@ fn holding_the_object_at_rest_where_the_policy_is_sure_the_arm_is_led_on_over_th
 
 #[test]
 fn a_grasp_on_air_moves_the_closing_the_way_the_object_was_seen() {
-    let closed = GripperState {
-        width: 0.0,
-        max_width: 0.08,
-        ..Default::default()
-    };
+    let closed = closed_hand();
     let standing = Some(SimWorld::STATE_UPRIGHT);
     let step = Temperament::default().close_lead_step_s;
     // The object still well ahead of the fingers when they shut: too early, close later.
@@ -1264,11 +1269,7 @@ fn the_fingers_are_judged_where_they_shut_not_where_they_started() {
 
 #[test]
 fn a_grasp_that_closed_beside_the_object_steers_the_next_approach_over() {
-    let closed = GripperState {
-        width: 0.0,
-        max_width: 0.08,
-        ..Default::default()
-    };
+    let closed = closed_hand();
     let mut p = person();
     // The object 3 cm to the left of the fingers (+y) as they closed, at their depth.
     let side = DVec3::new(0.0, 0.03, 0.0);
@@ -1319,6 +1320,48 @@ fn a_grasp_that_closed_beside_the_object_steers_the_next_approach_over() {
     q.this_round.object_beside_at_closing = Some(DVec3::new(0.0, 0.01, 0.0));
     q.judge(Some(SimWorld::STATE_UPRIGHT), (3.0, 1.0), Some(&closed));
     assert_eq!(q.plan.steer_approach, None);
+}
+
+#[test]
+fn steering_that_overshot_to_the_other_side_is_gentler_next_time() {
+    let closed = closed_hand();
+    let missed_beside = |p: &mut Person, y: f64| {
+        p.this_round = ThisRound::default();
+        p.this_round.object_ahead_at_closing = Some(0.0);
+        p.this_round.object_beside_at_closing = Some(DVec3::new(0.0, y, 0.0));
+        p.judge(Some(SimWorld::STATE_UPRIGHT), (3.0, 1.0), Some(&closed));
+    };
+    // The stick's sideways push 0.45 m along, the object 3 cm to the left of the way in.
+    let push_at_the_object = |p: &mut Person| {
+        p.this_round = ThisRound::default();
+        p.stage = Stage::Execute { since_us: 0 };
+        let mut w = world(SimWorld::STATE_UPRIGHT);
+        w.positions[0][1] += 0.03;
+        let r = robot(DVec3::new(0.45, -0.30, 0.10), DVec3::new(0.2, 0.0, 0.0));
+        step_seeing(p, 1_000_000, &r, &w, &open_hand())
+            .teleop
+            .unwrap()
+            .attractor_correction[1]
+    };
+    let mut p = person();
+    missed_beside(&mut p, 0.03);
+    missed_beside(&mut p, 0.04);
+    let full = push_at_the_object(&mut p);
+    assert!(
+        full > 0.0 && p.plan.steer_gain == 1.0,
+        "same side twice: as hard"
+    );
+    // Now 3 cm to the right: the last steering carried it across. Half as hard from now on
+    // (`overshot_steer`), and half again when it overshoots back.
+    missed_beside(&mut p, -0.03);
+    assert_eq!(p.plan.steer_gain, 0.5);
+    missed_beside(&mut p, 0.03);
+    assert_eq!(p.plan.steer_gain, 0.25);
+    let gentle = push_at_the_object(&mut p);
+    assert!(
+        (gentle - 0.25 * full).abs() < 1e-9,
+        "{gentle} against {full}"
+    );
 }
 
 #[test]
