@@ -495,12 +495,10 @@ impl Person {
             self.gamma_works = st.correction_style == MudsStatus::STYLE_GAMMA_BOUNDED;
         }
         let executing = matches!(self.stage, Stage::Execute { .. });
+        let standing_at_it = matches!((ee, object_pos), (Some((p, v)), Some(o))
+            if self.at_the_object(p, o) && v.length() < self.temper.standing_speed);
         let r = &mut self.this_round;
-        if let (true, Some((p, v)), Some(o)) = (executing, ee, object_pos)
-            && !r.grasped_seen
-            && (p - o).truncate().length() < self.scene.object_radius + self.temper.touch_margin
-            && v.length() < self.temper.standing_speed
-        {
+        if executing && standing_at_it && !r.grasped_seen {
             r.stood_at_object = true;
         }
         if executing && self.sliding && !r.grasped_seen {

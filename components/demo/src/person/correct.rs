@@ -16,8 +16,7 @@ impl Person {
         let object = object.unwrap_or(self.scene.object);
         let grasp_point = self.legs[self.leg_of(Arrival::Close)].to;
         let to_object = DVec3::new(grasp_point.x - p.x, grasp_point.y - p.y, 0.0);
-        let touching =
-            (p - object).truncate().length() < self.scene.object_radius + self.temper.touch_margin;
+        let touching = self.at_the_object(p, object);
         // Near the object: by where it was taught, or by where it is now (pushed along, it is
         // still the object, not the transfer, however far it went).
         let near = (to_object.length() < self.temper.gentle_radius || touching)
@@ -260,6 +259,11 @@ impl Person {
             0.0
         };
         DVec3::new(-ox, -oy, dz)
+    }
+
+    /// The hand at `p` is at `object`: horizontally within its radius plus `touch_margin`.
+    pub(super) fn at_the_object(&self, p: DVec3, object: DVec3) -> bool {
+        (p - object).truncate().length() < self.scene.object_radius + self.temper.touch_margin
     }
 
     /// Where `object` is from the hand at `p`, horizontally: how far ahead along the
