@@ -18,9 +18,19 @@ impl Person {
         let to_object = DVec3::new(grasp_point.x - p.x, grasp_point.y - p.y, 0.0);
         let touching = self.at_the_object(p, object);
         // Near the object: by where it was taught, or by where it is now (pushed along, it is
-        // still the object, not the transfer, however far it went).
-        let near = (to_object.length() < self.temper.gentle_radius || touching)
-            && !self.this_round.grasped_seen;
+        // still the object, not the transfer, however far it went). Near enough to brake a
+        // rushing hand reaches farther out than near enough to stop hurrying it; adapting
+        // policies taught before to a moved object, the person keeps the whole braking radius
+        // gentle (γ+ there spreads into a field being reshaped to the object's new place).
+        let within = |radius: f64| {
+            (to_object.length() < radius || touching) && !self.this_round.grasped_seen
+        };
+        let gentle_radius = if self.adapting {
+            self.temper.braking_radius
+        } else {
+            self.temper.gentle_radius
+        };
+        let near = within(gentle_radius);
         // Presses come at the usual rate, or faster the further off the speed is (the last
         // round this much too slow; meeting the object this much too fast).
         let since_press_us = now_us - self.last_gamma_press_us;
@@ -28,7 +38,7 @@ impl Person {
             |rate: f64| since_press_us >= (self.temper.gamma_press_period_s / rate * 1e6) as i64;
         let speed = v.length();
         // Coming at the object too fast knocks it over: slow the approach down.
-        let rushing = near && speed > self.plan.contact_speed;
+        let rushing = within(self.temper.braking_radius) && speed > self.plan.contact_speed;
         // Pushing it along (touching an object already pushed from its place) faster than
         // the fingers can follow: it goes off past its place.
         let pushing = touching && self.sliding && !self.this_round.grasped_seen;

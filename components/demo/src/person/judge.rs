@@ -94,12 +94,12 @@ impl Person {
             };
             // A trial that stood at the object waiting for the fingers is not the pick on
             // the move being taught: back to correcting, unless it came back as often before.
-            // A grasp that holds comes first, and more corrections can undo it: not once a
-            // round of this teaching failed, nor when adapting policies taught before (a field
-            // reshaped to a moved object is undone by a few more rounds).
+            // A grasp that holds hands-off comes first, and more corrections can undo it: not
+            // once a trial of this teaching failed, nor when adapting policies taught before (a
+            // field reshaped to a moved object is undone by a few more rounds).
             let stood = self.this_round.stood_at_object
                 && !self.adapting
-                && self.records.iter().all(|r| r.outcome == Outcome::Success)
+                && !self.plan.trial_failed
                 && self.plan.trials_stood < self.temper.stood_trials;
             if stood {
                 self.plan.trials_stood += 1;

@@ -52,8 +52,12 @@ pub struct Temperament {
     /// taking that many times the target, the hand meeting the object at that many times the
     /// contact speed.
     pub max_press_rate: f64,
-    /// Keep away from the object by this much when pressing γ (m): the approach stays gentle.
+    /// Within this of the taught grasp point (m) no γ+: the last of the approach stays gentle ...
     pub gentle_radius: f64,
+    /// ... and within this (m, at least `gentle_radius`) a hand coming faster than the contact
+    /// speed is slowed. The person hurries the hand in as near as they dare and brakes it from
+    /// farther out: the fingers may react before a hand that comes in gently has arrived.
+    pub braking_radius: f64,
     /// The hand is at the object within its radius plus this (m).
     pub touch_margin: f64,
     /// Away from the object, γ+ only on a robot moving faster than this (m/s): a robot at rest
@@ -96,7 +100,9 @@ pub struct Temperament {
     /// After the grasp, a robot at rest farther than this (m) from where the demonstration
     /// ended (or, still holding the object, from where it was let go) has not finished: the
     /// person pushes it on there with the stick, which takes the rest point the corrections
-    /// left in the field out of it.
+    /// left in the field out of it. Under the attractor's `goal_tolerance_m`: a robot resting
+    /// where its execution does not count as arrived is always pushed on (else it rests there
+    /// hands-off until stopped).
     pub short_of_end: f64,
     /// How long before the object reaches the hand the person presses close, s: a little under
     /// the shortest gripper delay they have seen (the paper measured 0.56-1.54 s), so the
@@ -218,7 +224,8 @@ impl Default for Temperament {
             target_speedup: 4.0,
             gamma_press_period_s: 0.1,
             max_press_rate: 2.0,
-            gentle_radius: 0.08,
+            gentle_radius: 0.05,
+            braking_radius: 0.08,
             touch_margin: 0.03,
             cruise_speed: 0.02,
             creep_fraction: 0.8,
@@ -234,7 +241,7 @@ impl Default for Temperament {
             topple_margin: 0.8,
             min_contact_speed: 0.05,
             stall_s: 1.5,
-            short_of_end: 0.03,
+            short_of_end: 0.015,
             close_lead_s: 0.5,
             max_close_lead_s: 0.8,
             min_close_lead_s: 0.1,
@@ -320,6 +327,7 @@ impl Temperament {
             ("place_height", self.place_height),
             ("max_load_lift", self.max_load_lift),
             ("gentle_radius", self.gentle_radius),
+            ("braking_radius", self.braking_radius),
             ("touch_margin", self.touch_margin),
             ("cruise_speed", self.cruise_speed),
             ("keep_moving_speed", self.keep_moving_speed),
@@ -379,6 +387,15 @@ impl Temperament {
             return bad(
                 "close_lead_s",
                 "must lie within [min_close_lead_s, max_close_lead_s]".into(),
+            );
+        }
+        if self.braking_radius < self.gentle_radius {
+            return bad(
+                "braking_radius",
+                format!(
+                    "= {}: must be at least gentle_radius ({})",
+                    self.braking_radius, self.gentle_radius
+                ),
             );
         }
         for (key, n) in [

@@ -519,9 +519,14 @@ fn holding_the_object_down_at_the_shelf_the_person_presses_open() {
         "at rest where it was let go"
     );
     assert_eq!(
-        open_pressed_moving(0.05, still),
+        open_pressed_moving(0.04, still),
         1,
-        "at rest 2 cm above that"
+        "at rest 1 cm above that"
+    );
+    assert_eq!(
+        open_pressed_moving(0.05, still),
+        0,
+        "at rest 2 cm above it: not yet"
     );
     assert_eq!(open_pressed_moving(0.10, still), 0, "at rest far above it");
     // Still coming down (faster than the 1 cm/s a person calls standing still): not yet.
@@ -574,6 +579,42 @@ fn an_object_knocked_over_on_the_way_in_teaches_a_gentler_approach() {
         p.plan.contact_speed,
         Temperament::default().min_contact_speed
     );
+}
+
+#[test]
+fn the_hand_is_hurried_in_until_near_the_object_and_braked_from_farther_out() {
+    // Speeding up, the hand `from` the taught grasp point coming at it at `speed`: which way
+    // does the person press γ? (Contact speed 0.25 m/s; gentle within 5 cm, braking within 8.)
+    let gamma_of = |mut p: Person, from: f64, speed: f64| {
+        p.plan.speed_up = true;
+        let grasp_point = p.legs[p.leg_of(Arrival::Close)].to;
+        let mut teleop = p.teleop(1_000_000, true);
+        let hand = grasp_point - DVec3::X * from;
+        p.correct(1_000_000, hand, DVec3::X * speed, None, &mut teleop);
+        teleop.gamma_step
+    };
+    let gamma_at = |from: f64, speed: f64| gamma_of(person(), from, speed);
+    let t = Temperament::default();
+    assert!(t.gentle_radius < 0.065 && 0.065 < t.braking_radius);
+    // Between the two: hurried while under the contact speed, braked above it.
+    assert_eq!(gamma_at(0.065, 0.22), 1, "hurried in");
+    assert_eq!(gamma_at(0.065, 0.30), -1, "braked");
+    // Within the gentle radius: left alone just under the contact speed.
+    assert_eq!(gamma_at(0.03, 0.22), 0, "gentle");
+    assert_eq!(gamma_at(0.03, 0.30), -1, "braked");
+    // Beyond the braking radius: not braked, however fast.
+    assert_eq!(gamma_at(0.12, 0.30), 1, "still on its way");
+    // Adapting policies taught before to a moved object, the whole braking radius is gentle.
+    let adapting = || Person::adapting_taught(scene(), Temperament::default(), 25, 10, 13.0);
+    assert_eq!(gamma_of(adapting(), 0.065, 0.22), 0, "adapting: gentle");
+    assert_eq!(gamma_of(adapting(), 0.065, 0.30), -1, "adapting: braked");
+    // A model whose braking radius is inside its gentle radius is refused.
+    let bad = Temperament {
+        braking_radius: 0.04,
+        ..Temperament::default()
+    };
+    let err = bad.validate("teacher.toml").unwrap_err().to_string();
+    assert!(err.contains("braking_radius"), "{err}");
 }
 
 #[test]
@@ -721,8 +762,16 @@ fn after_the_grasp_a_robot_at_rest_short_of_the_end_is_pushed_on_there() {
         (u - DVec3::X * p.temper.push_strength).length() < 1e-12,
         "{u}"
     );
+    // Resting where the execution does not count as arrived (2 cm from the end): pushed on.
+    let tolerance = fluentpick_attractor::AttractorConfig::default().goal_tolerance_m;
+    let unarrived = end - DVec3::X * (tolerance + 0.002);
+    let u = correct(&mut p, unarrived, DVec3::ZERO, unarrived);
+    assert!(
+        (u - DVec3::X * p.temper.push_strength).length() < 1e-9,
+        "{u}"
+    );
     // Within `short_of_end` of it, or still moving: left alone.
-    let near = end - DVec3::X * 0.02;
+    let near = end - DVec3::X * 0.5 * p.temper.short_of_end;
     assert_eq!(correct(&mut p, near, DVec3::ZERO, near), DVec3::ZERO);
     assert_eq!(correct(&mut p, short, DVec3::X * 0.1, short), DVec3::ZERO);
     // Still holding the object, at rest before the shelf: pushed on to where it was let go.
@@ -1534,12 +1583,22 @@ fn a_trial_that_stood_at_the_object_for_the_fingers_is_not_a_pick_on_the_move() 
     trial_reaching_it_at(&mut p, 0.005);
     trial_reaching_it_at(&mut p, 0.005);
     assert!(!p.teaching(), "two trials in the targets end it");
-    // Once a round of the teaching failed, a grasp that holds is what the person wants first.
+    // A corrected round that failed does not change that; once a hands-off trial failed, a
+    // grasp that holds hands-off is what the person wants first.
     let mut p = person_with(Temperament::default());
     p.judge(Some(SimWorld::STATE_TOPPLED), (2.0, 1.0), None);
     p.judge(placed, (2.8, 1.0), None);
     trial_reaching_it_at(&mut p, 0.005);
-    assert!(p.plan.trial, "after a failed round, standing is accepted");
+    assert!(
+        p.teaching() && !p.plan.trial,
+        "after a failed corrected round, standing still sends back"
+    );
+    p.judge(placed, (2.8, 1.0), None);
+    assert!(p.plan.trial);
+    p.judge(Some(SimWorld::STATE_DROPPED), (2.0, 0.0), None);
+    p.judge(placed, (2.8, 1.0), None);
+    trial_reaching_it_at(&mut p, 0.005);
+    assert!(p.plan.trial, "after a failed trial, standing is accepted");
     // So it is when adapting policies taught before.
     let mut p = Person::adapting_taught(scene(), Temperament::default(), 25, 10, 13.0);
     p.judge(placed, (2.8, 1.0), None);
