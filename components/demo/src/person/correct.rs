@@ -19,7 +19,8 @@ impl Person {
         let touching = self.at_the_object(p, object);
         // Near the object: by where it was taught, or by where it is now (pushed along, it is
         // still the object, not the transfer, however far it went). Near enough to brake a
-        // rushing hand reaches farther out than near enough to stop hurrying it; adapting
+        // rushing hand reaches farther out than near enough to stop hurrying it (near, only a
+        // creeping hand gets γ+, and after a topple γ− comes there at the usual rate); adapting
         // policies taught before to a moved object, the person keeps the whole braking radius
         // gentle (γ+ there spreads into a field being reshaped to the object's new place).
         let within = |radius: f64| {

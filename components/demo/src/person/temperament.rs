@@ -52,7 +52,8 @@ pub struct Temperament {
     /// taking that many times the target, the hand meeting the object at that many times the
     /// contact speed.
     pub max_press_rate: f64,
-    /// Within this of the taught grasp point (m) no γ+: the last of the approach stays gentle ...
+    /// Within this of the taught grasp point (m) no γ+ hurrying the approach (only for a hand
+    /// creeping there, or standing at the object): the last of the approach stays gentle ...
     pub gentle_radius: f64,
     /// ... and within this (m, at least `gentle_radius`) a hand coming faster than the contact
     /// speed is slowed. The person hurries the hand in as near as they dare and brakes it from
