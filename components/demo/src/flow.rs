@@ -403,8 +403,26 @@ pub fn demo_configs(opts: &DemoOptions) -> anyhow::Result<Configs> {
         // need not stop the execution for them.
         c.frame_switcher.confidence.max_normalised_variance = 1.0;
     }
+    teacher_fits_the_attractor(&opts.temperament, &c.attractor)?;
     c.scenario = Some(scenario);
     Ok(c)
+}
+
+/// A teacher model whose idea of "short of the end" reaches past where the attractor counts
+/// the end as reached would leave a robot resting between the two neither pushed on by the
+/// person nor arrived: hands-off, it stands there until stopped. Refused before anything runs.
+pub fn teacher_fits_the_attractor(
+    teacher: &Temperament,
+    attractor: &fluentpick_attractor::AttractorConfig,
+) -> anyhow::Result<()> {
+    anyhow::ensure!(
+        teacher.short_of_end < attractor.goal_tolerance_m,
+        "teacher model: short_of_end = {} m must be under the attractor's goal_tolerance_m = {} m \
+         (a robot resting between the two after letting go is neither pushed on nor arrived)",
+        teacher.short_of_end,
+        attractor.goal_tolerance_m
+    );
+    Ok(())
 }
 
 /// Runs the whole flow; `progress` is told about every judged round.
@@ -633,6 +651,25 @@ mod tests {
                 "success_rate",
                 "training_time_s"
             ]
+        );
+    }
+
+    #[test]
+    fn a_teacher_model_that_leaves_a_robot_short_of_an_unreached_end_is_refused() {
+        let opts = |short_of_end: f64| {
+            let mut o = DemoOptions::new(
+                fluentpick_sim::Scenario::grocery(),
+                Path::new("/nonexistent"),
+            );
+            o.temperament.short_of_end = short_of_end;
+            o
+        };
+        let tolerance = fluentpick_attractor::AttractorConfig::default().goal_tolerance_m;
+        assert!(demo_configs(&opts(0.5 * tolerance)).is_ok());
+        let e = demo_configs(&opts(tolerance)).unwrap_err().to_string();
+        assert!(
+            e.contains("short_of_end") && e.contains("goal_tolerance_m"),
+            "{e}"
         );
     }
 }

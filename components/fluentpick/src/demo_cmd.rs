@@ -1,7 +1,7 @@
 //! `fluentpick demo`: the whole teaching flow of the paper in lockstep simulation, with a
 //! scripted teacher; prints the Table I summary and writes the log, the policies and pictures.
 
-use anyhow::Result;
+use anyhow::{Context, Result};
 use fluentpick_demo::flow::{DemoOptions, Summary, run_demo};
 use fluentpick_demo::person::RoundRecord;
 use std::io::Write;
@@ -89,6 +89,8 @@ pub fn run(args: DemoArgs) -> Result<()> {
     }
     if let Some(path) = &args.teacher_model {
         opts.temperament = fluentpick_demo::person::Temperament::from_file(path)?;
+        fluentpick_demo::flow::teacher_fits_the_attractor(&opts.temperament, &Default::default())
+            .with_context(|| path.display().to_string())?;
     }
     if let Some(mut f) = args.bus_faults {
         f.seed = args.seed.unwrap_or(opts.scenario.seed);

@@ -57,6 +57,8 @@ pub fn run_experiments(args: ExperimentsArgs, command: &str) -> Result<()> {
     opts.held_out_seed = args.held_out_seed;
     if let Some(path) = &args.teacher_model {
         opts.teacher = fluentpick_demo::person::Temperament::from_file(path)?;
+        fluentpick_demo::flow::teacher_fits_the_attractor(&opts.teacher, &Default::default())
+            .with_context(|| path.display().to_string())?;
     }
     if let Some(j) = args.jobs {
         opts.workers = j.max(1);

@@ -328,7 +328,7 @@ fn demo_adapts_taught_policies_to_another_object_with_corrections_alone() {
 }
 
 #[test]
-fn demo_takes_a_teacher_model_file_and_refuses_a_bad_one_by_key() {
+fn demo_takes_a_teacher_model_file_and_refuses_a_bad_one_by_key_or_at_odds_with_the_attractor() {
     let dir = tempfile::tempdir().unwrap();
     let demo_time = |model: Option<&std::path::Path>| {
         let out_dir = dir.path().join("out");
@@ -376,6 +376,25 @@ fn demo_takes_a_teacher_model_file_and_refuses_a_bad_one_by_key() {
         err.contains("bad-teacher.toml") && err.contains("demo_sped"),
         "{err}"
     );
+    // A model valid alone but at odds with the attractor is refused by both commands, before
+    // anything runs.
+    let far = dir.path().join("far-short.toml");
+    std::fs::write(&far, "short_of_end = 0.05\n").unwrap();
+    for command in ["demo", "experiments"] {
+        let out = fluentpick(&[
+            command,
+            "--teacher-model",
+            far.to_str().unwrap(),
+            "--out",
+            dir.path().join("far-out").to_str().unwrap(),
+        ]);
+        assert!(!out.status.success(), "{command}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            err.contains("far-short.toml") && err.contains("short_of_end"),
+            "{command}: {err}"
+        );
+    }
 }
 
 #[test]

@@ -103,7 +103,7 @@ pub struct Temperament {
     /// person pushes it on there with the stick, which takes the rest point the corrections
     /// left in the field out of it. Under the attractor's `goal_tolerance_m`: a robot resting
     /// where its execution does not count as arrived is always pushed on (else it rests there
-    /// hands-off until stopped).
+    /// hands-off until stopped); the demo refuses a model where it is not.
     pub short_of_end: f64,
     /// How long before the object reaches the hand the person presses close, s: a little under
     /// the shortest gripper delay they have seen (the paper measured 0.56-1.54 s), so the
