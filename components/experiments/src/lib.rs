@@ -15,11 +15,14 @@
 pub mod experiments;
 pub mod paths;
 pub mod pictures;
+pub mod plan;
 pub mod report;
 pub mod runner;
 pub mod scenarios;
 pub mod stats;
+pub mod tables;
 pub mod teachers;
 pub mod teachings;
 
-pub use experiments::{ExperimentId, Options, Report, run};
+pub use experiments::{ExperimentId, Options, run};
+pub use tables::Report;

@@ -6,7 +6,7 @@
 use std::fmt::Write;
 use std::path::{Path, PathBuf};
 
-use crate::experiments::{E1, E4, Report};
+use crate::tables::{E1, E4, Report};
 
 const WIDTH: f64 = 640.0;
 const HEIGHT: f64 = 400.0;

@@ -1,7 +1,7 @@
 //! REPORT.md: every table beside the paper's figures, with the seed, the command and the wall
 //! time, and what the simulation cannot say.
 
-use crate::experiments::Report;
+use crate::tables::Report;
 use crate::teachings::Teachings;
 use fluentpick_demo::picks::PickTiming;
 use std::fmt::Write;
@@ -225,9 +225,9 @@ pub fn markdown(r: &Report, command: &str) -> String {
              average distance error (ADE) is each executed path's mean distance to the \
              demonstrated one.\n\n| policy | rounds | total time [s] | success | ADE [m] | \
              success, perturbed | ADE, perturbed [m] |\n|---|---:|---:|---:|---:|---:|---:|",
-            100.0 * crate::experiments::E1B_PERTURBATION_M
+            100.0 * crate::plan::E1B_PERTURBATION_M
         );
-        let share = |e: &crate::experiments::Executions| {
+        let share = |e: &crate::tables::Executions| {
             if e.executions == 0 {
                 "–".to_string()
             } else {
@@ -273,7 +273,7 @@ pub fn markdown(r: &Report, command: &str) -> String {
              | variant | rounds | training [s] | execution [s] | speed-up | success | paper: \
              training [s], execution [s], speed-up |\n\
              |---|---:|---:|---:|---:|---:|---|",
-            100.0 * crate::experiments::E2_SHIFT_M
+            100.0 * crate::plan::E2_SHIFT_M
         );
         for (variant, t, speedup) in &e2.variants {
             let paper = E2_PAPER
@@ -368,7 +368,7 @@ pub fn markdown(r: &Report, command: &str) -> String {
             e5.participants,
             crate::teachers::FAST_DEMO,
             e5.budget_s,
-            crate::experiments::STUDY_TARGET_S
+            crate::tables::STUDY_TARGET_S
         );
         for t in &e5.trials {
             let x = &t.teachings;
