@@ -355,6 +355,7 @@ pub fn scene_of(s: &fluentpick_sim::Scenario) -> anyhow::Result<Scene> {
         object_radius: o.diameter * 0.5,
         object_height: o.height,
         finger_length: s.hand.finger_length,
+        open_width: open_width(s, &Configs::default()),
         goal: DVec3::from_array(s.goal.position),
         goal_half_extent: DVec3::from_array(s.goal.half_extent),
         start: s.start_position(),
@@ -404,8 +405,44 @@ pub fn demo_configs(opts: &DemoOptions) -> anyhow::Result<Configs> {
         c.frame_switcher.confidence.max_normalised_variance = 1.0;
     }
     teacher_fits_the_attractor(&opts.temperament, &c.attractor)?;
+    hand_fits_the_nodes(&scenario, &c)?;
     c.scenario = Some(scenario);
     Ok(c)
+}
+
+/// How wide the hand opens in a demo: as wide as the gripper scheduler opens it, or as wide as
+/// the scenario's hand goes if that is narrower.
+fn open_width(s: &fluentpick_sim::Scenario, c: &Configs) -> f64 {
+    s.hand.max_width.min(c.gripper_scheduler.open.width_m)
+}
+
+/// A hand that cannot open past where the gripper scheduler and the attractor tell an open
+/// width from a closing one would never be seen open, and the flow would wait for it until its
+/// time ran out. Refused, naming the keys.
+fn hand_fits_the_nodes(s: &fluentpick_sim::Scenario, c: &Configs) -> anyhow::Result<()> {
+    let open = open_width(s, c);
+    let limits = [
+        (
+            "the gripper scheduler's open_above_m",
+            c.gripper_scheduler.open_above_m,
+        ),
+        (
+            "the attractor's close_threshold",
+            c.attractor.close_threshold,
+        ),
+    ];
+    for (key, limit) in limits {
+        anyhow::ensure!(
+            limit < open,
+            "scenario {}: the hand opens to {open} m ([hand] max_width = {} m, the gripper \
+             scheduler's [open] width_m = {} m), not past {key} = {limit} m: it would never be \
+             seen open",
+            s.name,
+            s.hand.max_width,
+            c.gripper_scheduler.open.width_m
+        );
+    }
+    Ok(())
 }
 
 /// A teacher model whose idea of "short of the end" reaches past where the attractor counts
@@ -671,5 +708,18 @@ mod tests {
             e.contains("short_of_end") && e.contains("goal_tolerance_m"),
             "{e}"
         );
+    }
+
+    #[test]
+    fn a_hand_that_cannot_open_past_the_nodes_open_threshold_is_refused() {
+        let with_hand = |max_width: f64| {
+            let mut scenario = fluentpick_sim::Scenario::grocery();
+            scenario.hand.max_width = max_width;
+            scenario.hand.start_width = max_width;
+            DemoOptions::new(scenario, Path::new("/nonexistent"))
+        };
+        assert!(demo_configs(&with_hand(0.10)).is_ok());
+        let e = demo_configs(&with_hand(0.07)).unwrap_err().to_string();
+        assert!(e.contains("max_width") && e.contains("open_above_m"), "{e}");
     }
 }

@@ -32,6 +32,8 @@ pub struct Scene {
     /// The hand's fingers, from their tips up to the palm, m (the person knows the robot's
     /// hand).
     pub finger_length: f64,
+    /// How wide the hand opens, m: what the person sees as open.
+    pub open_width: f64,
     /// Centre of the goal region; the object's base must end inside it.
     pub goal: DVec3,
     pub goal_half_extent: DVec3,
@@ -464,6 +466,11 @@ impl Person {
         }
     }
 
+    /// The fingers at rest and as wide as the hand opens: open.
+    fn fingers_open(&self, g: &GripperState) -> bool {
+        !g.busy && g.width > self.scene.open_width - self.temper.open_seen
+    }
+
     /// One step of the person, at any rate (the demo calls it every 10 ms).
     pub fn step(&mut self, now_us: i64, sight: &Sight<'_>) -> Acts {
         let mut acts = Acts::default();
@@ -523,7 +530,10 @@ impl Person {
             }
             self.this_round.toppled_seen = true;
         }
-        if sight.gripper.is_some_and(|g| g.moving && g.width < 0.079) {
+        if sight
+            .gripper
+            .is_some_and(|g| g.moving && g.width < self.scene.open_width - self.temper.closing_seen)
+        {
             self.this_round.fingers_seen_closing = true;
         }
         // Where the object was when the fingers shut past its width without holding it:

@@ -196,7 +196,7 @@ impl Person {
         // Once the fingers have opened, draw the hand back out of the shelf, the way the
         // object came in (lifting would retrace the descent, where it was still closed).
         let place = self.place();
-        let open = sight.gripper.is_some_and(|g| g.width > 0.075 && !g.busy);
+        let open = sight.gripper.is_some_and(|g| self.fingers_open(g));
         let opened_for = if open { now_us - since_us } else { 0 };
         if open && self.release_seen_us.is_none() {
             self.release_seen_us = Some(now_us);

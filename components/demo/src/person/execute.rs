@@ -22,7 +22,7 @@ impl Person {
                 .status
                 .is_none_or(|s| s.phase == MudsStatus::PHASE_IDLE)
             && ee.is_some_and(|(_, v)| v.length() < 0.01)
-            && sight.gripper.is_some_and(|g| !g.busy && g.width > 0.075);
+            && sight.gripper.is_some_and(|g| self.fingers_open(g));
         let object_ready = object_state.is_none_or(|s| s == SimWorld::STATE_UPRIGHT);
         if !sent_home && now_us - since_us > 200_000 {
             if std::mem::take(&mut self.stay_put) {

@@ -176,6 +176,11 @@ pub struct Temperament {
     /// Holding it still this long (s) where the demonstration let it go, within
     /// `short_of_end` of there (nearer, nothing pushes it on), they press open too.
     pub release_still_s: f64,
+    /// Fingers at rest within this (m) of the width the hand opens to are open: the person
+    /// starts a round or the demonstration's next leg then.
+    pub open_seen: f64,
+    /// Fingers moving and this far (m) in from the open width are closing.
+    pub closing_seen: f64,
     /// After a round that let the object go off the board (past its edge, or too low or too
     /// high to land on it), the person steers it with the stick near that point, within this
     /// distance (m, horizontally), in the next round ...
@@ -265,6 +270,8 @@ impl Default for Temperament {
             sag_rest_s: 0.5,
             release_height: 0.01,
             release_still_s: 0.3,
+            open_seen: 0.005,
+            closing_seen: 0.001,
             steer_radius: 0.12,
             board_clearance: 0.015,
             edge_margin: 0.02,
@@ -347,6 +354,8 @@ impl Temperament {
             ("sag_rest_s", self.sag_rest_s),
             ("release_height", self.release_height),
             ("release_still_s", self.release_still_s),
+            ("open_seen", self.open_seen),
+            ("closing_seen", self.closing_seen),
             ("steer_radius", self.steer_radius),
             ("approach_steer_radius", self.approach_steer_radius),
             ("board_clearance", self.board_clearance),

@@ -14,6 +14,7 @@ fn scene() -> Scene {
         object_radius: 0.0325,
         object_height: 0.20,
         finger_length: 0.054,
+        open_width: 0.08,
         goal: DVec3::new(0.50, 0.30, 0.16),
         goal_half_extent: DVec3::new(0.10, 0.08, 0.06),
         start: DVec3::new(0.35, -0.30, 0.25),

@@ -202,3 +202,29 @@ fn holding_the_object_at_rest_where_the_policy_is_sure_the_arm_is_led_on_over_th
     holding(&mut q, 10_000, stuck);
     assert_eq!(holding(&mut q, 410_000, stuck).hand, None);
 }
+
+#[test]
+fn the_fingers_are_seen_open_and_closing_against_the_width_the_hand_opens_to() {
+    // A hand that opens to 10 cm: at 8 cm and moving it is closing, at rest there it is not
+    // open; at rest at 10 cm it is.
+    let mut p = person();
+    p.scene.open_width = 0.10;
+    let hand = |width: f64, moving: bool| GripperState {
+        width,
+        max_width: 0.10,
+        moving,
+        busy: moving,
+        ..Default::default()
+    };
+    assert!(p.fingers_open(&hand(0.10, false)));
+    assert!(!p.fingers_open(&hand(0.08, false)));
+    assert!(!p.fingers_open(&hand(0.10, true)));
+    let r = robot(scene().start, DVec3::ZERO);
+    let w = world(SimWorld::STATE_UPRIGHT);
+    p.stage = Stage::Execute { since_us: 0 };
+    let barely = 0.10 - 0.5 * p.temper.closing_seen;
+    step_seeing(&mut p, 10_000, &r, &w, &hand(barely, true));
+    assert!(!p.this_round.fingers_seen_closing);
+    step_seeing(&mut p, 20_000, &r, &w, &hand(0.08, true));
+    assert!(p.this_round.fingers_seen_closing);
+}
