@@ -244,6 +244,11 @@ impl std::fmt::Debug for Person {
     }
 }
 
+/// A time of the teacher model (s) in the flow's µs.
+fn secs_us(s: f64) -> i64 {
+    (s * 1e6) as i64
+}
+
 /// How long the person waits to see the world reset before asking again, µs.
 const RESET_REPEAT_US: i64 = 200_000;
 /// How long a press, or letting go with the hand, is repeated, µs: as the pad teacher's
@@ -379,7 +384,7 @@ impl Person {
 
     /// Teaching for at most `budget_s` of simulated time (from the start of the run).
     pub fn with_teaching_budget(mut self, budget_s: Option<f64>) -> Self {
-        self.budget_us = budget_s.map(|s| (s * 1e6) as i64);
+        self.budget_us = budget_s.map(secs_us);
         self
     }
 
@@ -610,7 +615,7 @@ impl Person {
                         SimWorld::STATE_PLACED | SimWorld::STATE_DROPPED | SimWorld::STATE_TOPPLED
                     )
                 });
-                if settled || now_us - since_us > 3_000_000 {
+                if settled || now_us - since_us > secs_us(self.temper.settle_s) {
                     self.judge(object_state, episode, sight.gripper);
                     if self.stage != Stage::Finished {
                         self.start_round(now_us);

@@ -35,8 +35,7 @@ impl Person {
         // Presses come at the usual rate, or faster the further off the speed is (the last
         // round this much too slow; meeting the object this much too fast).
         let since_press_us = now_us - self.last_gamma_press_us;
-        let due =
-            |rate: f64| since_press_us >= (self.temper.gamma_press_period_s / rate * 1e6) as i64;
+        let due = |rate: f64| since_press_us >= secs_us(self.temper.gamma_press_period_s / rate);
         let speed = v.length();
         // Coming at the object too fast knocks it over: slow the approach down.
         let rushing = within(self.temper.braking_radius) && speed > self.plan.contact_speed;
@@ -175,7 +174,7 @@ impl Person {
         // open samples lie above the closed ones at the bottom of the descent.) Held still
         // over the shelf where the demonstration let it go, it is let go there too.
         let gripper_due =
-            now_us - self.last_gripper_press_us >= (self.temper.gamma_press_period_s * 1e6) as i64;
+            now_us - self.last_gripper_press_us >= secs_us(self.temper.gamma_press_period_s);
         let still_s = self
             .this_round
             .still_since_us

@@ -40,11 +40,6 @@ impl Wrist {
     }
 }
 
-/// The end effector has stopped turning below this, rad/s.
-const TURNED_RATE: f64 = 0.05;
-/// How long past the turn's own duration the hand waits for the end effector to follow, s.
-const TURN_SETTLE_S: f64 = 2.0;
-
 impl Person {
     /// Recording starts where the robot stands (`at`). The hand first turns it to the grip
     /// when the turn is worth making; a smaller one the fingers' clearance takes, and the hand
@@ -86,15 +81,16 @@ impl Person {
         at: DVec3,
     ) -> Option<SimHand> {
         let w = self.wrist?;
-        let duration = (w.turn().to_degrees() / self.temper.wrist_speed_deg_s).max(0.5);
+        let duration =
+            (w.turn().to_degrees() / self.temper.wrist_speed_deg_s).max(self.temper.min_move_s);
         let elapsed = (now_us - since_us) as f64 * 1e-6;
         let s = (elapsed / duration).clamp(0.0, 1.0);
         let tolerance = self.temper.turn_tolerance_deg.to_radians();
         let turned = sight.robot.is_some_and(|r| {
             quat_from_wxyz(r.orientation).is_some_and(|q| q.angle_between(w.grip) < tolerance)
-                && DVec3::from_array(r.angular_velocity).length() < TURNED_RATE
+                && DVec3::from_array(r.angular_velocity).length() < self.temper.turned_rate
         });
-        if s >= 1.0 && (turned || elapsed >= duration + TURN_SETTLE_S) {
+        if s >= 1.0 && (turned || elapsed >= duration + self.temper.turn_settle_s) {
             self.stage = Stage::Demonstrate {
                 leg: 0,
                 leg_start_us: now_us,
@@ -117,7 +113,7 @@ impl Person {
     ) -> Option<SimHand> {
         let ee = seen.ee;
         let to = self.legs[leg].to;
-        let duration = (to.distance(from) / self.temper.demo_speed).max(0.5);
+        let duration = (to.distance(from) / self.temper.demo_speed).max(self.temper.min_move_s);
         let s = ((now_us - leg_start_us) as f64 * 1e-6 / duration).clamp(0.0, 1.0);
         let hand = Some(self.demonstrating_hand(
             now_us,
@@ -126,13 +122,16 @@ impl Person {
         ));
         // People let go as the object touches down, not after stopping: the open
         // samples then lie at the bottom of the descent, the closed ones above.
-        if self.legs[leg].then == Arrival::Open && s >= 0.8 && !self.open_pressed {
+        if self.legs[leg].then == Arrival::Open
+            && s >= self.temper.open_press_at
+            && !self.open_pressed
+        {
             teleop.gripper_step = 1;
             self.open_pressed = true;
         }
         // Arrived when the robot is there, or has come to rest under the hand: a heavy
         // object sags the compliant arm below the hand's aim, and a person accepts that.
-        let resting = ee.is_some_and(|(_, v)| v.length() < 0.02);
+        let resting = ee.is_some_and(|(_, v)| v.length() < self.temper.leg_rest_speed);
         if s < 1.0 || !resting {
             self.leg_rest_since_us = None;
         } else if self.leg_rest_since_us.is_none() {
@@ -141,13 +140,13 @@ impl Person {
         let rested_for = self.leg_rest_since_us.map_or(0, |t| now_us - t);
         let arrived = resting
             && s >= 1.0
-            && (ee.is_some_and(|(p, _)| p.distance(to) < 0.01)
-                || rested_for >= (self.temper.sag_rest_s * 1e6) as i64);
+            && (ee.is_some_and(|(p, _)| p.distance(to) < self.temper.leg_reached)
+                || rested_for >= secs_us(self.temper.sag_rest_s));
         if arrived {
             match self.legs[leg].then {
                 Arrival::Continue => self.next_leg(leg, now_us, to),
                 Arrival::Close => {
-                    if now_us - leg_start_us >= ((duration + self.temper.pause_s) * 1e6) as i64 {
+                    if now_us - leg_start_us >= secs_us(duration + self.temper.pause_s) {
                         teleop.gripper_step = -1;
                         self.stage = Stage::WaitGrasp { since_us: now_us };
                     }
@@ -167,7 +166,8 @@ impl Person {
     ) -> SimHand {
         // Nobody holds perfectly still: the hand drifts on a little while the fingers
         // close, so the closed samples lie just past the open ones.
-        let drift = ((now_us - since_us) as f64 * 1e-6 / self.temper.grasp_wait_s).min(1.0) * 0.01;
+        let drift = ((now_us - since_us) as f64 * 1e-6 / self.temper.grasp_wait_s).min(1.0)
+            * self.temper.grasp_drift;
         let touch = self.legs[self.leg_of(Arrival::Close)].to;
         let hand = self.demonstrating_hand(
             now_us,
@@ -175,8 +175,8 @@ impl Person {
             self.wrist.map(|w| w.grip),
         );
         let held = sight.gripper.is_some_and(|g| g.is_grasped);
-        if (held && now_us - since_us > 300_000)
-            || now_us - since_us > (self.temper.grasp_wait_s * 1e6) as i64
+        if (held && now_us - since_us > secs_us(self.temper.grasp_hold_s))
+            || now_us - since_us > secs_us(self.temper.grasp_wait_s)
         {
             let leg = self.leg_of(Arrival::Close);
             self.next_leg(leg, now_us, self.legs[leg].to);
@@ -210,8 +210,10 @@ impl Person {
             self.wrist.map(|w| w.grip),
         );
         // Then hold still a moment before stopping: the motion is taught to end here.
-        let lifted = self.release_seen_us.is_some_and(|t| now_us - t > 2_300_000);
-        if lifted || (opened_for == 0 && now_us - since_us > 4_000_000) {
+        let lifted = self
+            .release_seen_us
+            .is_some_and(|t| now_us - t > secs_us(self.temper.release_back_s));
+        if lifted || (opened_for == 0 && now_us - since_us > secs_us(self.temper.release_wait_s)) {
             self.press(Teleop::CMD_RECORD_STOP);
             *teleop = self.teleop(now_us, true);
             hand = self.hand(now_us, None);
@@ -278,21 +280,18 @@ impl Person {
     pub(super) fn demonstration_end(&self) -> DVec3 {
         let place = self.place();
         let back = DVec3::new(self.scene.start.x - place.x, 0.0, 0.0).normalize_or(DVec3::NEG_X);
-        place + back * RETREAT_M
+        place + back * self.temper.retreat
     }
 }
 
-/// How far the hand draws back out of the shelf after letting go, m.
-const RETREAT_M: f64 = 0.06;
-
-/// How high above its base the fingertips hold the object: at half its height, or lower so
-/// the palm comes `palm_overlap` below its top, but never in its lower quarter (the
-/// fingertips keep clear of the table).
+/// How high above its base the fingertips hold the object: at `grasp_height_fraction` of its
+/// height, or lower so the palm comes `palm_overlap` below its top, but never below
+/// `min_grasp_height_fraction` (the fingertips keep clear of the table).
 pub(super) fn grasp_height(scene: &Scene, t: &Temperament) -> f64 {
     let h = scene.object_height;
-    (0.5 * h)
+    (t.grasp_height_fraction * h)
         .min(h - scene.finger_length - t.palm_overlap)
-        .max(0.25 * h)
+        .max(t.min_grasp_height_fraction * h)
 }
 
 /// The demonstration's waypoints: over the object, down beside it, in to touch it (close),

@@ -17,14 +17,14 @@ impl Person {
         let (ee, object_state) = (seen.ee, seen.object_state);
         let mut reset = None;
         let home = sent_home
-            && now_us - since_us > 1_000_000
+            && now_us - since_us > secs_us(self.temper.home_s)
             && sight
                 .status
                 .is_none_or(|s| s.phase == MudsStatus::PHASE_IDLE)
-            && ee.is_some_and(|(_, v)| v.length() < 0.01)
+            && ee.is_some_and(|(_, v)| v.length() < self.temper.rest_speed)
             && sight.gripper.is_some_and(|g| self.fingers_open(g));
         let object_ready = object_state.is_none_or(|s| s == SimWorld::STATE_UPRIGHT);
-        if !sent_home && now_us - since_us > 200_000 {
+        if !sent_home && now_us - since_us > secs_us(self.temper.look_s) {
             if std::mem::take(&mut self.stay_put) {
                 // Where it stands is the start this time.
             } else {
@@ -53,7 +53,10 @@ impl Person {
                 utime: now_us,
                 sequence: self.resets,
             });
-        } else if home && object_ready && reset_us.is_some_and(|t| now_us - t > 300_000) {
+        } else if home
+            && object_ready
+            && reset_us.is_some_and(|t| now_us - t > secs_us(self.temper.reset_settle_s))
+        {
             if std::mem::take(&mut self.demonstrate_next) {
                 let at = ee.map_or(self.scene.start, |e| e.0);
                 self.begin_demonstration(now_us, sight, at);
@@ -127,14 +130,14 @@ impl Person {
             let p_to = to.unwrap_or(p);
             hand = self.guide(now_us, p, p_to, (uncertain || lead_on) && to.is_some());
         }
-        let moving = ee.is_some_and(|(_, v)| v.length() > 0.01);
+        let moving = ee.is_some_and(|(_, v)| v.length() > self.temper.rest_speed);
         if moving || self.this_round.still_since_us.is_none() {
             self.this_round.still_since_us = Some(now_us);
         }
         let stalled = self
             .this_round
             .still_since_us
-            .is_some_and(|t| now_us - t > (self.temper.stall_s * 1e6) as i64);
+            .is_some_and(|t| now_us - t > secs_us(self.temper.stall_s));
         if (failed || stalled) && !self.this_round.stop_pressed {
             self.press(Teleop::CMD_STOP);
             self.this_round.stop_pressed = true;
@@ -149,7 +152,10 @@ impl Person {
                 since_us: now_us,
                 episode: (e.duration_s, e.feedback_s),
             };
-        } else if self.teaching() && !self.plan.trial && now_us - since_us > 300_000 {
+        } else if self.teaching()
+            && !self.plan.trial
+            && now_us - since_us > secs_us(self.temper.reaction_s)
+        {
             if let Some((p, v)) = ee {
                 self.correct(now_us, p, v, object_pos, teleop);
                 self.count_feedback(now_us, teleop);

@@ -208,6 +208,51 @@ pub struct Temperament {
     pub guide_still_s: f64,
     /// ... where the status line shows the policy this unsure (normalised variance).
     pub guide_variance: f64,
+    /// How high up the object the fingertips hold it, as a fraction of its height (before the
+    /// palm's overlap lowers it) ...
+    pub grasp_height_fraction: f64,
+    /// ... and never lower than this fraction (the fingertips keep clear of the table).
+    pub min_grasp_height_fraction: f64,
+    /// The shortest any movement of the hand takes in the demonstration, s (a leg, a turn).
+    pub min_move_s: f64,
+    /// A demonstration leg has come to rest at its end below this robot speed ...
+    pub leg_rest_speed: f64,
+    /// ... and has reached its aim within this (m).
+    pub leg_reached: f64,
+    /// The robot has stopped turning below this angular speed, rad/s ...
+    pub turned_rate: f64,
+    /// ... and the hand waits at most this long past the turn's own duration for it, s.
+    pub turn_settle_s: f64,
+    /// Waiting for the fingers, the hand drifts on this far along the approach over
+    /// `grasp_wait_s` (nobody holds still), so the closed samples lie just past the open ones.
+    pub grasp_drift: f64,
+    /// Holding the object this long (s), the demonstrating hand moves on.
+    pub grasp_hold_s: f64,
+    /// The demonstrating person presses open this far through the leg that sets the object down
+    /// (a fraction): people let go as it touches down, not after stopping.
+    pub open_press_at: f64,
+    /// After letting go, the hand draws back this far out of the shelf, m: where the
+    /// demonstration ends.
+    pub retreat: f64,
+    /// The fingers open at the shelf, the hand draws back and holds for this long (s) before the
+    /// recording is stopped ...
+    pub release_back_s: f64,
+    /// ... or it is stopped once the fingers have not opened this long (s).
+    pub release_wait_s: f64,
+    /// A round under way this long (s) before the person starts correcting it: seeing what it
+    /// does, then reacting.
+    pub reaction_s: f64,
+    /// After a round, this long (s) before the person sends the robot home ...
+    pub look_s: f64,
+    /// ... and it counts as home no sooner than this after (s), at rest, the fingers open ...
+    pub home_s: f64,
+    /// ... at rest meaning slower than this (m/s; faster, a round's motion has begun).
+    pub rest_speed: f64,
+    /// The object put back, this long (s) before the next round starts.
+    pub reset_settle_s: f64,
+    /// An execution over, the longest (s) the person waits for the object to come to rest before
+    /// judging the round.
+    pub settle_s: f64,
 }
 
 impl Default for Temperament {
@@ -282,6 +327,25 @@ impl Default for Temperament {
             guide_lead: 0.05,
             guide_still_s: 0.3,
             guide_variance: 0.9,
+            grasp_height_fraction: 0.5,
+            min_grasp_height_fraction: 0.25,
+            min_move_s: 0.5,
+            leg_rest_speed: 0.02,
+            leg_reached: 0.01,
+            turned_rate: 0.05,
+            turn_settle_s: 2.0,
+            grasp_drift: 0.01,
+            grasp_hold_s: 0.3,
+            open_press_at: 0.8,
+            retreat: 0.06,
+            release_back_s: 2.3,
+            release_wait_s: 4.0,
+            reaction_s: 0.3,
+            look_s: 0.2,
+            home_s: 1.0,
+            rest_speed: 0.01,
+            reset_settle_s: 0.3,
+            settle_s: 3.0,
         }
     }
 }
@@ -319,6 +383,14 @@ impl Temperament {
             ("beside_margin", self.beside_margin),
             ("guide_still_s", self.guide_still_s),
             ("load_rate", self.load_rate),
+            ("min_move_s", self.min_move_s),
+            ("leg_rest_speed", self.leg_rest_speed),
+            ("leg_reached", self.leg_reached),
+            ("turned_rate", self.turned_rate),
+            ("release_back_s", self.release_back_s),
+            ("release_wait_s", self.release_wait_s),
+            ("rest_speed", self.rest_speed),
+            ("settle_s", self.settle_s),
         ];
         for (key, v) in positive {
             if !(v.is_finite() && v > 0.0) {
@@ -360,6 +432,14 @@ impl Temperament {
             ("approach_steer_radius", self.approach_steer_radius),
             ("board_clearance", self.board_clearance),
             ("edge_margin", self.edge_margin),
+            ("turn_settle_s", self.turn_settle_s),
+            ("grasp_drift", self.grasp_drift),
+            ("grasp_hold_s", self.grasp_hold_s),
+            ("retreat", self.retreat),
+            ("reaction_s", self.reaction_s),
+            ("look_s", self.look_s),
+            ("home_s", self.home_s),
+            ("reset_settle_s", self.reset_settle_s),
         ];
         for (key, v) in non_negative {
             if !(v.is_finite() && v >= 0.0) {
@@ -379,6 +459,9 @@ impl Temperament {
             ("heading_min_cos", self.heading_min_cos),
             ("plateau_slack", self.plateau_slack),
             ("trial_slack", self.trial_slack),
+            ("grasp_height_fraction", self.grasp_height_fraction),
+            ("min_grasp_height_fraction", self.min_grasp_height_fraction),
+            ("open_press_at", self.open_press_at),
         ];
         for (key, v) in fractions {
             if !(0.0..=1.0).contains(&v) {

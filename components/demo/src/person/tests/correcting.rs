@@ -442,3 +442,28 @@ fn the_further_off_the_speed_the_more_often_gamma_is_pressed() {
     assert_eq!(at(0.5), vec![-1; 20]);
     assert_eq!(at(1.0), vec![-1; 20]);
 }
+
+#[test]
+fn the_person_corrects_a_round_only_once_it_has_been_under_way_their_reaction_time() {
+    // The approach of `approach` starts 0.4 s into the round: a person reacting in 0.3 s
+    // closes on it; one reacting in 1.5 s has not yet begun when it reaches the object.
+    let closes = |reaction_s: f64| {
+        let mut p = person_with(Temperament {
+            reaction_s,
+            ..Temperament::default()
+        });
+        let steps = approach(&mut p, 0.2);
+        let first_act = steps.iter().find(|s| {
+            s.2.gripper_step != 0 || s.2.gamma_step != 0 || s.2.attractor_correction != [0.0; 3]
+        });
+        first_act.map(|s| s.0)
+    };
+    let quick = closes(Temperament::default().reaction_s).expect("a quick person acts");
+    assert!(quick >= 400_000);
+    assert_eq!(closes(1.5), None, "nothing before 1.5 s into the round");
+    let slow = closes(0.6).expect("acts after 0.6 s");
+    assert!(
+        slow >= 600_000 && slow > quick,
+        "{slow} µs against {quick} µs"
+    );
+}
