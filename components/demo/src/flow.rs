@@ -528,7 +528,8 @@ pub fn run_demo(
     };
     let person = person
         .with_teaching_budget(opts.teaching_budget_s)
-        .guiding_back_to(opts.guide_back);
+        .guiding_back_to(opts.guide_back)
+        .shaking_from(scenario.seed);
     let mut person = PersonNode::new(person, &lcm)?;
 
     let attractor = |sys: &System| {

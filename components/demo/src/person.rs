@@ -18,9 +18,11 @@ mod execute;
 mod judge;
 mod round;
 mod temperament;
+mod tremor;
 use demonstrate::{Wrist, demonstration_legs};
 use round::{Plan, ThisRound};
 pub use temperament::{DEFAULT_TEACHER_MODEL_TOML, Temperament};
+use tremor::Tremor;
 
 /// What the person knows of the scene before starting (they can see the table).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -233,6 +235,8 @@ pub struct Person {
     /// seen in when the demonstration began.
     wrist: Option<Wrist>,
     last_step_us: Option<i64>,
+    /// The hand's shake on the stick (`stick_noise`).
+    tremor: Tremor,
 }
 
 impl std::fmt::Debug for Person {
@@ -336,6 +340,7 @@ impl Person {
             load_lift: 0.0,
             wrist: None,
             last_step_us: None,
+            tremor: Tremor::new(0),
         }
     }
 
@@ -379,6 +384,12 @@ impl Person {
     /// (the paper's E4: the teacher guided the arm back into the certain region).
     pub fn guiding_back_to(mut self, to: Option<GuideBack>) -> Self {
         self.guide_back = to;
+        self
+    }
+
+    /// The draws of the hand's shake on the stick come from `seed` (the run's).
+    pub fn shaking_from(mut self, seed: u64) -> Self {
+        self.tremor = Tremor::new(seed);
         self
     }
 

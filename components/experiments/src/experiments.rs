@@ -266,7 +266,14 @@ pub fn run(
         e2: of(ExperimentId::E2).map(|r| E2::of(r, max_rounds)),
         e3: of(ExperimentId::E3).map(|r| E3::of(r, max_rounds)),
         e4: of(ExperimentId::E4).map(|r| E4::of(r, plan::e4_offsets(opts.positions(), opts.seed))),
-        e5: of(ExperimentId::E5).map(|r| E5::of(r, opts.participants(), opts.study_budget_s())),
+        e5: of(ExperimentId::E5).map(|r| {
+            let people: Vec<(String, &str)> =
+                crate::teachers::participants(opts.participants(), opts.seed, &opts.teacher)
+                    .into_iter()
+                    .map(|p| (p.name, p.prefers))
+                    .collect();
+            E5::of(r, &people, opts.study_budget_s())
+        }),
         e6: of(ExperimentId::E6).map(|r| E6::of(r, max_rounds)),
         held_out,
     })

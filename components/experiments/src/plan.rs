@@ -42,7 +42,7 @@ pub(crate) fn plan(opts: &Options) -> anyhow::Result<Vec<(ExperimentId, Run)>> {
                 for (i, p) in people.into_iter().enumerate() {
                     for fast in [false, true] {
                         let mut demo = opts.demo(scenarios::grocery(), opts.seed + i as u64);
-                        demo.temperament = p.temperament.clone();
+                        demo.temperament = p.in_trial(study_trial(fast));
                         demo.autonomous_runs = 1;
                         demo.max_rounds = STUDY_MAX_ROUNDS;
                         demo.teaching_budget_s = Some(opts.study_budget_s());

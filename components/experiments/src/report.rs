@@ -360,11 +360,13 @@ pub fn markdown(r: &Report, command: &str) -> String {
             "## E5: Table III, a simulated user study\n\n{} teacher models that differ as people \
              do (`fluentpick_experiments::teachers`: demonstration speed, how quickly they press \
              again, how hard they push the stick, how early they close, how fast they let the \
-             hand meet the object), each in T1 (γ with the bounded attractor, a comfortable \
+             hand meet the object, how soon they react once a round is under way, how much their \
+             hand shakes the stick, and which trial they prefer), each in T1 (γ with the bounded attractor, a comfortable \
              demonstration) and T2 (a demonstration {}× faster, the attractor unbounded, no γ), \
              teaching for at most {:.0} simulated seconds; a trial succeeds when its final \
              execution puts the object in the goal in at most {} s.\n\n| trial | demo [s] | \
-             training [s] | rounds | execution [s] | successes |\n|---|---:|---:|---:|---:|---:|",
+             training [s] | rounds | execution [s] | successes | preferred by (their successes) \
+             |\n|---|---:|---:|---:|---:|---:|---:|",
             e5.participants,
             crate::teachers::FAST_DEMO,
             e5.budget_s,
@@ -374,7 +376,7 @@ pub fn markdown(r: &Report, command: &str) -> String {
             let x = &t.teachings;
             let _ = writeln!(
                 m,
-                "| {}, fluentpick{} | {} | {} | {} | {} | {} of {} |",
+                "| {}, fluentpick{} | {} | {} | {} | {} | {} of {} | {} ({}) |",
                 t.name,
                 limits(x),
                 x.demo_s.text(2),
@@ -382,7 +384,9 @@ pub fn markdown(r: &Report, command: &str) -> String {
                 x.rounds.text(1),
                 x.execution_s.text(2),
                 t.successes,
-                x.teachings
+                x.teachings,
+                t.preferred_by,
+                t.successes_preferring
             );
         }
         for (name, cols, successes) in TABLE3 {
@@ -392,18 +396,26 @@ pub fn markdown(r: &Report, command: &str) -> String {
                 .collect();
             let _ = writeln!(
                 m,
-                "| {name}, paper (10 people) | {} | {} | {} | {} | {successes} of 10 |",
+                "| {name}, paper (10 people) | {} | {} | {} | {} | {successes} of 10 | no clear \
+                 preference |",
                 c[0], c[1], c[2], c[3]
             );
         }
         let _ = writeln!(
             m,
-            "\nThe simulated people press exactly; stick noise, fatigue and a person's preference \
-             between the trials (the paper's questionnaire) are not modelled. In T2, where γ does \
+            "\nEach simulated person's hand shakes the stick by their own amount (a tremor smooth \
+             over 0.1 s, up to {} of full deflection). The paper found clear personal \
+             preferences between the trials and, as a group, none; what a preference costs it \
+             did not measure. Here a person in the trial they do not prefer presses again {}× \
+             more slowly and shakes {}× more: the model's assumption, not a measured figure. Fatigue is not \
+             modelled. In T2, where γ does \
              nothing (the status line shows the unbounded style), the teacher model corrects \
              speed with the stick instead: toward where the hand should go next while the motion \
              heads there (pushed along a motion headed elsewhere, the field would be taught to \
-             run off), and against the motion to slow it.\n"
+             run off), and against the motion to slow it.\n",
+            crate::teachers::MAX_STICK_NOISE,
+            crate::teachers::ILL_AT_EASE,
+            crate::teachers::ILL_AT_EASE
         );
     }
     if let Some(e6) = &r.e6 {

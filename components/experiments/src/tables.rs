@@ -46,8 +46,11 @@ pub struct StudyTrial {
     pub name: String,
     pub teachings: Teachings,
     /// Participants whose final execution put the object in the goal in at most
-    /// [`STUDY_TARGET_S`].
+    /// [`STUDY_TARGET_S`] ...
     pub successes: usize,
+    /// ... how many prefer this trial's way of correcting, and of them how many succeeded.
+    pub preferred_by: usize,
+    pub successes_preferring: usize,
 }
 
 /// E5: the simulated user study (Table III).
@@ -335,25 +338,32 @@ impl E4 {
 }
 
 impl E5 {
-    pub(crate) fn of(runs: Vec<RunResult>, participants: usize, budget_s: f64) -> E5 {
+    /// `people`: each participant's name and the trial they prefer.
+    pub(crate) fn of(runs: Vec<RunResult>, people: &[(String, &str)], budget_s: f64) -> E5 {
         let trials = [false, true]
             .into_iter()
             .map(|fast| {
                 let name = study_trial(fast);
                 let rs = of_setups_starting(&runs, name);
-                let successes = rs
-                    .iter()
-                    .filter(|r| r.success >= 1.0 && r.execution_s <= STUDY_TARGET_S)
-                    .count();
+                let succeeded =
+                    |r: &&&RunResult| r.success >= 1.0 && r.execution_s <= STUDY_TARGET_S;
+                // The run of participant P in trial T is set-up `T-P`.
+                let prefers_it = |r: &&&RunResult| {
+                    people
+                        .iter()
+                        .any(|(who, p)| *p == name && setup(r) == format!("{name}-{who}"))
+                };
                 StudyTrial {
                     name: name.to_string(),
                     teachings: Teachings::of(&rs, STUDY_MAX_ROUNDS),
-                    successes,
+                    successes: rs.iter().filter(succeeded).count(),
+                    preferred_by: people.iter().filter(|(_, p)| *p == name).count(),
+                    successes_preferring: rs.iter().filter(prefers_it).filter(succeeded).count(),
                 }
             })
             .collect();
         E5 {
-            participants,
+            participants: people.len(),
             budget_s,
             trials,
             runs,

@@ -158,6 +158,16 @@ impl Person {
         {
             if let Some((p, v)) = ee {
                 self.correct(now_us, p, v, object_pos, teleop);
+                let meant = DVec3::from_array(teleop.attractor_correction);
+                teleop.attractor_correction = self
+                    .tremor
+                    .shake(
+                        now_us,
+                        meant,
+                        self.temper.stick_noise,
+                        self.temper.stick_tremor_s,
+                    )
+                    .to_array();
                 self.count_feedback(now_us, teleop);
             }
         }

@@ -239,6 +239,11 @@ pub struct Temperament {
     pub release_back_s: f64,
     /// ... or it is stopped once the fingers have not opened this long (s).
     pub release_wait_s: f64,
+    /// How much the hand shakes the stick while pushing it: the standard deviation per axis, of
+    /// full deflection (0: exact) ...
+    pub stick_noise: f64,
+    /// ... smooth over this long (s), as a hand's tremor is.
+    pub stick_tremor_s: f64,
     /// A round under way this long (s) before the person starts correcting it: seeing what it
     /// does, then reacting.
     pub reaction_s: f64,
@@ -340,6 +345,8 @@ impl Default for Temperament {
             retreat: 0.06,
             release_back_s: 2.3,
             release_wait_s: 4.0,
+            stick_noise: 0.0,
+            stick_tremor_s: 0.1,
             reaction_s: 0.3,
             look_s: 0.2,
             home_s: 1.0,
@@ -391,6 +398,7 @@ impl Temperament {
             ("release_wait_s", self.release_wait_s),
             ("rest_speed", self.rest_speed),
             ("settle_s", self.settle_s),
+            ("stick_tremor_s", self.stick_tremor_s),
         ];
         for (key, v) in positive {
             if !(v.is_finite() && v > 0.0) {
@@ -437,6 +445,7 @@ impl Temperament {
             ("grasp_hold_s", self.grasp_hold_s),
             ("retreat", self.retreat),
             ("reaction_s", self.reaction_s),
+            ("stick_noise", self.stick_noise),
             ("look_s", self.look_s),
             ("home_s", self.home_s),
             ("reset_settle_s", self.reset_settle_s),

@@ -467,3 +467,42 @@ fn the_person_corrects_a_round_only_once_it_has_been_under_way_their_reaction_ti
         "{slow} µs against {quick} µs"
     );
 }
+
+#[test]
+fn a_shaky_hand_shakes_only_the_stick_it_pushes() {
+    // A robot resting short of the object is nudged on: exactly by a steady hand, with a
+    // tremor on top by a shaky one; the presses are the same.
+    let run = |stick_noise: f64| {
+        let mut p = person_with(Temperament {
+            stick_noise,
+            ..Temperament::default()
+        })
+        .shaking_from(3);
+        p.stage = Stage::Execute { since_us: 0 };
+        let (w, hand) = (world(SimWorld::STATE_UPRIGHT), open_hand());
+        let short = robot(DVec3::new(0.40, -0.30, 0.10), DVec3::ZERO);
+        (0..50)
+            .map(|k| {
+                step_seeing(&mut p, 400_000 + k * 10_000, &short, &w, &hand)
+                    .teleop
+                    .unwrap()
+            })
+            .collect::<Vec<_>>()
+    };
+    let (steady, shaky) = (run(0.0), run(0.1));
+    let pushed = |t: &Teleop| t.attractor_correction != [0.0; 3];
+    assert!(steady.iter().any(pushed), "the steady hand nudges");
+    for (a, b) in steady.iter().zip(&shaky) {
+        assert_eq!(pushed(a), pushed(b));
+        assert_eq!(
+            (a.gamma_step, a.gripper_step),
+            (b.gamma_step, b.gripper_step)
+        );
+        if pushed(a) {
+            assert_ne!(a.attractor_correction, b.attractor_correction);
+            let off = DVec3::from_array(a.attractor_correction)
+                - DVec3::from_array(b.attractor_correction);
+            assert!(off.length() < 0.6, "{off}");
+        }
+    }
+}
