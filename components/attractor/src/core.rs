@@ -700,5 +700,4 @@ fn start_motion_m() -> f64 {
 mod execution;
 
 #[cfg(test)]
-#[path = "core_tests.rs"]
 mod tests;
