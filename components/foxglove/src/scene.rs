@@ -18,6 +18,13 @@ use glam::{DQuat, DVec3};
 use serde_json::{Value, json};
 use std::collections::BTreeMap;
 
+mod field;
+mod primitives;
+
+use field::field_entity;
+pub use primitives::stamp;
+use primitives::{arrow, color, due, entity, msg, pose, quat, transform, vec3};
+
 /// The Foxglove schemas the scene uses, with their JSON Schemas (from foxglove-sdk, MIT).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum SceneSchema {
@@ -455,124 +462,6 @@ impl Scene {
             }),
         )
     }
-}
-
-fn field_entity(name: &str, policy: &mut FramePolicy, style: CorrectionStyle, t: i64) -> Value {
-    let points: Vec<DVec3> = (0..policy.points())
-        .map(|i| {
-            let x = policy.policy().gp().input(i);
-            DVec3::new(x[0], x[1], x[2])
-        })
-        .filter(|p| p.is_finite())
-        .collect();
-    let mut e = entity(&format!("field/{name}"), policy.frame(), t);
-    e["metadata"] = json!([{"key": "points", "value": points.len().to_string()}]);
-    let Some(first) = points.first() else {
-        return e;
-    };
-    let (lo, hi) = points
-        .iter()
-        .fold((*first, *first), |(lo, hi), p| (lo.min(*p), hi.max(*p)));
-    let (lo, hi) = (
-        lo - DVec3::splat(FIELD_MARGIN),
-        hi + DVec3::splat(FIELD_MARGIN),
-    );
-    let n = |a: f64, b: f64| {
-        (((b - a) / FIELD_SPACING).ceil() as usize + 1).clamp(2, FIELD_MAX_PER_AXIS)
-    };
-    let (nx, ny, nz) = (n(lo.x, hi.x), n(lo.y, hi.y), n(lo.z, hi.z));
-    let at = |i: usize, k: usize, a: f64, b: f64| a + (b - a) * i as f64 / (k - 1) as f64;
-    let mut arrows = Vec::new();
-    for i in 0..nx {
-        for j in 0..ny {
-            for k in 0..nz {
-                let x = DVec3::new(
-                    at(i, nx, lo.x, hi.x),
-                    at(j, ny, lo.y, hi.y),
-                    at(k, nz, lo.z, hi.z),
-                );
-                let q = policy.query(x, DQuat::IDENTITY, style);
-                let v = q.normalised_variance.clamp(0.0, 1.0);
-                let c = color(v, 1.0 - v, 0.1, 0.9);
-                arrows.extend(arrow(x, q.position - x, c, 0.002));
-            }
-        }
-    }
-    e["arrows"] = json!(arrows);
-    e["lines"] = json!([{"type": 0, "pose": pose(DVec3::ZERO, DQuat::IDENTITY), "thickness": 3.0,
-        "scale_invariant": true, "points": points.iter().map(|p| vec3(*p)).collect::<Vec<_>>(),
-        "color": color(0.2, 0.6, 1.0, 1.0), "colors": [], "indices": []}]);
-    e
-}
-
-fn due(last: &mut Option<i64>, t: i64, period: i64) -> bool {
-    if last.is_some_and(|l| t >= l && t - l < period) {
-        return false;
-    }
-    *last = Some(t);
-    true
-}
-
-fn msg(topic: &'static str, schema: SceneSchema, time_us: i64, value: Value) -> SceneMessage {
-    SceneMessage {
-        topic,
-        schema,
-        time_us,
-        value,
-    }
-}
-
-/// LCM's (w, x, y, z), normalised; `None` if not a rotation.
-fn quat(wxyz: [f64; 4]) -> Option<DQuat> {
-    let q = DQuat::from_xyzw(wxyz[1], wxyz[2], wxyz[3], wxyz[0]);
-    let n = q.length();
-    (n.is_finite() && n > 1e-9).then(|| q / n)
-}
-
-/// Log time (µs) as Foxglove's `time`; negative times (never in a log) clamp to 0.
-pub fn stamp(t_us: i64) -> Value {
-    let t = t_us.max(0);
-    json!({"sec": t / 1_000_000, "nsec": (t % 1_000_000) * 1000})
-}
-
-fn vec3(v: DVec3) -> Value {
-    json!({"x": v.x, "y": v.y, "z": v.z})
-}
-
-fn pose(p: DVec3, q: DQuat) -> Value {
-    json!({"position": vec3(p), "orientation": {"x": q.x, "y": q.y, "z": q.z, "w": q.w}})
-}
-
-fn color(r: f64, g: f64, b: f64, a: f64) -> Value {
-    json!({"r": r, "g": g, "b": b, "a": a})
-}
-
-fn transform(child: &str, p: DVec3, q: DQuat, t: i64) -> Value {
-    json!({"timestamp": stamp(t), "parent_frame_id": "world", "child_frame_id": child,
-           "translation": vec3(p), "rotation": {"x": q.x, "y": q.y, "z": q.z, "w": q.w}})
-}
-
-/// An entity with every primitive list empty, as the schema requires.
-fn entity(id: &str, frame: &str, t: i64) -> Value {
-    json!({"timestamp": stamp(t), "frame_id": frame, "id": id,
-           "lifetime": {"sec": 0, "nsec": 0}, "frame_locked": true, "metadata": [],
-           "arrows": [], "cubes": [], "spheres": [], "cylinders": [], "lines": [],
-           "triangles": [], "texts": [], "models": []})
-}
-
-/// An arrow from `from` along `v` (Foxglove's arrows point along their pose's +x); none for a
-/// vector too short to draw.
-fn arrow(from: DVec3, v: DVec3, color: Value, diameter: f64) -> Option<Value> {
-    let length = v.length();
-    if !(length.is_finite() && length > 1e-4) {
-        return None;
-    }
-    let q = DQuat::from_rotation_arc(DVec3::X, v / length);
-    let head = (length * 0.3).min(0.02);
-    Some(
-        json!({"pose": pose(from, q), "shaft_length": length - head, "shaft_diameter": diameter,
-                "head_length": head, "head_diameter": diameter * 2.5, "color": color}),
-    )
 }
 
 fn poses(path: &Path, t: i64) -> Value {
