@@ -223,11 +223,19 @@ pub fn write(report: &Report, dir: &Path) -> std::io::Result<Vec<PathBuf>> {
     };
     if let Some(e1) = &report.e1 {
         put("fig2_corrections.svg", fig2_svg(e1))?;
-        // The first teaching's paths, round by round, as its run drew them.
+        // The first teaching's paths, round by round, and its fields before and after the
+        // corrections (Fig. 3), as its run drew them.
         if let Some(first) = e1.runs.first() {
-            let drawn = dir.join("runs").join(&first.label).join("rounds.svg");
-            if drawn.exists() {
-                put("e1_rounds.svg", std::fs::read_to_string(drawn)?)?;
+            let run = dir.join("runs").join(&first.label);
+            for (drawn, name) in [
+                ("rounds.svg", "e1_rounds.svg"),
+                ("field_object.svg", "fig3_object.svg"),
+                ("field_goal.svg", "fig3_goal.svg"),
+            ] {
+                let drawn = run.join(drawn);
+                if drawn.exists() {
+                    put(name, std::fs::read_to_string(drawn)?)?;
+                }
             }
         }
     }

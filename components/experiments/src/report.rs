@@ -213,7 +213,10 @@ pub fn markdown(r: &Report, command: &str) -> String {
         let _ = writeln!(
             m,
             "\nThe first teaching's end-effector paths, round by round over its demonstration \
-             (`e1_rounds.svg`).\n"
+             (`e1_rounds.svg`).\n\nFig. 3, the first teaching's attractor fields (x_des − x, top \
+             view) after the demonstration, with its path, and after the corrections, with the \
+             last execution's: the object frame's (`fig3_object.svg`) and the goal frame's \
+             (`fig3_goal.svg`).\n"
         );
     }
     if let Some(e1b) = &r.e1b {

@@ -226,6 +226,16 @@ fn the_quick_experiments_run_every_built_experiment_and_match_the_demo() {
     ] {
         assert!(rounds.contains(&name), "{name} in {rounds}");
     }
+    // Fig. 3: each frame's field after the demonstration and after the corrections.
+    for (frame, file) in [("object", "fig3_object.svg"), ("goal", "fig3_goal.svg")] {
+        let fig3 = std::fs::read_to_string(out_dir.join(file)).unwrap();
+        for panel in ["after the demonstration", "after the corrections"] {
+            assert!(
+                fig3.contains(&format!("{frame} frame: {panel}")),
+                "{file}: {panel}"
+            );
+        }
+    }
     let e4 = std::fs::read_to_string(out_dir.join("e4_positions.svg")).unwrap();
     let positions = r["E4"]["positions"].as_array().unwrap().len();
     // A dot a position, and the taught one.
