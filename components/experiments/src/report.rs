@@ -407,7 +407,8 @@ pub fn markdown(r: &Report, command: &str) -> String {
         let _ = writeln!(
             m,
             "\nEach simulated person's hand shakes the stick by their own amount (a tremor smooth \
-             over 0.1 s, up to {} of full deflection). The paper found clear personal \
+             over the teacher model's `stick_tremor_s`, up to {} of full deflection, {} in the \
+             trial they do not prefer). The paper found clear personal \
              preferences between the trials and, as a group, none; what a preference costs it \
              did not measure. Here a person in the trial they do not prefer presses again {}× \
              more slowly and shakes {}× more: the model's assumption, not a measured figure. Fatigue is not \
@@ -417,6 +418,7 @@ pub fn markdown(r: &Report, command: &str) -> String {
              heads there (pushed along a motion headed elsewhere, the field would be taught to \
              run off), and against the motion to slow it.\n",
             crate::teachers::MAX_STICK_NOISE,
+            crate::teachers::MAX_STICK_NOISE * crate::teachers::ILL_AT_EASE,
             crate::teachers::ILL_AT_EASE,
             crate::teachers::ILL_AT_EASE
         );

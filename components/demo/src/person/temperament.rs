@@ -96,7 +96,8 @@ pub struct Temperament {
     /// ... then this fraction of the speed it fell at, but never below `min_contact_speed`.
     pub topple_margin: f64,
     pub min_contact_speed: f64,
-    /// A robot standing still this long (s), away from the goal, has stalled: stop the round.
+    /// A robot standing still this long (s) before its execution ends has stalled: stop the
+    /// round.
     pub stall_s: f64,
     /// After the grasp, a robot at rest farther than this (m) from where the demonstration
     /// ended (or, still holding the object, from where it was let go) has not finished: the
@@ -114,8 +115,9 @@ pub struct Temperament {
     pub max_close_lead_s: f64,
     /// ... and the latest.
     pub min_close_lead_s: f64,
-    /// After a grasp that closed on air the person closes this much later (s); after the
-    /// object slipped away before the fingers came, this much earlier.
+    /// After a grasp that closed on air with the object still ahead of the fingers the person
+    /// closes this much later (s); with it between or past them, or after it slipped away
+    /// before the fingers came, this much earlier.
     pub close_lead_step_s: f64,
     /// Approaching the object slower than this (m/s), it is not coming: no time to contact.
     pub min_closing_speed: f64,
@@ -154,8 +156,9 @@ pub struct Temperament {
     pub trial_slack: f64,
     /// Hands-off trials that stood still at the object waiting for the fingers (not the pick
     /// on the move being taught) send the person back to correcting this many times a
-    /// teaching; after that, it is what the set-up allows. Each costs corrected rounds, and
-    /// on a field reshaped to a moved object more corrections can undo what holds.
+    /// teaching, unless a trial of the teaching failed or they adapt policies taught before;
+    /// after that, it is what the set-up allows. Each costs corrected rounds, and on a field
+    /// reshaped to a moved object more corrections can undo what holds.
     pub stood_trials: u32,
     /// After this many successful corrected rounds in a row whose motion (the round less the
     /// time the hand pushed the object waiting for the fingers) was not quicker, by
@@ -226,7 +229,8 @@ pub struct Temperament {
     /// Waiting for the fingers, the hand drifts on this far along the approach over
     /// `grasp_wait_s` (nobody holds still), so the closed samples lie just past the open ones.
     pub grasp_drift: f64,
-    /// Holding the object this long (s), the demonstrating hand moves on.
+    /// Once the fingers hold, and at least this long (s) after pressing close, the
+    /// demonstrating hand moves on.
     pub grasp_hold_s: f64,
     /// The demonstrating person presses open this far through the leg that sets the object down
     /// (a fraction): people let go as it touches down, not after stopping.
@@ -249,7 +253,8 @@ pub struct Temperament {
     pub reaction_s: f64,
     /// After a round, this long (s) before the person sends the robot home ...
     pub look_s: f64,
-    /// ... and it counts as home no sooner than this after (s), at rest, the fingers open ...
+    /// ... and it counts as home no sooner than this after the round ended (s), at rest, the
+    /// fingers open and the attractor idle ...
     pub home_s: f64,
     /// ... at rest meaning slower than this (m/s; faster, a round's motion has begun).
     pub rest_speed: f64,
