@@ -13,6 +13,7 @@
 //! aspect, E4's positions and the first E1 teaching's paths round by round.
 
 pub mod experiments;
+pub mod options;
 pub mod paths;
 pub mod pictures;
 pub mod plan;
@@ -24,5 +25,6 @@ pub mod tables;
 pub mod teachers;
 pub mod teachings;
 
-pub use experiments::{ExperimentId, Options, run};
+pub use experiments::run;
+pub use options::{ExperimentId, Options};
 pub use tables::Report;

@@ -1,6 +1,6 @@
 //! Which teachings each experiment runs, and which executions of taught policies follow them.
 
-use crate::experiments::{ExperimentId, HELD_OUT_SEED, Options};
+use crate::options::{ExperimentId, HELD_OUT_SEED, Options};
 use crate::runner::Run;
 use crate::scenarios::{self, HeldOutRange, TABLE2};
 use fluentpick_demo::flow::DemoOptions;
