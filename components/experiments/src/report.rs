@@ -407,8 +407,8 @@ pub fn markdown(r: &Report, command: &str) -> String {
         let _ = writeln!(
             m,
             "\nEach simulated person's hand shakes the stick by their own amount (a tremor smooth \
-             over the teacher model's `stick_tremor_s`, up to {} of full deflection, {} in the \
-             trial they do not prefer). The paper found clear personal \
+             over the teacher model's `stick_tremor_s`, up to {} of full deflection beyond its \
+             `stick_noise`, {} in the trial they do not prefer). The paper found clear personal \
              preferences between the trials and, as a group, none; what a preference costs it \
              did not measure. Here a person in the trial they do not prefer presses again {}× \
              more slowly and shakes {}× more: the model's assumption, not a measured figure. Fatigue is not \

@@ -36,8 +36,9 @@ pub const ILL_AT_EASE: f64 = 1.5;
 /// How much faster a participant demonstrates when asked for a fast demonstration (T2).
 pub const FAST_DEMO: f64 = 2.0;
 
-/// The shakiest hand on the stick among the participants (standard deviation per axis, of full
-/// deflection): its tremor crosses the attractor's 0.05 dead zone now and then.
+/// The most a participant's hand shakes the stick beyond the given model's (standard deviation
+/// per axis, of full deflection): such a tremor crosses the attractor's 0.05 dead zone now and
+/// then.
 pub const MAX_STICK_NOISE: f64 = 0.08;
 
 /// `n` participants from `seed`, around the teacher model `base`. What differs between
@@ -57,7 +58,7 @@ pub fn participants(n: usize, seed: u64, base: &Temperament) -> Vec<Participant>
             scale(&mut t.close_lead_s, 0.8, 1.2);
             scale(&mut t.contact_speed, 0.8, 1.2);
             scale(&mut t.reaction_s, 0.8, 1.3);
-            t.stick_noise = rng.gen_range(0.0..=MAX_STICK_NOISE);
+            t.stick_noise += rng.gen_range(0.0..=MAX_STICK_NOISE);
             let prefers = if rng.gen_bool(0.5) { "T1" } else { "T2" };
             Participant {
                 name: format!("P{}", i + 1),
@@ -81,7 +82,8 @@ mod tests {
         for p in &a {
             let s = p.temperament.demo_speed / base.demo_speed;
             assert!((0.7..=1.3).contains(&s), "{s}");
-            assert!((0.0..=MAX_STICK_NOISE).contains(&p.temperament.stick_noise));
+            let shake = p.temperament.stick_noise - base.stick_noise;
+            assert!((0.0..=MAX_STICK_NOISE).contains(&shake));
             let r = p.temperament.reaction_s / base.reaction_s;
             assert!((0.8..=1.3).contains(&r), "{r}");
             // As themselves in the trial they prefer, less at ease in the other.
