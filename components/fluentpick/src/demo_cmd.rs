@@ -96,6 +96,8 @@ pub fn run(args: DemoArgs) -> Result<()> {
         f.seed = args.seed.unwrap_or(opts.scenario.seed);
         opts.bus_faults = f;
     }
+    // Every check of the set-up against the nodes, before anything is said to run.
+    fluentpick_demo::flow::demo_configs(&opts)?;
     let wall = std::time::Instant::now();
     eprintln!(
         "fluentpick demo: scenario {}, teaching in simulation...",

@@ -414,6 +414,26 @@ fn demo_refuses_a_bad_scenario_with_its_file_and_key() {
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("bad.toml") && err.contains("mass"), "{err}");
+    // Valid alone, but a hand too narrow to be seen open by the nodes: refused before the
+    // teaching is said to start.
+    let narrow = workspace_file("config/scenarios/grocery.toml")
+        .replacen("max_width = 0.08", "max_width = 0.07", 1)
+        .replacen("start_width = 0.08", "start_width = 0.07", 1);
+    let path = dir.path().join("narrow.toml");
+    std::fs::write(&path, narrow).unwrap();
+    let out = fluentpick(&[
+        "demo",
+        "--scenario",
+        path.to_str().unwrap(),
+        "--out",
+        dir.path().to_str().unwrap(),
+    ]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("max_width") && err.contains("open_above_m") && !err.contains("teaching"),
+        "{err}"
+    );
 }
 
 #[test]
