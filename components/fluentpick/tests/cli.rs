@@ -400,36 +400,35 @@ fn demo_takes_a_teacher_model_file_and_refuses_a_bad_one_by_key_or_at_odds_with_
 #[test]
 fn demo_refuses_a_bad_scenario_with_its_file_and_key() {
     let dir = tempfile::tempdir().unwrap();
-    let text =
-        workspace_file("config/scenarios/grocery.toml").replacen("mass = 0.25", "mass = -0.25", 1);
-    let path = dir.path().join("bad.toml");
-    std::fs::write(&path, text).unwrap();
-    let out = fluentpick(&[
-        "demo",
-        "--scenario",
-        path.to_str().unwrap(),
-        "--out",
-        dir.path().to_str().unwrap(),
-    ]);
-    assert!(!out.status.success());
-    let err = String::from_utf8_lossy(&out.stderr);
+    // The demo's error on the grocery scenario with `from` replaced by `to`, in a file `name`.
+    let refused = |name: &str, edits: &[(&str, &str)]| {
+        let mut text = workspace_file("config/scenarios/grocery.toml");
+        for (from, to) in edits {
+            text = text.replacen(from, to, 1);
+        }
+        let path = dir.path().join(name);
+        std::fs::write(&path, text).unwrap();
+        let out = fluentpick(&[
+            "demo",
+            "--scenario",
+            path.to_str().unwrap(),
+            "--out",
+            dir.path().to_str().unwrap(),
+        ]);
+        assert!(!out.status.success());
+        String::from_utf8_lossy(&out.stderr).into_owned()
+    };
+    let err = refused("bad.toml", &[("mass = 0.25", "mass = -0.25")]);
     assert!(err.contains("bad.toml") && err.contains("mass"), "{err}");
     // Valid alone, but a hand too narrow to be seen open by the nodes: refused before the
     // teaching is said to start.
-    let narrow = workspace_file("config/scenarios/grocery.toml")
-        .replacen("max_width = 0.08", "max_width = 0.07", 1)
-        .replacen("start_width = 0.08", "start_width = 0.07", 1);
-    let path = dir.path().join("narrow.toml");
-    std::fs::write(&path, narrow).unwrap();
-    let out = fluentpick(&[
-        "demo",
-        "--scenario",
-        path.to_str().unwrap(),
-        "--out",
-        dir.path().to_str().unwrap(),
-    ]);
-    assert!(!out.status.success());
-    let err = String::from_utf8_lossy(&out.stderr);
+    let err = refused(
+        "narrow.toml",
+        &[
+            ("max_width = 0.08", "max_width = 0.07"),
+            ("start_width = 0.08", "start_width = 0.07"),
+        ],
+    );
     assert!(
         err.contains("max_width") && err.contains("open_above_m") && !err.contains("teaching"),
         "{err}"
