@@ -344,8 +344,9 @@ pub fn taught_demo_s(dir: &Path) -> anyhow::Result<f64> {
     Ok(end - start)
 }
 
-/// The scene as the person sees it, from the scenario's first object and goal.
-pub fn scene_of(s: &fluentpick_sim::Scenario) -> anyhow::Result<Scene> {
+/// The scene as the person sees it, from the scenario's first object and goal, with the hand
+/// opening as the nodes configured by `c` open it.
+pub fn scene_of(s: &fluentpick_sim::Scenario, c: &Configs) -> anyhow::Result<Scene> {
     let o = s
         .objects
         .first()
@@ -355,7 +356,7 @@ pub fn scene_of(s: &fluentpick_sim::Scenario) -> anyhow::Result<Scene> {
         object_radius: o.diameter * 0.5,
         object_height: o.height,
         finger_length: s.hand.finger_length,
-        open_width: open_width(s, &Configs::default()),
+        open_width: open_width(s, c),
         goal: DVec3::from_array(s.goal.position),
         goal_half_extent: DVec3::from_array(s.goal.half_extent),
         start: s.start_position(),
@@ -378,8 +379,8 @@ pub fn demo_configs(opts: &DemoOptions) -> anyhow::Result<Configs> {
     if let Some(seed) = opts.seed {
         scenario.seed = seed;
     }
-    let scene = scene_of(&scenario)?;
     let mut c = Configs::default();
+    let scene = scene_of(&scenario, &c)?;
     c.attractor.policy_dir = opts.out_dir.join("policies");
     // Each demo teaches from nothing, whatever an earlier run left in its directory; one that
     // executes taught policies starts from them (copied into its directory).
@@ -474,7 +475,7 @@ pub fn run_demo(
         .scenario
         .clone()
         .context("the demo runs on its scenario")?;
-    let scene = scene_of(&scenario)?;
+    let scene = scene_of(&scenario, &configs)?;
     // The set-up beside its log, so a run on a generated scenario can be run again.
     let scenario_path = opts.out_dir.join("scenario.toml");
     std::fs::write(&scenario_path, scenario.to_toml_string())

@@ -58,7 +58,7 @@ pub fn run(
             .iter()
             .position(|(e, r)| {
                 *e == id
-                    && r.label.split('/').nth(1) == Some(setup)
+                    && plan::setup_of(&r.label) == setup
                     && seed.is_none_or(|s| r.opts.seed == Some(s))
             })
             .expect("the experiment plans its teaching");

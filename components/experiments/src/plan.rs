@@ -13,6 +13,11 @@ pub(crate) const STUDY_MAX_ROUNDS: usize = 1000;
 /// in directions spread evenly round it.
 pub const E1B_PERTURBATION_M: f64 = 0.05;
 
+/// The set-up of a run's label `<experiment>/<set-up>/seed-<n>` (as `plan` makes them).
+pub(crate) fn setup_of(label: &str) -> &str {
+    label.split('/').nth(1).unwrap_or("")
+}
+
 /// Each experiment's teachings, labelled `<experiment>/<set-up>/seed-<n>`.
 pub(crate) fn plan(opts: &Options) -> anyhow::Result<Vec<(ExperimentId, Run)>> {
     let mut runs = Vec::new();
@@ -143,7 +148,8 @@ fn e4_guide_back(
     teacher: &fluentpick_demo::person::Temperament,
 ) -> fluentpick_demo::person::GuideBack {
     let taught = scenarios::grocery();
-    let scene = fluentpick_demo::flow::scene_of(&taught).expect("the grocery scene");
+    let scene =
+        fluentpick_demo::flow::scene_of(&taught, &Default::default()).expect("the grocery scene");
     fluentpick_demo::person::GuideBack::of_demonstration(&scene, teacher)
 }
 

@@ -1,6 +1,6 @@
 //! What each experiment makes of its runs: the tables of the report and of `--json`.
 
-use crate::plan::{E2_VARIANTS, STUDY_MAX_ROUNDS, ablation_setup, e3_setup, study_trial};
+use crate::plan::{E2_VARIANTS, STUDY_MAX_ROUNDS, ablation_setup, e3_setup, setup_of, study_trial};
 use crate::runner::RunResult;
 use crate::scenarios::{self, HeldOutRange, TABLE2};
 use crate::stats::Spread;
@@ -177,9 +177,9 @@ pub struct Report {
     pub held_out: Option<HeldOut>,
 }
 
-/// The set-up of a run: the middle of its label `<experiment>/<set-up>/seed-<n>`.
+/// The set-up of a run (`plan::setup_of` its label).
 fn setup(r: &RunResult) -> &str {
-    r.label.split('/').nth(1).unwrap_or("")
+    setup_of(&r.label)
 }
 
 /// The runs of one set-up, or of the set-ups starting with `prefix`.
