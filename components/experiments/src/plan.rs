@@ -58,7 +58,7 @@ pub(crate) fn plan(opts: &Options) -> anyhow::Result<Vec<(ExperimentId, Run)>> {
                             demo.correction_style =
                                 Some(fluentpick_attractor::CorrectionStyle::AttractorOnly);
                         }
-                        add(id, &format!("{}-{}", study_trial(fast), p.name), demo);
+                        add(id, &study_setup(study_trial(fast), &p.name), demo);
                     }
                 }
             }
@@ -194,6 +194,11 @@ pub(crate) fn e3_setup(i: usize) -> String {
 
 pub(crate) fn study_trial(fast: bool) -> &'static str {
     if fast { "T2" } else { "T1" }
+}
+
+/// E5's set-up of participant `who` in `trial`.
+pub(crate) fn study_setup(trial: &str, who: &str) -> String {
+    format!("{trial}-{who}")
 }
 
 pub(crate) fn ablation_setup(stabilize: bool) -> &'static str {

@@ -1,6 +1,8 @@
 //! What each experiment makes of its runs: the tables of the report and of `--json`.
 
-use crate::plan::{E2_VARIANTS, STUDY_MAX_ROUNDS, ablation_setup, e3_setup, setup_of, study_trial};
+use crate::plan::{
+    E2_VARIANTS, STUDY_MAX_ROUNDS, ablation_setup, e3_setup, setup_of, study_setup, study_trial,
+};
 use crate::runner::RunResult;
 use crate::scenarios::{self, HeldOutRange, TABLE2};
 use crate::stats::Spread;
@@ -351,7 +353,7 @@ impl E5 {
                 let prefers_it = |r: &&&RunResult| {
                     people
                         .iter()
-                        .any(|(who, p)| *p == name && setup(r) == format!("{name}-{who}"))
+                        .any(|(who, p)| *p == name && setup(r) == study_setup(name, who))
                 };
                 StudyTrial {
                     name: name.to_string(),
