@@ -192,6 +192,16 @@ pub(crate) fn e3_setup(i: usize) -> String {
     TABLE2[i].0.replace(' ', "-")
 }
 
+/// E3's set-up of Table II's object `i` corrected from the source object's policies.
+pub(crate) fn e3_adapted_setup(i: usize) -> String {
+    format!("{}-adapted", e3_setup(i))
+}
+
+/// E2's set-up of `variant` corrected for the moved object.
+pub(crate) fn e2_moved_setup(variant: &str) -> String {
+    format!("{variant}-moved")
+}
+
 pub(crate) fn study_trial(fast: bool) -> &'static str {
     if fast { "T2" } else { "T1" }
 }
@@ -205,6 +215,16 @@ pub(crate) fn ablation_setup(stabilize: bool) -> &'static str {
     if stabilize { "with-um" } else { "without-um" }
 }
 
+/// E1b's executions of a policy from the taught start, and (followed by their number) from
+/// the perturbed ones.
+pub(crate) fn unperturbed_setup(stabilize: bool) -> String {
+    format!("{}-unperturbed", ablation_setup(stabilize))
+}
+
+pub(crate) fn perturbed_setup_prefix(stabilize: bool) -> String {
+    format!("{}-perturbed-", ablation_setup(stabilize))
+}
+
 /// E1b's executions of each taught policy (`taught(stabilize)` gives the teaching's run
 /// directory): from the taught start, and from starts moved round it.
 pub(crate) fn e1b_executions(
@@ -215,7 +235,6 @@ pub(crate) fn e1b_executions(
     let mut out = Vec::new();
     for stabilize in [true, false] {
         let dir = taught(stabilize);
-        let setup = ablation_setup(stabilize);
         let run = |label: String, scenario, runs, stay_put| {
             let mut demo = opts.demo(scenario, opts.seed);
             demo.stabilize = stabilize;
@@ -227,7 +246,7 @@ pub(crate) fn e1b_executions(
             (ExperimentId::E1b, r)
         };
         out.push(run(
-            format!("E1b/{setup}-unperturbed/seed-{}", opts.seed),
+            format!("E1b/{}/seed-{}", unperturbed_setup(stabilize), opts.seed),
             scenarios::grocery(),
             n,
             false,
@@ -238,7 +257,11 @@ pub(crate) fn e1b_executions(
             scenario.robot.start_position[0] += E1B_PERTURBATION_M * angle.cos();
             scenario.robot.start_position[1] += E1B_PERTURBATION_M * angle.sin();
             out.push(run(
-                format!("E1b/{setup}-perturbed-{k}/seed-{}", opts.seed),
+                format!(
+                    "E1b/{}{k}/seed-{}",
+                    perturbed_setup_prefix(stabilize),
+                    opts.seed
+                ),
                 scenario,
                 1,
                 true,
@@ -315,7 +338,7 @@ pub(crate) fn e3_adaptations(
             demo.adapt_from_demo_s = Some(demo_s);
             out.push((
                 ExperimentId::E3,
-                Run::new(format!("E3/{}-adapted/seed-{seed}", e3_setup(i)), demo),
+                Run::new(format!("E3/{}/seed-{seed}", e3_adapted_setup(i)), demo),
             ));
         }
     }
@@ -345,7 +368,7 @@ pub(crate) fn e2_adaptations(
             demo.object_frame_at = Some(glam::DVec3::from_array(demonstrated.objects[0].position));
             out.push((
                 ExperimentId::E2,
-                Run::new(format!("E2/{variant}-moved/seed-{seed}"), demo),
+                Run::new(format!("E2/{}/seed-{seed}", e2_moved_setup(variant)), demo),
             ));
         }
     }

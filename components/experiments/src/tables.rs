@@ -1,7 +1,8 @@
 //! What each experiment makes of its runs: the tables of the report and of `--json`.
 
 use crate::plan::{
-    E2_VARIANTS, STUDY_MAX_ROUNDS, ablation_setup, e3_setup, setup_of, study_setup, study_trial,
+    E2_VARIANTS, STUDY_MAX_ROUNDS, ablation_setup, e2_moved_setup, e3_adapted_setup, e3_setup,
+    perturbed_setup_prefix, setup_of, study_setup, study_trial, unperturbed_setup,
 };
 use crate::runner::RunResult;
 use crate::scenarios::{self, HeldOutRange, TABLE2};
@@ -258,11 +259,11 @@ impl E1b {
                     teaching,
                     unperturbed: Executions::of(&of_setups_starting(
                         &runs,
-                        &format!("{setup}-unperturbed"),
+                        &unperturbed_setup(stabilize),
                     )),
                     perturbed: Executions::of(&of_setups_starting(
                         &runs,
-                        &format!("{setup}-perturbed-"),
+                        &perturbed_setup_prefix(stabilize),
                     )),
                 }
             })
@@ -276,7 +277,7 @@ impl E2 {
         let variants = E2_VARIANTS
             .iter()
             .map(|(variant, _)| {
-                let rs = of_setup(&runs, &format!("{variant}-moved"));
+                let rs = of_setup(&runs, &e2_moved_setup(variant));
                 let speedup = Spread::of(rs.iter().map(|r| r.speedup));
                 (variant.to_string(), Teachings::of(&rs, max_rounds), speedup)
             })
@@ -293,7 +294,7 @@ impl E3 {
             .collect();
         let adapted = (1..TABLE2.len())
             .map(|i| {
-                let rs = teachings(format!("{}-adapted", e3_setup(i)));
+                let rs = teachings(e3_adapted_setup(i));
                 (TABLE2[i].0.to_string(), rs)
             })
             .collect();
