@@ -407,6 +407,7 @@ pub fn demo_configs(opts: &DemoOptions) -> anyhow::Result<Configs> {
     }
     teacher_fits_the_attractor(&opts.temperament, &c.attractor)?;
     hand_fits_the_nodes(&scenario, &c)?;
+    hand_can_pick_the_objects(&scenario, &c)?;
     c.scenario = Some(scenario);
     Ok(c)
 }
@@ -441,6 +442,40 @@ fn hand_fits_the_nodes(s: &fluentpick_sim::Scenario, c: &Configs) -> anyhow::Res
             s.name,
             s.hand.max_width,
             c.gripper_scheduler.open.width_m
+        );
+    }
+    Ok(())
+}
+
+/// An object the open hand is narrower than (squeezed as a grasp squeezes it) is never held
+/// between its fingers, and one heavier than
+/// the grasp's force holds up slips out however it is taught: the teaching would run to its
+/// round limit for nothing. Refused, naming the object and the keys.
+fn hand_can_pick_the_objects(s: &fluentpick_sim::Scenario, c: &Configs) -> anyhow::Result<()> {
+    let open = open_width(s, c);
+    let force = c.gripper_scheduler.grasp.force_n;
+    for (i, o) in s.objects.iter().enumerate() {
+        anyhow::ensure!(
+            o.grasp_width() < open,
+            "scenario {}: objects[{i}] ({}) is {:.3} m across where the fingers hold it (diameter \
+             {} m, squeeze {}), not less than the open hand's {open} m ([hand] max_width, the \
+             gripper scheduler's [open] width_m): the fingers never close on it",
+            s.name,
+            o.name,
+            o.grasp_width(),
+            o.diameter,
+            o.squeeze
+        );
+        anyhow::ensure!(
+            o.held_with(force),
+            "scenario {}: objects[{i}] ({}) weighs {} kg; the gripper scheduler's [grasp] \
+             force_n = {force} N with its finger_friction = {} holds up at most {:.2} kg \
+             (2·μ·F/g): it slips out of every grasp",
+            s.name,
+            o.name,
+            o.mass,
+            o.finger_friction,
+            2.0 * o.finger_friction * force / fluentpick_sim::GRAVITY
         );
     }
     Ok(())

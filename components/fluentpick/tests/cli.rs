@@ -433,6 +433,18 @@ fn demo_refuses_a_bad_scenario_with_its_file_and_key() {
         err.contains("max_width") && err.contains("open_above_m") && !err.contains("teaching"),
         "{err}"
     );
+    // An object the grasp's force cannot hold up (2·μ·5 N < m·g), or too wide for the open
+    // hand: refused, not taught to the round limit.
+    let err = refused("heavy.toml", &[("mass = 0.25", "mass = 1.5")]);
+    assert!(
+        err.contains("objects[0]") && err.contains("force_n") && !err.contains("teaching"),
+        "{err}"
+    );
+    let err = refused("wide.toml", &[("diameter = 0.065", "diameter = 0.085")]);
+    assert!(
+        err.contains("objects[0]") && err.contains("max_width") && !err.contains("teaching"),
+        "{err}"
+    );
 }
 
 #[test]

@@ -16,8 +16,8 @@ pub use backend::{SimBackend, SimChannels};
 pub use fluentpick_robot::{BackendError, RobotBackend};
 pub use gripper::{GripperAction, GripperCommand, GripperStatus, sample_delay};
 pub use object::{Object, ObjectState};
-pub use scenario::{DelayDistribution, Scenario, ScenarioError};
+pub use scenario::{DelayDistribution, GRAVITY, Scenario, ScenarioError};
 pub use world::{
-    Actuation, EeState, GRAVITY, HandSpring, HandTwist, MAX_WRIST_STIFFNESS, MAX_WRIST_TORQUE,
-    World, WorldEvent, WorldSnapshot,
+    Actuation, EeState, HandSpring, HandTwist, MAX_WRIST_STIFFNESS, MAX_WRIST_TORQUE, World,
+    WorldEvent, WorldSnapshot,
 };

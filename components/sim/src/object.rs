@@ -85,7 +85,7 @@ impl Object {
 
     /// The width the fingers stop at when squeezing this object.
     pub fn grasp_width(&self) -> f64 {
-        self.spec.diameter * (1.0 - self.spec.squeeze)
+        self.spec.grasp_width()
     }
 
     /// Angle between the object's axis and vertical.

@@ -205,6 +205,21 @@ pub struct ObjectSpec {
     pub squeeze: f64,
 }
 
+/// Standard gravity, m/s².
+pub const GRAVITY: f64 = 9.81;
+
+impl ObjectSpec {
+    /// How wide closed fingers hold it: its diameter less what they squeeze away.
+    pub fn grasp_width(&self) -> f64 {
+        self.diameter * (1.0 - self.squeeze)
+    }
+
+    /// Whether fingers squeezing it with `force_n` (N) hold it up: 2·μ·F ≥ m·g.
+    pub fn held_with(&self, force_n: f64) -> bool {
+        2.0 * self.finger_friction * force_n >= self.mass * GRAVITY
+    }
+}
+
 fn one() -> f64 {
     1.0
 }

@@ -6,12 +6,10 @@ use rand_chacha::ChaCha8Rng;
 
 use crate::gripper::{GripperAction, GripperCommand, GripperStatus, Hand, sample_delay};
 use crate::object::{HandFrame, Object, ObjectState, circle_rect, hand_parts, overlaps};
-use crate::scenario::Scenario;
+use crate::scenario::{GRAVITY, Scenario};
 use fluentpick_robot::rotation_error;
 pub use fluentpick_robot::{Actuation, EeState};
 
-/// Standard gravity, m/s².
-pub const GRAVITY: f64 = 9.81;
 /// How far below a surface's top an object's base may be and still be on it, m: a base set
 /// down on the shelf board sits there only up to rounding.
 const SURFACE_TOLERANCE: f64 = 1e-6;
@@ -327,7 +325,7 @@ impl World {
                 o.position += DVec3::new(d.x, d.y, 0.0);
             }
             if let Some(force) = self.hand.holding_force() {
-                let held = 2.0 * o.spec.finger_friction * force >= o.spec.mass * GRAVITY;
+                let held = o.spec.held_with(force);
                 if held && (width - o.grasp_width()).abs() < 1e-6 {
                     let inv = self.ee.orientation.inverse();
                     o.grip = Some((inv * (o.position - self.ee.position), inv * o.orientation));
