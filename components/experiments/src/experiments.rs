@@ -121,12 +121,13 @@ pub fn run(
     };
     let held_out = match of(ExperimentId::H) {
         Some(runs) => {
-            let set = scenarios::held_out(opts.held_out(), held_out_seed(opts), held_out_range())?;
+            let set =
+                scenarios::held_out(opts.held_out(), held_out_seed(opts), held_out_range(opts))?;
             let described = set.into_iter().map(|(d, _)| d).collect();
             Some(HeldOut::of(
                 runs,
                 held_out_seed(opts),
-                held_out_range(),
+                held_out_range(opts),
                 described,
                 max_rounds,
             ))

@@ -61,6 +61,10 @@ pub struct Options {
     pub keep_logs: bool,
     /// The held-out set's seed (default [`HELD_OUT_SEED`]).
     pub held_out_seed: Option<u64>,
+    /// Draw the held-out starts anywhere around the object
+    /// ([`HeldOutRange::wide_starts`](crate::scenarios::HeldOutRange::wide_starts)), not 20 cm
+    /// from it at the grocery start's height.
+    pub held_out_wide_starts: bool,
     /// The teacher model of every teaching; E5's participants vary it.
     pub teacher: fluentpick_demo::person::Temperament,
 }
@@ -80,6 +84,7 @@ impl Options {
             workers: std::thread::available_parallelism().map_or(1, |n| n.get()),
             keep_logs: false,
             held_out_seed: None,
+            held_out_wide_starts: false,
             teacher: fluentpick_demo::person::Temperament::default(),
         }
     }

@@ -105,8 +105,11 @@ pub(crate) fn plan(opts: &Options) -> anyhow::Result<Vec<(ExperimentId, Run)>> {
                 }
             }
             ExperimentId::H => {
-                let set =
-                    scenarios::held_out(opts.held_out(), held_out_seed(opts), held_out_range())?;
+                let set = scenarios::held_out(
+                    opts.held_out(),
+                    held_out_seed(opts),
+                    held_out_range(opts),
+                )?;
                 for (i, (_, scenario)) in set.into_iter().enumerate() {
                     // One teaching per scenario: the set is the repetition.
                     let seed = opts.seed + i as u64;
@@ -312,9 +315,13 @@ fn same_teaching(a: &DemoOptions, b: &DemoOptions) -> bool {
         && a.object_frame_at == b.object_frame_at
 }
 
-/// The range every held-out set is drawn from.
-pub(crate) fn held_out_range() -> HeldOutRange {
-    HeldOutRange::default()
+/// The range the held-out set is drawn from.
+pub(crate) fn held_out_range(opts: &Options) -> HeldOutRange {
+    if opts.held_out_wide_starts {
+        HeldOutRange::wide_starts()
+    } else {
+        HeldOutRange::default()
+    }
 }
 
 pub(crate) fn held_out_seed(opts: &Options) -> u64 {

@@ -452,8 +452,8 @@ pub fn markdown(r: &Report, command: &str) -> String {
             "## H: held out, scenarios the teacher was never tuned on\n\n{} scenarios drawn from \
              seed {} (`fluentpick_experiments::scenarios::held_out`): the object and the goal's \
              shelf anywhere within the arm's reach on the table ({:.1}–{:.1} m from its base, up \
-             to {:.0}° either side), the start {:.0} cm from the object on any side (the \
-             demonstrating hand turns the fingers across the way in), an object of Table II's sizes and \
+             to {:.0}° either side), the start {} from the object on any side (the \
+             demonstrating hand turns the fingers across the way in), {} above the table, an object of Table II's sizes and \
              masses, one of three delay distributions. One teaching each; each run's \
              `scenario.toml` runs it again with `fluentpick demo --scenario`. The teacher's \
              corrections were developed on other sets (`--held-out-seed 1000001` among them); \
@@ -463,7 +463,8 @@ pub fn markdown(r: &Report, command: &str) -> String {
             range.reach_m[0],
             range.reach_m[1],
             range.bearing_rad.to_degrees(),
-            range.start_distance_m * 100.0,
+            cm_range(range.start_distance_m),
+            cm_range(range.start_height_m),
         );
         let _ = writeln!(
             m,
@@ -541,6 +542,15 @@ pub fn markdown(r: &Report, command: &str) -> String {
          distribution."
     );
     m
+}
+
+/// `[lo, hi]` m as "20 cm" or "0–60 cm".
+fn cm_range([lo, hi]: [f64; 2]) -> String {
+    if lo < hi {
+        format!("{:.0}–{:.0} cm", lo * 100.0, hi * 100.0)
+    } else {
+        format!("{:.0} cm", lo * 100.0)
+    }
 }
 
 #[cfg(test)]

@@ -2,7 +2,7 @@
 //! place they are defined), and the held-out set generated from a seed.
 
 use fluentpick_sim::Scenario;
-use fluentpick_sim::scenario::DelayDistribution;
+use fluentpick_sim::scenario::{DelayDistribution, ObjectSpec};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -77,9 +77,12 @@ pub struct HeldOutRange {
     /// board does not stand over the object. The board stands on the table, all of it.
     pub separation_m: f64,
     /// The start: this far from the object horizontally, on any side (the demonstrating hand
-    /// turns the fingers across the way in), as far from the base as the arm's reach allows.
-    pub start_distance_m: f64,
+    /// turns the fingers across the way in), as far from the base as the arm's reach allows ...
+    pub start_distance_m: [f64; 2],
     pub start_reach_m: [f64; 2],
+    /// ... at this height above the table, m (a range of one value is not drawn: the sets
+    /// of one start distance and height stay the sets they were).
+    pub start_height_m: [f64; 2],
 }
 
 impl Default for HeldOutRange {
@@ -88,8 +91,21 @@ impl Default for HeldOutRange {
             reach_m: [0.4, 0.7],
             bearing_rad: 1.0,
             separation_m: 0.3,
-            start_distance_m: 0.2,
+            start_distance_m: [0.2, 0.2],
             start_reach_m: [0.3, 0.75],
+            start_height_m: [0.25, 0.25],
+        }
+    }
+}
+
+impl HeldOutRange {
+    /// Starts anywhere the arm reaches around the object: from right above it (the hand
+    /// comes down beside it and in) to 60 cm away, 20–45 cm above the table.
+    pub fn wide_starts() -> Self {
+        HeldOutRange {
+            start_distance_m: [0.0, 0.6],
+            start_height_m: [0.2, 0.45],
+            ..HeldOutRange::default()
         }
     }
 }
@@ -100,15 +116,16 @@ impl HeldOutRange {
         let ordered =
             |[lo, hi]: [f64; 2]| lo.is_finite() && hi.is_finite() && 0.0 <= lo && lo <= hi;
         anyhow::ensure!(ordered(self.reach_m), "held-out reach_m {:?}", self.reach_m);
-        anyhow::ensure!(
-            ordered(self.start_reach_m),
-            "held-out start_reach_m {:?}",
-            self.start_reach_m
-        );
+        for (name, r) in [
+            ("start_reach_m", self.start_reach_m),
+            ("start_distance_m", self.start_distance_m),
+            ("start_height_m", self.start_height_m),
+        ] {
+            anyhow::ensure!(ordered(r), "held-out {name} {r:?}");
+        }
         for (name, v) in [
             ("bearing_rad", self.bearing_rad),
             ("separation_m", self.separation_m),
-            ("start_distance_m", self.start_distance_m),
         ] {
             anyhow::ensure!(v.is_finite() && v >= 0.0, "held-out {name} = {v}");
         }
@@ -136,24 +153,27 @@ impl HeldOutRange {
     }
 
     /// Where the robot starts, and from which bearing it sees the object: the first of
-    /// [`DRAW_TRIES`] bearings whose start is within the arm's reach, over the table and not
-    /// over the shelf.
+    /// [`DRAW_TRIES`] starts within the arm's reach, over the table, not over the shelf, and
+    /// clear above the object when near it.
     fn start(
         &self,
         rng: &mut ChaCha8Rng,
         s: &Scenario,
-        object: [f64; 3],
-        z: f64,
+        object: &ObjectSpec,
     ) -> anyhow::Result<([f64; 3], f64)> {
         let g = s.goal.position;
         let clear_of_goal = s.goal.half_extent[0].hypot(s.goal.half_extent[1]) + 0.05;
+        let o = object.position;
         for _ in 0..DRAW_TRIES {
             let a = rng.gen_range(-std::f64::consts::PI..std::f64::consts::PI);
-            let p = [
-                object[0] + self.start_distance_m * a.cos(),
-                object[1] + self.start_distance_m * a.sin(),
-                z,
-            ];
+            let d = draw_within(rng, self.start_distance_m);
+            let z = draw_within(rng, self.start_height_m);
+            let p = [o[0] + d * a.cos(), o[1] + d * a.sin(), z];
+            // Near the object the fingertips start clear above its top.
+            let over_it = d < 0.5 * object.diameter + START_CLEARANCE_M;
+            if over_it && z < o[2] + object.height + START_CLEARANCE_M {
+                continue;
+            }
             let reach = p[0].hypot(p[1]);
             let ok = (self.start_reach_m[0]..=self.start_reach_m[1]).contains(&reach)
                 && s.table.covers(glam::DVec3::from_array(p))
@@ -162,8 +182,16 @@ impl HeldOutRange {
                 return Ok((p, a));
             }
         }
-        anyhow::bail!("no start around the object at {object:?} within the held-out range {self:?}")
+        anyhow::bail!("no start around the object at {o:?} within the held-out range {self:?}")
     }
+}
+
+/// How far a start near the object stays clear of it, m: the open fingers' half-width.
+const START_CLEARANCE_M: f64 = 0.05;
+
+/// A value of `[lo, hi]`; `lo` itself, with nothing drawn, when the range is one value.
+fn draw_within(rng: &mut ChaCha8Rng, [lo, hi]: [f64; 2]) -> f64 {
+    if lo < hi { rng.gen_range(lo..=hi) } else { lo }
 }
 
 /// Draws tried for a position before the range is judged impossible.
@@ -214,8 +242,7 @@ pub fn held_out(
             (g[0] - o[0]).hypot(g[1] - o[1]) >= range.separation_m
                 && on_the_table(&s, g, [h[0], h[1]])
         })?;
-        let (start, bearing) =
-            range.start(&mut rng, &s, object.position, s.robot.start_position[2])?;
+        let (start, bearing) = range.start(&mut rng, &s, &object)?;
         s.robot.start_position = start;
         let (delay_name, delay) = &delays[rng.gen_range(0..delays.len())];
         s.gripper_delay = delay.clone();
@@ -232,6 +259,14 @@ pub fn held_out(
             s.goal.position[0],
             s.goal.position[1]
         );
+        if range.start_distance_m[0] < range.start_distance_m[1] {
+            let o = object.position;
+            s.description += &format!(
+                "; start {:.0} cm away, {:.0} cm up",
+                100.0 * (start[0] - o[0]).hypot(start[1] - o[1]),
+                100.0 * start[2]
+            );
+        }
         s.objects = vec![object];
         s.validate(&s.name)?;
         out.push((s.description.clone(), s));
@@ -262,6 +297,7 @@ mod tests {
             let start = sa.robot.start_position;
             let from_object = (start[0] - o.position[0]).hypot(start[1] - o.position[1]);
             assert!((from_object - 0.2).abs() < 1e-9, "{from_object}");
+            assert_eq!(start[2], 0.25);
             assert!((0.1..=0.9).contains(&o.mass));
             let written = Scenario::from_toml_str(&sa.to_toml_string(), "written").unwrap();
             assert_eq!(&written, sa, "a generated scenario is written as a file");
@@ -290,6 +326,25 @@ mod tests {
             held_out(1, 7, tight).is_err(),
             "goal 30 cm from the object in a 5 cm sector"
         );
+        // Wide starts: anywhere from right above the object (clear of its top) to 60 cm away.
+        let wide = held_out(40, 7, HeldOutRange::wide_starts()).unwrap();
+        let (mut near, mut far) = (false, false);
+        for (d, s) in &wide {
+            let (o, p) = (&s.objects[0], s.robot.start_position);
+            let from_object = (p[0] - o.position[0]).hypot(p[1] - o.position[1]);
+            assert!((0.0..=0.6 + 1e-9).contains(&from_object), "{from_object}");
+            assert!((0.2..=0.45).contains(&p[2]), "{}", p[2]);
+            if from_object < 0.5 * o.diameter + START_CLEARANCE_M {
+                assert!(
+                    p[2] >= o.height + START_CLEARANCE_M,
+                    "{d}: starts inside the object"
+                );
+                near = true;
+            }
+            far |= from_object > 0.4;
+            assert!(d.contains("cm away"), "{d}");
+        }
+        assert!(near && far, "starts above the object and far from it");
         let reversed = HeldOutRange {
             reach_m: [0.7, 0.4],
             ..HeldOutRange::default()

@@ -39,6 +39,10 @@ pub struct ExperimentsArgs {
     /// Draw the held-out scenarios from this seed instead of the reported set's.
     #[arg(long)]
     pub held_out_seed: Option<u64>,
+    /// Draw the held-out starts anywhere around the object (from right above it to 60 cm
+    /// away, 20-45 cm above the table) instead of 20 cm from it.
+    #[arg(long)]
+    pub held_out_wide_starts: bool,
     /// The simulated teacher of every teaching (E5's participants vary it): a teacher model
     /// file (default: config/teacher-model.toml).
     #[arg(long, value_name = "FILE")]
@@ -55,6 +59,7 @@ pub fn run_experiments(args: ExperimentsArgs, command: &str) -> Result<()> {
     opts.quick = args.quick;
     opts.keep_logs = args.keep_logs;
     opts.held_out_seed = args.held_out_seed;
+    opts.held_out_wide_starts = args.held_out_wide_starts;
     if let Some(path) = &args.teacher_model {
         opts.teacher = fluentpick_demo::person::Temperament::from_file(path)?;
         fluentpick_demo::flow::teacher_fits_the_attractor(&opts.teacher, &Default::default())
