@@ -408,6 +408,7 @@ pub fn demo_configs(opts: &DemoOptions) -> anyhow::Result<Configs> {
     teacher_fits_the_attractor(&opts.temperament, &c.attractor)?;
     hand_fits_the_nodes(&scenario, &c)?;
     hand_can_pick_the_objects(&scenario, &c)?;
+    scenario_within_the_envelope(&scenario, &c)?;
     c.scenario = Some(scenario);
     Ok(c)
 }
@@ -476,6 +477,40 @@ fn hand_can_pick_the_objects(s: &fluentpick_sim::Scenario, c: &Configs) -> anyho
             o.mass,
             o.finger_friction,
             2.0 * o.finger_friction * force / fluentpick_sim::GRAVITY
+        );
+    }
+    Ok(())
+}
+
+/// The start, the objects and the goal must lie inside the shim's safety envelope: the
+/// equilibrium never leaves its workspace box, so a goal beyond it is taught to the round
+/// limit for nothing. Refused, naming the scenario's key and the envelope's.
+fn scenario_within_the_envelope(s: &fluentpick_sim::Scenario, c: &Configs) -> anyhow::Result<()> {
+    let e = &c.shim.envelope;
+    let (lo, hi) = (
+        glam::DVec3::from_array(e.workspace_min),
+        glam::DVec3::from_array(e.workspace_max),
+    );
+    let places = std::iter::once(("robot.start_position".to_string(), s.robot.start_position))
+        .chain(std::iter::once((
+            "goal.position".to_string(),
+            s.goal.position,
+        )))
+        .chain(
+            s.objects
+                .iter()
+                .enumerate()
+                .map(|(i, o)| (format!("objects[{i}].position"), o.position)),
+        );
+    for (key, p) in places {
+        let at = glam::DVec3::from_array(p);
+        anyhow::ensure!(
+            at.cmpge(lo).all() && at.cmple(hi).all(),
+            "scenario {}: {key} = {p:?} is outside the franka shim's [envelope] workspace_min = \
+             {:?}, workspace_max = {:?}: the arm is never let there",
+            s.name,
+            e.workspace_min,
+            e.workspace_max
         );
     }
     Ok(())

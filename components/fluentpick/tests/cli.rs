@@ -440,6 +440,29 @@ fn demo_refuses_a_bad_scenario_with_its_file_and_key() {
         err.contains("objects[0]") && err.contains("force_n") && !err.contains("teaching"),
         "{err}"
     );
+    // A goal the safety envelope never lets the arm reach, a start inside the object.
+    let err = refused(
+        "far-goal.toml",
+        &[(
+            "position = [0.50, 0.30, 0.16]",
+            "position = [0.50, 0.30, 0.75]",
+        )],
+    );
+    assert!(
+        err.contains("goal.position") && err.contains("workspace_max") && !err.contains("teaching"),
+        "{err}"
+    );
+    let err = refused(
+        "inside.toml",
+        &[(
+            "start_position = [0.35, -0.30, 0.25]",
+            "start_position = [0.55, -0.30, 0.1]",
+        )],
+    );
+    assert!(
+        err.contains("robot.start_position") && err.contains("inside objects[0]"),
+        "{err}"
+    );
     let err = refused("wide.toml", &[("diameter = 0.065", "diameter = 0.085")]);
     assert!(
         err.contains("objects[0]") && err.contains("max_width") && !err.contains("teaching"),

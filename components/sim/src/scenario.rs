@@ -463,6 +463,14 @@ impl Scenario {
                 };
                 return bad(&key("position"), &format!("{:?} {where_}", o.position));
             }
+            // The fingertips start clear of it: started inside, the hand never leaves it.
+            let across = (start - p).truncate().length();
+            if across < 0.5 * o.diameter && (p.z..=p.z + o.height).contains(&start.z) {
+                return bad(
+                    "robot.start_position",
+                    &format!("{:?} is inside objects[{i}] ({})", r.start_position, o.name),
+                );
+            }
         }
         Ok(())
     }
