@@ -448,67 +448,63 @@ fn hand_fits_the_nodes(s: &fluentpick_sim::Scenario, c: &Configs) -> anyhow::Res
     Ok(())
 }
 
-/// An object the open hand is narrower than (squeezed as a grasp squeezes it) is never held
-/// between its fingers, and one heavier than
-/// the grasp's force holds up slips out however it is taught: the teaching would run to its
-/// round limit for nothing. Refused, naming the object and the keys.
+/// The object to pick (the scenario's first): one the open hand is not wider than where the
+/// fingers hold it (squeezed as a grasp squeezes it) is never held between them, and one
+/// heavier than the grasp's force holds up slips out however it is taught. Either would be
+/// taught to the round limit for nothing: refused, naming the object and the keys.
 fn hand_can_pick_the_objects(s: &fluentpick_sim::Scenario, c: &Configs) -> anyhow::Result<()> {
+    let Some(o) = s.objects.first() else {
+        return Ok(());
+    };
     let open = open_width(s, c);
+    anyhow::ensure!(
+        o.grasp_width() < open,
+        "objects[0] ({}) is {:.3} m across where the fingers hold it (diameter {} m, squeeze \
+         {}), not less than the open hand's {open} m (the least of [hand] max_width = {} m and \
+         the gripper scheduler's [open] width_m = {} m): the fingers never close on it",
+        o.name,
+        o.grasp_width(),
+        o.diameter,
+        o.squeeze,
+        s.hand.max_width,
+        c.gripper_scheduler.open.width_m
+    );
     let force = c.gripper_scheduler.grasp.force_n;
-    for (i, o) in s.objects.iter().enumerate() {
-        anyhow::ensure!(
-            o.grasp_width() < open,
-            "scenario {}: objects[{i}] ({}) is {:.3} m across where the fingers hold it (diameter \
-             {} m, squeeze {}), not less than the open hand's {open} m ([hand] max_width, the \
-             gripper scheduler's [open] width_m): the fingers never close on it",
-            s.name,
-            o.name,
-            o.grasp_width(),
-            o.diameter,
-            o.squeeze
-        );
-        anyhow::ensure!(
-            o.held_with(force),
-            "scenario {}: objects[{i}] ({}) weighs {} kg; the gripper scheduler's [grasp] \
-             force_n = {force} N with its finger_friction = {} holds up at most {:.2} kg \
-             (2·μ·F/g): it slips out of every grasp",
-            s.name,
-            o.name,
-            o.mass,
-            o.finger_friction,
-            2.0 * o.finger_friction * force / fluentpick_sim::GRAVITY
-        );
-    }
+    anyhow::ensure!(
+        o.held_with(force),
+        "objects[0] ({}) weighs {} kg; the gripper scheduler's [grasp] force_n = {force} N with \
+         its finger_friction = {} holds up at most {:.2} kg (2·μ·F/g): it slips out of every \
+         grasp",
+        o.name,
+        o.mass,
+        o.finger_friction,
+        o.max_mass_held(force)
+    );
     Ok(())
 }
 
-/// The start, the objects and the goal must lie inside the shim's safety envelope: the
-/// equilibrium never leaves its workspace box, so a goal beyond it is taught to the round
-/// limit for nothing. Refused, naming the scenario's key and the envelope's.
+/// The start, the goal and where the object to pick stands must lie inside the franka shim's
+/// safety envelope: the equilibrium never leaves its workspace box, so a goal beyond it is
+/// taught to the round limit for nothing. Refused, naming the scenario's key and the
+/// envelope's. (The object is checked along the table only: its base may rest at the box's
+/// floor.)
 fn scenario_within_the_envelope(s: &fluentpick_sim::Scenario, c: &Configs) -> anyhow::Result<()> {
     let e = &c.shim.envelope;
-    let (lo, hi) = (
-        glam::DVec3::from_array(e.workspace_min),
-        glam::DVec3::from_array(e.workspace_max),
-    );
-    let places = std::iter::once(("robot.start_position".to_string(), s.robot.start_position))
-        .chain(std::iter::once((
-            "goal.position".to_string(),
-            s.goal.position,
-        )))
-        .chain(
-            s.objects
-                .iter()
-                .enumerate()
-                .map(|(i, o)| (format!("objects[{i}].position"), o.position)),
-        );
-    for (key, p) in places {
-        let at = glam::DVec3::from_array(p);
+    let inside = |p: [f64; 3], axes: usize| {
+        (0..axes).all(|k| (e.workspace_min[k]..=e.workspace_max[k]).contains(&p[k]))
+    };
+    let mut places = vec![
+        ("robot.start_position", s.robot.start_position, 3),
+        ("goal.position", s.goal.position, 3),
+    ];
+    if let Some(o) = s.objects.first() {
+        places.push(("objects[0].position", o.position, 2));
+    }
+    for (key, p, axes) in places {
         anyhow::ensure!(
-            at.cmpge(lo).all() && at.cmple(hi).all(),
-            "scenario {}: {key} = {p:?} is outside the franka shim's [envelope] workspace_min = \
-             {:?}, workspace_max = {:?}: the arm is never let there",
-            s.name,
+            inside(p, axes),
+            "{key} = {p:?} is outside the franka shim's [envelope] workspace_min = {:?}, \
+             workspace_max = {:?} (config/franka-shim.toml): the arm is never let there",
             e.workspace_min,
             e.workspace_max
         );

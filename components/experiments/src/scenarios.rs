@@ -259,7 +259,8 @@ pub fn held_out(
             s.goal.position[0],
             s.goal.position[1]
         );
-        if range.start_distance_m[0] < range.start_distance_m[1] {
+        let drawn = |[lo, hi]: [f64; 2]| lo < hi;
+        if drawn(range.start_distance_m) || drawn(range.start_height_m) {
             let o = object.position;
             s.description += &format!(
                 "; start {:.0} cm away, {:.0} cm up",

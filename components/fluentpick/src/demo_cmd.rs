@@ -97,7 +97,11 @@ pub fn run(args: DemoArgs) -> Result<()> {
         opts.bus_faults = f;
     }
     // Every check of the set-up against the nodes, before anything is said to run.
-    fluentpick_demo::flow::demo_configs(&opts)?;
+    let origin = match &args.scenario {
+        Some(path) => path.display().to_string(),
+        None => format!("scenario {}", opts.scenario.name),
+    };
+    fluentpick_demo::flow::demo_configs(&opts).with_context(|| origin)?;
     let wall = std::time::Instant::now();
     eprintln!(
         "fluentpick demo: scenario {}, teaching in simulation...",

@@ -437,7 +437,10 @@ fn demo_refuses_a_bad_scenario_with_its_file_and_key() {
     // hand: refused, not taught to the round limit.
     let err = refused("heavy.toml", &[("mass = 0.25", "mass = 1.5")]);
     assert!(
-        err.contains("objects[0]") && err.contains("force_n") && !err.contains("teaching"),
+        err.contains("heavy.toml")
+            && err.contains("objects[0]")
+            && err.contains("force_n")
+            && !err.contains("teaching"),
         "{err}"
     );
     // A goal the safety envelope never lets the arm reach, a start inside the object.
@@ -449,7 +452,10 @@ fn demo_refuses_a_bad_scenario_with_its_file_and_key() {
         )],
     );
     assert!(
-        err.contains("goal.position") && err.contains("workspace_max") && !err.contains("teaching"),
+        err.contains("far-goal.toml")
+            && err.contains("goal.position")
+            && err.contains("workspace_max")
+            && !err.contains("teaching"),
         "{err}"
     );
     let err = refused(
@@ -465,7 +471,10 @@ fn demo_refuses_a_bad_scenario_with_its_file_and_key() {
     );
     let err = refused("wide.toml", &[("diameter = 0.065", "diameter = 0.085")]);
     assert!(
-        err.contains("objects[0]") && err.contains("max_width") && !err.contains("teaching"),
+        err.contains("wide.toml")
+            && err.contains("objects[0]")
+            && err.contains("max_width")
+            && !err.contains("teaching"),
         "{err}"
     );
 }

@@ -216,7 +216,12 @@ impl ObjectSpec {
 
     /// Whether fingers squeezing it with `force_n` (N) hold it up: 2·μ·F ≥ m·g.
     pub fn held_with(&self, force_n: f64) -> bool {
-        2.0 * self.finger_friction * force_n >= self.mass * GRAVITY
+        self.mass <= self.max_mass_held(force_n)
+    }
+
+    /// The heaviest such an object that fingers squeezing with `force_n` (N) hold up, kg.
+    pub fn max_mass_held(&self, force_n: f64) -> f64 {
+        2.0 * self.finger_friction * force_n / GRAVITY
     }
 }
 
@@ -463,7 +468,8 @@ impl Scenario {
                 };
                 return bad(&key("position"), &format!("{:?} {where_}", o.position));
             }
-            // The fingertips start clear of it: started inside, the hand never leaves it.
+            // The fingertips start clear of it: started inside, the hand never leaves it. (The
+            // held-out generator keeps a wider berth: it draws starts a person would take.)
             let across = (start - p).truncate().length();
             if across < 0.5 * o.diameter && (p.z..=p.z + o.height).contains(&start.z) {
                 return bad(
