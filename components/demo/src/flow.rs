@@ -407,7 +407,7 @@ pub fn demo_configs(opts: &DemoOptions) -> anyhow::Result<Configs> {
     }
     teacher_fits_the_attractor(&opts.temperament, &c.attractor)?;
     hand_fits_the_nodes(&scenario, &c)?;
-    hand_can_pick_the_objects(&scenario, &c)?;
+    hand_can_pick_the_object(&scenario, &c)?;
     scenario_within_the_envelope(&scenario, &c)?;
     c.scenario = Some(scenario);
     Ok(c)
@@ -452,7 +452,7 @@ fn hand_fits_the_nodes(s: &fluentpick_sim::Scenario, c: &Configs) -> anyhow::Res
 /// fingers hold it (squeezed as a grasp squeezes it) is never held between them, and one
 /// heavier than the grasp's force holds up slips out however it is taught. Either would be
 /// taught to the round limit for nothing: refused, naming the object and the keys.
-fn hand_can_pick_the_objects(s: &fluentpick_sim::Scenario, c: &Configs) -> anyhow::Result<()> {
+fn hand_can_pick_the_object(s: &fluentpick_sim::Scenario, c: &Configs) -> anyhow::Result<()> {
     let Some(o) = s.objects.first() else {
         return Ok(());
     };

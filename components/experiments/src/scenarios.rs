@@ -189,9 +189,18 @@ impl HeldOutRange {
 /// How far a start near the object stays clear of it, m: the open fingers' half-width.
 const START_CLEARANCE_M: f64 = 0.05;
 
+/// Whether a value of `[lo, hi]` is drawn: a range of one value is that value.
+fn is_drawn([lo, hi]: [f64; 2]) -> bool {
+    lo < hi
+}
+
 /// A value of `[lo, hi]`; `lo` itself, with nothing drawn, when the range is one value.
-fn draw_within(rng: &mut ChaCha8Rng, [lo, hi]: [f64; 2]) -> f64 {
-    if lo < hi { rng.gen_range(lo..=hi) } else { lo }
+fn draw_within(rng: &mut ChaCha8Rng, range: [f64; 2]) -> f64 {
+    if is_drawn(range) {
+        rng.gen_range(range[0]..=range[1])
+    } else {
+        range[0]
+    }
 }
 
 /// Draws tried for a position before the range is judged impossible.
@@ -259,8 +268,7 @@ pub fn held_out(
             s.goal.position[0],
             s.goal.position[1]
         );
-        let drawn = |[lo, hi]: [f64; 2]| lo < hi;
-        if drawn(range.start_distance_m) || drawn(range.start_height_m) {
+        if is_drawn(range.start_distance_m) || is_drawn(range.start_height_m) {
             let o = object.position;
             s.description += &format!(
                 "; start {:.0} cm away, {:.0} cm up",

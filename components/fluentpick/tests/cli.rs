@@ -418,64 +418,56 @@ fn demo_refuses_a_bad_scenario_with_its_file_and_key() {
         assert!(!out.status.success());
         String::from_utf8_lossy(&out.stderr).into_owned()
     };
-    let err = refused("bad.toml", &[("mass = 0.25", "mass = -0.25")]);
-    assert!(err.contains("bad.toml") && err.contains("mass"), "{err}");
-    // Valid alone, but a hand too narrow to be seen open by the nodes: refused before the
-    // teaching is said to start.
-    let err = refused(
+    // ... refused naming each of `needles`, before the teaching is said to start.
+    let refused_naming = |name: &str, edits: &[(&str, &str)], needles: &[&str]| {
+        let err = refused(name, edits);
+        for needle in needles {
+            assert!(err.contains(needle), "{name}: no {needle:?} in: {err}");
+        }
+        assert!(!err.contains("teaching"), "{name}: {err}");
+    };
+    refused_naming(
+        "bad.toml",
+        &[("mass = 0.25", "mass = -0.25")],
+        &["bad.toml", "mass"],
+    );
+    // Valid alone, but a hand too narrow to be seen open by the nodes.
+    refused_naming(
         "narrow.toml",
         &[
             ("max_width = 0.08", "max_width = 0.07"),
             ("start_width = 0.08", "start_width = 0.07"),
         ],
-    );
-    assert!(
-        err.contains("max_width") && err.contains("open_above_m") && !err.contains("teaching"),
-        "{err}"
+        &["max_width", "open_above_m"],
     );
     // An object the grasp's force cannot hold up (2·μ·5 N < m·g), or too wide for the open
     // hand: refused, not taught to the round limit.
-    let err = refused("heavy.toml", &[("mass = 0.25", "mass = 1.5")]);
-    assert!(
-        err.contains("heavy.toml")
-            && err.contains("objects[0]")
-            && err.contains("force_n")
-            && !err.contains("teaching"),
-        "{err}"
+    refused_naming(
+        "heavy.toml",
+        &[("mass = 0.25", "mass = 1.5")],
+        &["heavy.toml", "objects[0]", "force_n"],
+    );
+    refused_naming(
+        "wide.toml",
+        &[("diameter = 0.065", "diameter = 0.085")],
+        &["wide.toml", "objects[0]", "max_width"],
     );
     // A goal the safety envelope never lets the arm reach, a start inside the object.
-    let err = refused(
+    refused_naming(
         "far-goal.toml",
         &[(
             "position = [0.50, 0.30, 0.16]",
             "position = [0.50, 0.30, 0.75]",
         )],
+        &["far-goal.toml", "goal.position", "workspace_max"],
     );
-    assert!(
-        err.contains("far-goal.toml")
-            && err.contains("goal.position")
-            && err.contains("workspace_max")
-            && !err.contains("teaching"),
-        "{err}"
-    );
-    let err = refused(
+    refused_naming(
         "inside.toml",
         &[(
             "start_position = [0.35, -0.30, 0.25]",
             "start_position = [0.55, -0.30, 0.1]",
         )],
-    );
-    assert!(
-        err.contains("robot.start_position") && err.contains("inside objects[0]"),
-        "{err}"
-    );
-    let err = refused("wide.toml", &[("diameter = 0.065", "diameter = 0.085")]);
-    assert!(
-        err.contains("wide.toml")
-            && err.contains("objects[0]")
-            && err.contains("max_width")
-            && !err.contains("teaching"),
-        "{err}"
+        &["robot.start_position", "inside objects[0]"],
     );
 }
 
