@@ -524,6 +524,11 @@ impl Person {
         if executing && standing_at_it && !r.grasped_seen {
             r.stood_at_object = true;
         }
+        if let (true, false, Some((p, _)), Some(o)) = (executing, r.grasped_seen, ee, object_pos)
+            && (p - o).truncate().length() < self.scene.object_radius + self.temper.touch_margin
+        {
+            r.lowest_over_object = Some(r.lowest_over_object.map_or(p.z, |z| z.min(p.z)));
+        }
         if executing && self.sliding && !r.grasped_seen {
             r.pushed_since_us.get_or_insert(now_us);
         }
@@ -566,6 +571,7 @@ impl Person {
             let (ahead, beside) = self.ahead_and_beside(p, o);
             self.this_round.object_ahead_at_closing = Some(ahead);
             self.this_round.object_beside_at_closing = Some(beside);
+            self.this_round.closed_over_object = p.z >= o.z + self.scene.object_height;
         }
         let seen = Seen {
             ee,

@@ -15,7 +15,10 @@ impl Person {
     ) {
         let object = object.unwrap_or(self.scene.object);
         let grasp_point = self.legs[self.leg_of(Arrival::Close)].to;
-        let to_object = DVec3::new(grasp_point.x - p.x, grasp_point.y - p.y, 0.0);
+        // How near the object is judged along the table (braking, hurrying); when the fingers
+        // will take it, also by how far the hand still has to come down to its top.
+        let to_object = (grasp_point - p).with_z(0.0);
+        let to_grasp = self.to_reach(p, grasp_point, object);
         let touching = self.at_the_object(p, object);
         // Near the object: by where it was taught, or by where it is now (pushed along, it is
         // still the object, not the transfer, however far it went). Near enough to brake a
@@ -157,6 +160,26 @@ impl Person {
                 teleop.attractor_correction = c.to_array();
             }
         }
+        // Coming in after a round that passed high over the object: steer the hand down to
+        // the height the demonstration held it at, while it heads in (full strength from
+        // `steer_full_m` too high).
+        let heading_in = v
+            .truncate()
+            .dot((object - p).truncate().normalize_or_zero())
+            > self.temper.min_closing_speed;
+        if self.plan.steer_down
+            && heading_in
+            && !self.this_round.grasped_seen
+            && (object - p).truncate().length() < self.temper.approach_steer_radius
+        {
+            let high = p.z - grasp_point.z;
+            if high > 1e-3 {
+                let strength = (high / self.temper.steer_full_m).min(1.0);
+                let c = DVec3::from_array(teleop.attractor_correction)
+                    - DVec3::Z * strength * self.temper.push_strength;
+                teleop.attractor_correction = c.to_array();
+            }
+        }
         // Carrying it in where the last round let it go off the board: steer it over, by what
         // is still missing (full strength from `steer_full_m` off).
         if let Some(near) = self.plan.steer_near.filter(|_| self.holding) {
@@ -192,9 +215,9 @@ impl Person {
         // faster than the contact speed will be slowed to it, so the time is taken at that
         // speed (timed at the rushing speed, the press lands far out, where the hand then
         // brakes, and the fingers close short of the object).
-        let closing_speed = v.truncate().dot(to_object.truncate().normalize_or_zero());
+        let closing_speed = v.dot(to_grasp.normalize_or_zero());
         let time_to_contact = if closing_speed > self.temper.min_closing_speed {
-            to_object.length() / closing_speed.min(self.plan.contact_speed)
+            to_grasp.length() / closing_speed.min(self.plan.contact_speed)
         } else {
             f64::INFINITY
         };
@@ -221,7 +244,7 @@ impl Person {
             return;
         }
         if time_to_contact < self.plan.close_lead_s
-            || to_object.length() < self.temper.close_distance
+            || to_grasp.length() < self.temper.close_distance
         {
             teleop.gripper_step = -1;
             self.last_gripper_press_us = now_us;
@@ -271,9 +294,19 @@ impl Person {
         DVec3::new(-ox, -oy, dz)
     }
 
-    /// The hand at `p` is at `object`: horizontally within its radius plus `touch_margin`.
+    /// How far and which way the hand at `p` is from taking the object (base at `object`):
+    /// along the table to `grasp_point`, and down to the object's top while the fingertips are
+    /// above it (a hand passing high over it is not about to take it).
+    pub(super) fn to_reach(&self, p: DVec3, grasp_point: DVec3, object: DVec3) -> DVec3 {
+        let above_top = (p.z - object.z - self.scene.object_height).max(0.0);
+        (grasp_point - p).with_z(-above_top)
+    }
+
+    /// The hand at `p` is at `object` (its base): horizontally within its radius plus
+    /// `touch_margin`, with the fingertips below its top (higher, the hand passes over it).
     pub(super) fn at_the_object(&self, p: DVec3, object: DVec3) -> bool {
         (p - object).truncate().length() < self.scene.object_radius + self.temper.touch_margin
+            && p.z < object.z + self.scene.object_height
     }
 
     /// Where `object` is from the hand at `p`, horizontally: how far ahead along the

@@ -86,11 +86,25 @@ impl Person {
             object_pos,
         } = seen;
         let mut hand = None;
-        // A person stops a round that has failed rather than watch it for long.
-        let failed = matches!(
-            object_state,
-            Some(SimWorld::STATE_TOPPLED | SimWorld::STATE_DROPPED)
-        );
+        // A person stops a round that has failed rather than watch it for long: the object
+        // knocked over or dropped, or the hand held down on the table as long as a stall (a
+        // brush against it on the way in is not that).
+        let on_the_table =
+            ee.is_some_and(|(p, _)| p.z < self.scene.object.z + self.temper.table_margin);
+        if !on_the_table {
+            self.this_round.on_the_table_since_us = None;
+        } else if self.this_round.on_the_table_since_us.is_none() {
+            self.this_round.on_the_table_since_us = Some(now_us);
+        }
+        let held_down = self
+            .this_round
+            .on_the_table_since_us
+            .is_some_and(|t| now_us - t >= secs_us(self.temper.stall_s));
+        let failed = held_down
+            || matches!(
+                object_state,
+                Some(SimWorld::STATE_TOPPLED | SimWorld::STATE_DROPPED)
+            );
         // The person takes the arm back when it stops for uncertainty, or stands still
         // where the status line shows the policy unsure, and leads it until the policy
         // is sure again.

@@ -180,6 +180,19 @@ impl Person {
             _ if self.this_round.grasped_seen => None,
             _ => self.plan.steer_approach,
         };
+        // A grasp that failed with the hand passing high over the object (the palm over its
+        // top, nothing pushed into the fingers): steer the next approach down as it comes in.
+        // Once a grasp holds, that is in the policy too.
+        let grasp_z = self.legs[self.leg_of(Arrival::Close)].to.z;
+        let came_over = self
+            .this_round
+            .lowest_over_object
+            .is_some_and(|z| z - grasp_z >= self.temper.above_margin);
+        if self.this_round.grasped_seen {
+            self.plan.steer_down = false;
+        } else if matches!(outcome, Outcome::Missed | Outcome::Stopped) && came_over {
+            self.plan.steer_down = true;
+        }
         // A round that failed says nothing of the speed (it ended early, or slow): the person
         // goes on speeding up, or not, as before it. But where γ does nothing, they hurry
         // with the stick, which the field spreads along the way in too: after knocking the
@@ -234,10 +247,13 @@ impl Person {
     }
 
     /// The fingers shut past the object's width with it already at or past them (not ahead
-    /// by more than its radius and the touch margin): a miss then came from closing too late.
+    /// by more than its radius and the touch margin) and not still below them: a miss then
+    /// came from closing too late. Shut over its top, they closed before the hand came down.
     fn closed_too_late(&self) -> bool {
-        self.this_round
-            .object_ahead_at_closing
-            .is_some_and(|ahead| ahead < self.scene.object_radius + self.temper.touch_margin)
+        !self.this_round.closed_over_object
+            && self
+                .this_round
+                .object_ahead_at_closing
+                .is_some_and(|ahead| ahead < self.scene.object_radius + self.temper.touch_margin)
     }
 }

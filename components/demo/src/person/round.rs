@@ -33,6 +33,8 @@ pub(super) struct Plan {
     /// time a grasp closed beside the object on the other side from the last one (the
     /// steering overshot).
     pub(super) steer_gain: f64,
+    /// The last round's hand came in over the object: the person steers the approach down.
+    pub(super) steer_down: bool,
     /// The side the last grasp beside the object closed on.
     pub(super) last_beside: Option<DVec3>,
     /// The quickest motion of a successful corrected round so far, s (its time less the
@@ -65,6 +67,7 @@ impl Plan {
             trial_failed: false,
             steer_near: None,
             steer_approach: None,
+            steer_down: false,
             steer_gain: 1.0,
             last_beside: None,
             best_motion_s: None,
@@ -109,6 +112,11 @@ pub(super) struct ThisRound {
     /// the approach).
     pub(super) object_ahead_at_closing: Option<f64>,
     pub(super) object_beside_at_closing: Option<DVec3>,
+    /// ... and the fingertips were then above its top (they shut over it).
+    pub(super) closed_over_object: bool,
+    /// The lowest the fingertips came (m, above the table) while over the object, horizontally
+    /// within its radius and the touch margin, before the grasp.
+    pub(super) lowest_over_object: Option<f64>,
     pub(super) grasped_seen: bool,
     /// When the hand began pushing the object along, and when the fingers took hold of it.
     pub(super) pushed_since_us: Option<i64>,
@@ -122,6 +130,8 @@ pub(super) struct ThisRound {
     /// held it: not a pick on the move.
     pub(super) stood_at_object: bool,
     pub(super) stop_pressed: bool,
+    /// Since when the fingertips have been down on the table, this time.
+    pub(super) on_the_table_since_us: Option<i64>,
     pub(super) still_since_us: Option<i64>,
     /// Time spent correcting, per aspect: the attractor (the stick), γ, the gripper, µs.
     pub(super) feedback_us: [i64; 3],

@@ -99,6 +99,9 @@ pub struct Temperament {
     /// A robot standing still this long (s) before its execution ends has stalled: stop the
     /// round.
     pub stall_s: f64,
+    /// Fingertips this near the table (m, above the surface the object stood on) are down on
+    /// it; held there for `stall_s`, the round has failed, and the person stops it.
+    pub table_margin: f64,
     /// After the grasp, a robot at rest farther than this (m) from where the demonstration
     /// ended (or, still holding the object, from where it was let go) has not finished: the
     /// person pushes it on there with the stick, which takes the rest point the corrections
@@ -201,6 +204,11 @@ pub struct Temperament {
     /// ... from this far (m, horizontally) from the object on: far enough out for the hand to
     /// come across before the fingers close on it, which it cannot in the last centimetres.
     pub approach_steer_radius: f64,
+    /// A grasp that failed with the hand passing the object this far (m) or more above the
+    /// height the demonstration held it at came in too high (the palm does not carry the object
+    /// into the fingers; it slips through between them): the next approach is
+    /// steered down to that height as it comes in.
+    pub above_margin: f64,
     /// A grasp beside the object on the other side from the last one: the steering carried
     /// the approach across, and the person steers this much as hard from then on (of full).
     pub overshot_steer: f64,
@@ -302,6 +310,7 @@ impl Default for Temperament {
             topple_margin: 0.8,
             min_contact_speed: 0.05,
             stall_s: 1.5,
+            table_margin: 0.005,
             short_of_end: 0.015,
             close_lead_s: 0.5,
             max_close_lead_s: 0.8,
@@ -333,6 +342,7 @@ impl Default for Temperament {
             steer_full_m: 0.05,
             beside_margin: 0.02,
             approach_steer_radius: 0.24,
+            above_margin: 0.02,
             overshot_steer: 0.5,
             guide_lead: 0.05,
             guide_still_s: 0.3,
@@ -388,11 +398,13 @@ impl Temperament {
             ("gamma_press_period_s", self.gamma_press_period_s),
             ("topple_margin", self.topple_margin),
             ("stall_s", self.stall_s),
+            ("table_margin", self.table_margin),
             ("short_of_end", self.short_of_end),
             ("plateau_gain_s", self.plateau_gain_s),
             ("steer_full_m", self.steer_full_m),
             ("guide_lead", self.guide_lead),
             ("beside_margin", self.beside_margin),
+            ("above_margin", self.above_margin),
             ("guide_still_s", self.guide_still_s),
             ("load_rate", self.load_rate),
             ("min_move_s", self.min_move_s),

@@ -506,3 +506,46 @@ fn a_shaky_hand_shakes_only_the_stick_it_pushes() {
         }
     }
 }
+
+#[test]
+fn a_hand_high_over_the_object_is_neither_at_it_nor_about_to_take_it() {
+    let p = person();
+    let o = scene().object;
+    let grasp_point = p.legs[p.leg_of(Arrival::Close)].to;
+    // Beside it, the fingertips below its top: at it. The same spot 5 cm over its top: not.
+    assert!(p.at_the_object(grasp_point, o));
+    assert!(!p.at_the_object(grasp_point.with_z(o.z + 0.25), o));
+    // Coming down onto where the fingers take it from 25 cm up (the top at 20 cm), at the
+    // speed the person lets it meet the object: the press waits for the hand to come near
+    // the top, the time before contact in space.
+    let close_pressed = |height: f64| {
+        let mut p = person();
+        let mut teleop = p.teleop(1_000_000, true);
+        let v = DVec3::NEG_Z * p.plan.contact_speed;
+        p.correct(
+            1_000_000,
+            grasp_point.with_z(height),
+            v,
+            Some(o),
+            &mut teleop,
+        );
+        teleop.gripper_step == -1
+    };
+    let lead_m = Temperament::default().close_lead_s * Temperament::default().contact_speed;
+    assert!(!close_pressed(o.z + 0.20 + lead_m + 0.05), "high over it");
+    assert!(
+        close_pressed(o.z + 0.20 + lead_m - 0.01),
+        "about to reach its top"
+    );
+    // Going up and away from it, right over the grasp point: no press at all.
+    let mut q = person();
+    let mut teleop = q.teleop(1_000_000, true);
+    q.correct(
+        1_000_000,
+        grasp_point.with_z(0.40),
+        DVec3::new(-0.1, 0.0, -0.2),
+        Some(o),
+        &mut teleop,
+    );
+    assert_eq!(teleop.gripper_step, 0, "leaving over it");
+}

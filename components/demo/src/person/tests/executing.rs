@@ -228,3 +228,27 @@ fn the_fingers_are_seen_open_and_closing_against_the_width_the_hand_opens_to() {
     step_seeing(&mut p, 20_000, &r, &w, &hand(0.08, true));
     assert!(p.this_round.fingers_seen_closing);
 }
+
+#[test]
+fn a_hand_held_down_on_the_table_is_stopped_moving_or_not() {
+    let stall_s = Temperament::default().stall_s;
+    // Stop pressed within `for_s` of the hand coming to `z` moving at `v`?
+    let stop_pressed = |z: f64, v: DVec3, for_s: f64| {
+        let mut p = person();
+        p.stage = Stage::Execute { since_us: 0 };
+        let (w, hand) = (world(SimWorld::STATE_UPRIGHT), open_hand());
+        let at = DVec3::new(0.40, -0.10, z);
+        (0..(for_s * 100.0) as i64).any(|k| {
+            let acts = step_seeing(&mut p, 500_000 + k * 10_000, &robot(at, v), &w, &hand);
+            press(&acts) == Teleop::CMD_STOP
+        })
+    };
+    // Shaking to and fro along the table at 0.6 m/s: never still, but failed all the same,
+    // once it stayed down as long as a stall ...
+    assert!(stop_pressed(0.001, DVec3::X * 0.6, stall_s + 0.1));
+    assert!(stop_pressed(0.0, DVec3::X * 0.6, stall_s + 0.1));
+    // ... not a brush against it.
+    assert!(!stop_pressed(0.001, DVec3::X * 0.6, stall_s - 0.1));
+    // Low over it on the way in (a short object is held 2.5 cm up): not.
+    assert!(!stop_pressed(0.02, DVec3::X * 0.6, stall_s + 0.1));
+}

@@ -658,3 +658,69 @@ fn a_trial_that_stood_at_the_object_for_the_fingers_is_not_a_pick_on_the_move() 
     trial_reaching_it_at(&mut p, 0.005);
     assert!(p.plan.trial, "adapting, standing is accepted");
 }
+
+#[test]
+fn a_grasp_that_shut_over_the_object_was_early() {
+    let standing = Some(SimWorld::STATE_UPRIGHT);
+    let step = Temperament::default().close_lead_step_s;
+    // At the object along the table, but above its top: the hand had yet to come down.
+    let mut p = person();
+    let lead = p.plan.close_lead_s;
+    p.this_round.object_ahead_at_closing = Some(0.0);
+    p.this_round.closed_over_object = true;
+    p.judge(standing, (3.0, 1.0), Some(&closed_hand()));
+    assert!((p.plan.close_lead_s - (lead - step)).abs() < 1e-12);
+}
+
+#[test]
+fn a_round_that_passed_high_over_the_object_steers_the_next_approach_down() {
+    let o = scene().object;
+    let margin = Temperament::default().above_margin;
+    // An execution whose hand passes over the object along +x at `height`, the fingers open,
+    // and ends with the object standing where it was.
+    let pass_over = |p: &mut Person, height: f64| {
+        p.this_round = ThisRound::default();
+        p.stage = Stage::Execute { since_us: 0 };
+        let w = world(SimWorld::STATE_UPRIGHT);
+        for k in 0..40 {
+            let x = o.x - 0.10 + 0.005 * k as f64;
+            let r = robot(DVec3::new(x, o.y, height), DVec3::X * 0.2);
+            step_seeing(p, 400_000 + k * 10_000, &r, &w, &open_hand());
+        }
+        p.judge(
+            Some(SimWorld::STATE_UPRIGHT),
+            (3.0, 1.0),
+            Some(&open_hand()),
+        );
+    };
+    let mut p = person();
+    let grasp_z = p.legs[p.leg_of(Arrival::Close)].to.z;
+    // A few centimetres off the height shown: the fingers take it there, no steering.
+    pass_over(&mut p, grasp_z + 0.5 * margin);
+    assert!(!p.plan.steer_down);
+    pass_over(&mut p, grasp_z + margin + 0.03);
+    assert!(p.plan.steer_down);
+    // The next approach: the stick goes down while the hand heads in high, by how high it is,
+    // and not once the hand heads away.
+    let push_z = |p: &mut Person, height: f64, vx: f64| {
+        p.this_round = ThisRound::default();
+        let mut teleop = p.teleop(1_000_000, true);
+        let hand = DVec3::new(o.x - 0.08, o.y, height);
+        p.correct(1_000_000, hand, DVec3::X * vx, Some(o), &mut teleop);
+        teleop.attractor_correction[2]
+    };
+    let (higher, high) = (
+        push_z(&mut p, grasp_z + 0.04, 0.2),
+        push_z(&mut p, grasp_z + 0.02, 0.2),
+    );
+    assert!(higher < high && high < 0.0, "{higher} {high}");
+    assert_eq!(push_z(&mut p, grasp_z + 0.04, -0.2), 0.0);
+    // A grasp that held ends it.
+    p.this_round.grasped_seen = true;
+    p.judge(
+        Some(SimWorld::STATE_PLACED),
+        (3.0, 1.0),
+        Some(&closed_hand()),
+    );
+    assert!(!p.plan.steer_down);
+}
