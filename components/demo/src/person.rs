@@ -520,14 +520,17 @@ impl Person {
         let executing = matches!(self.stage, Stage::Execute { .. });
         let standing_at_it = matches!((ee, object_pos), (Some((p, v)), Some(o))
             if self.at_the_object(p, o) && v.length() < self.temper.standing_speed);
+        // How low the hand came over the object, before the grasp.
+        let over_it_at = match (ee, object_pos) {
+            (Some((p, _)), Some(o)) if self.over_or_beside(p, o) => Some(p.z),
+            _ => None,
+        };
         let r = &mut self.this_round;
         if executing && standing_at_it && !r.grasped_seen {
             r.stood_at_object = true;
         }
-        if let (true, false, Some((p, _)), Some(o)) = (executing, r.grasped_seen, ee, object_pos)
-            && (p - o).truncate().length() < self.scene.object_radius + self.temper.touch_margin
-        {
-            r.lowest_over_object = Some(r.lowest_over_object.map_or(p.z, |z| z.min(p.z)));
+        if let (true, false, Some(z)) = (executing, r.grasped_seen, over_it_at) {
+            r.lowest_over_object = Some(r.lowest_over_object.map_or(z, |low| low.min(z)));
         }
         if executing && self.sliding && !r.grasped_seen {
             r.pushed_since_us.get_or_insert(now_us);
@@ -571,7 +574,7 @@ impl Person {
             let (ahead, beside) = self.ahead_and_beside(p, o);
             self.this_round.object_ahead_at_closing = Some(ahead);
             self.this_round.object_beside_at_closing = Some(beside);
-            self.this_round.closed_over_object = p.z >= o.z + self.scene.object_height;
+            self.this_round.closed_over_object = self.above_its_top(p, o) >= 0.0;
         }
         let seen = Seen {
             ee,

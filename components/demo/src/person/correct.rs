@@ -298,15 +298,25 @@ impl Person {
     /// along the table to `grasp_point`, and down to the object's top while the fingertips are
     /// above it (a hand passing high over it is not about to take it).
     pub(super) fn to_reach(&self, p: DVec3, grasp_point: DVec3, object: DVec3) -> DVec3 {
-        let above_top = (p.z - object.z - self.scene.object_height).max(0.0);
-        (grasp_point - p).with_z(-above_top)
+        (grasp_point - p).with_z(-self.above_its_top(p, object).max(0.0))
     }
 
-    /// The hand at `p` is at `object` (its base): horizontally within its radius plus
-    /// `touch_margin`, with the fingertips below its top (higher, the hand passes over it).
+    /// The hand at `p` is at `object` (its base): over or beside it, with the fingertips below
+    /// its top (higher, the hand passes over it).
     pub(super) fn at_the_object(&self, p: DVec3, object: DVec3) -> bool {
+        self.over_or_beside(p, object) && self.above_its_top(p, object) < 0.0
+    }
+
+    /// The hand at `p` is over or beside `object`: horizontally within its radius plus
+    /// `touch_margin`, at any height.
+    pub(super) fn over_or_beside(&self, p: DVec3, object: DVec3) -> bool {
         (p - object).truncate().length() < self.scene.object_radius + self.temper.touch_margin
-            && p.z < object.z + self.scene.object_height
+    }
+
+    /// How far (m) the fingertips at `p` are above the top of `object` (its base); below it,
+    /// less than zero.
+    pub(super) fn above_its_top(&self, p: DVec3, object: DVec3) -> f64 {
+        p.z - object.z - self.scene.object_height
     }
 
     /// Where `object` is from the hand at `p`, horizontally: how far ahead along the

@@ -180,9 +180,9 @@ impl Person {
             _ if self.this_round.grasped_seen => None,
             _ => self.plan.steer_approach,
         };
-        // A grasp that failed with the hand passing high over the object (the palm over its
-        // top, nothing pushed into the fingers): steer the next approach down as it comes in.
-        // Once a grasp holds, that is in the policy too.
+        // A grasp that failed with the hand passing high over the object (too high to carry it
+        // into the fingers): steer the next approach down as it comes in. Once a grasp holds,
+        // that is in the policy too.
         let grasp_z = self.legs[self.leg_of(Arrival::Close)].to.z;
         let came_over = self
             .this_round
