@@ -15,10 +15,8 @@ impl Person {
     ) {
         let object = object.unwrap_or(self.scene.object);
         let grasp_point = self.legs[self.leg_of(Arrival::Close)].to;
-        // How near the object is judged along the table (braking, hurrying); when the fingers
-        // will take it, also by how far the hand still has to come down to its top.
+        // How near the object is, along the table (braking, hurrying).
         let to_object = (grasp_point - p).with_z(0.0);
-        let to_grasp = self.to_reach(p, grasp_point, object);
         let touching = self.at_the_object(p, object);
         // Near the object: by where it was taught, or by where it is now (pushed along, it is
         // still the object, not the transfer, however far it went). Near enough to brake a
@@ -215,12 +213,7 @@ impl Person {
         // faster than the contact speed will be slowed to it, so the time is taken at that
         // speed (timed at the rushing speed, the press lands far out, where the hand then
         // brakes, and the fingers close short of the object).
-        let closing_speed = v.dot(to_grasp.normalize_or_zero());
-        let time_to_contact = if closing_speed > self.temper.min_closing_speed {
-            to_grasp.length() / closing_speed.min(self.plan.contact_speed)
-        } else {
-            f64::INFINITY
-        };
+        let time_to_contact = self.time_to_take(p, v, grasp_point, object);
         // The fingers already closing while the object is still well off: they will be
         // narrower than it by the time it comes. Press open (one gesture per round), which
         // moves the closing towards the object in the rounds after this one.
@@ -243,9 +236,7 @@ impl Person {
         {
             return;
         }
-        if time_to_contact < self.plan.close_lead_s
-            || to_grasp.length() < self.temper.close_distance
-        {
+        if time_to_contact < self.plan.close_lead_s {
             teleop.gripper_step = -1;
             self.last_gripper_press_us = now_us;
             self.this_round.gripper_presses += 1;
@@ -294,11 +285,37 @@ impl Person {
         DVec3::new(-ox, -oy, dz)
     }
 
-    /// How far and which way the hand at `p` is from taking the object (base at `object`):
-    /// along the table to `grasp_point`, and down to the object's top while the fingertips are
-    /// above it (a hand passing high over it is not about to take it).
-    pub(super) fn to_reach(&self, p: DVec3, grasp_point: DVec3, object: DVec3) -> DVec3 {
-        (grasp_point - p).with_z(-self.above_its_top(p, object).max(0.0))
+    /// How long (s) before the hand at `p`, moving at `v`, takes the object (base at
+    /// `object`): the later of coming along the table to `grasp_point` (there once within
+    /// `close_distance`; at the contact speed at most, to which a faster hand will be slowed)
+    /// and coming down to the object's top while the fingertips are above it. A hand moving
+    /// away along the table, or not coming down from high over the object, is not about to.
+    pub(super) fn time_to_take(
+        &self,
+        p: DVec3,
+        v: DVec3,
+        grasp_point: DVec3,
+        object: DVec3,
+    ) -> f64 {
+        let t = &self.temper;
+        let along = (grasp_point - p).with_z(0.0);
+        let closing = v.dot(along.normalize_or_zero());
+        let t_along = if along.length() < t.close_distance {
+            0.0
+        } else if closing > t.min_closing_speed {
+            along.length() / closing.min(self.plan.contact_speed)
+        } else {
+            f64::INFINITY
+        };
+        let high = self.above_its_top(p, object);
+        let t_down = if high <= 0.0 {
+            0.0
+        } else if -v.z > t.min_closing_speed {
+            high / -v.z
+        } else {
+            f64::INFINITY
+        };
+        t_along.max(t_down)
     }
 
     /// The hand at `p` is at `object` (its base): over or beside it, with the fingertips below

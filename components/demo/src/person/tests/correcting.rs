@@ -537,15 +537,25 @@ fn a_hand_high_over_the_object_is_neither_at_it_nor_about_to_take_it() {
         close_pressed(o.z + 0.20 + lead_m - 0.01),
         "about to reach its top"
     );
-    // Going up and away from it, right over the grasp point: no press at all.
-    let mut q = person();
-    let mut teleop = q.teleop(1_000_000, true);
-    q.correct(
-        1_000_000,
-        grasp_point.with_z(0.40),
-        DVec3::new(-0.1, 0.0, -0.2),
-        Some(o),
-        &mut teleop,
+    // Over the object, 2 cm short of the grasp point and heading away from it along the
+    // table, however fast it comes down (a demonstration from above goes out before it comes
+    // in); or right over the grasp point and not coming down: no press at all.
+    let pressed_moving = |at: DVec3, v: DVec3| {
+        let mut q = person();
+        let mut teleop = q.teleop(1_000_000, true);
+        q.correct(1_000_000, at, v, Some(o), &mut teleop);
+        teleop.gripper_step == -1
+    };
+    let over = grasp_point.with_z(o.z + 0.22);
+    let going_out = DVec3::new(-0.1, 0.0, -0.5);
+    assert!(
+        !pressed_moving(over - DVec3::X * 0.02, going_out),
+        "going out"
     );
-    assert_eq!(teleop.gripper_step, 0, "leaving over it");
+    assert!(!pressed_moving(over, DVec3::ZERO), "hovering over it");
+    // Both there along the table and coming down to its top in time: pressed.
+    assert!(
+        pressed_moving(over, DVec3::new(0.0, 0.0, -0.2)),
+        "coming down onto it"
+    );
 }
