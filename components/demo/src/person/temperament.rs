@@ -122,9 +122,11 @@ pub struct Temperament {
     /// closes this much later (s); with it between or past them, or after it slipped away
     /// before the fingers came, this much earlier.
     pub close_lead_step_s: f64,
-    /// Approaching the object slower than this (m/s), it is not coming: no time to contact.
+    /// Approaching the object (or coming down to its top) slower than this (m/s), it is not
+    /// coming: no time to contact.
     pub min_closing_speed: f64,
-    /// This near the taught grasp point (m), the person closes whatever the timing.
+    /// This near the taught grasp point along the table (m), the hand is there: the person
+    /// closes whatever the timing, once it is also down at the object's top.
     pub close_distance: f64,
     /// Fingers seen closing more than this long (s) before contact are too early: the person
     /// presses open.
