@@ -287,9 +287,10 @@ impl Person {
 
     /// How long (s) before the hand at `p`, moving at `v`, takes the object (base at
     /// `object`): the later of coming along the table to `grasp_point` (there once within
-    /// `close_distance`; at the contact speed at most, to which a faster hand will be slowed)
-    /// and coming down to the object's top while the fingertips are above it. A hand moving
-    /// away along the table, or not coming down from high over the object, is not about to.
+    /// `close_distance`, whichever way it moves; at the contact speed at most, to which a
+    /// faster hand will be slowed) and coming down to the height of the object's top while the
+    /// fingertips are above it. Short of the grasp point and moving away from it along the
+    /// table, or above the top's height and not coming down, the hand is not about to.
     pub(super) fn time_to_take(
         &self,
         p: DVec3,

@@ -42,6 +42,11 @@ impl Person {
             outcome = outcome.name(),
             "teacher: round judged"
         );
+        // A grasp that held: steering the approach down is in the policy now (whatever the
+        // round goes on to say).
+        if self.this_round.grasped_seen {
+            self.plan.steer_down = false;
+        }
         if let Some(left) = self.autonomous_left.as_mut() {
             *left = left.saturating_sub(1);
             if *left == 0 {
@@ -180,17 +185,18 @@ impl Person {
             _ if self.this_round.grasped_seen => None,
             _ => self.plan.steer_approach,
         };
-        // A grasp that failed with the hand passing high over the object (too high to carry it
-        // into the fingers): steer the next approach down as it comes in. Once a grasp holds,
-        // that is in the policy too.
+        // A grasp that failed with the hand passing over or beside the object too high to
+        // carry it into the fingers: steer the next approach down as it comes in (until a
+        // grasp holds, above).
         let grasp_z = self.legs[self.leg_of(Arrival::Close)].to.z;
-        let came_over = self
+        let came_high = self
             .this_round
             .lowest_over_object
             .is_some_and(|z| z - grasp_z >= self.temper.above_margin);
-        if self.this_round.grasped_seen {
-            self.plan.steer_down = false;
-        } else if matches!(outcome, Outcome::Missed | Outcome::Stopped) && came_over {
+        if !self.this_round.grasped_seen
+            && matches!(outcome, Outcome::Missed | Outcome::Stopped)
+            && came_high
+        {
             self.plan.steer_down = true;
         }
         // A round that failed says nothing of the speed (it ended early, or slow): the person

@@ -33,7 +33,8 @@ pub(super) struct Plan {
     /// time a grasp closed beside the object on the other side from the last one (the
     /// steering overshot).
     pub(super) steer_gain: f64,
-    /// The last round's hand came in over the object: the person steers the approach down.
+    /// A round's grasp failed with the hand coming in too high over or beside the object: the
+    /// person steers the approach down, until a grasp holds.
     pub(super) steer_down: bool,
     /// The side the last grasp beside the object closed on.
     pub(super) last_beside: Option<DVec3>,

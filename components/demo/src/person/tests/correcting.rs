@@ -515,9 +515,9 @@ fn a_hand_high_over_the_object_is_neither_at_it_nor_about_to_take_it() {
     // Beside it, the fingertips below its top: at it. The same spot 5 cm over its top: not.
     assert!(p.at_the_object(grasp_point, o));
     assert!(!p.at_the_object(grasp_point.with_z(o.z + 0.25), o));
-    // Coming down onto where the fingers take it from 25 cm up (the top at 20 cm), at the
-    // speed the person lets it meet the object: the press waits for the hand to come near
-    // the top, the time before contact in space.
+    // Coming down onto where the fingers take it from above its top (at 20 cm), at the
+    // speed the person lets it meet the object: the press waits until the hand is the close
+    // lead's time from the top.
     let close_pressed = |height: f64| {
         let mut p = person();
         let mut teleop = p.teleop(1_000_000, true);

@@ -230,7 +230,7 @@ fn the_fingers_are_seen_open_and_closing_against_the_width_the_hand_opens_to() {
 }
 
 #[test]
-fn a_hand_held_down_on_the_table_is_stopped_moving_or_not() {
+fn a_hand_held_down_on_the_table_is_stopped_even_moving() {
     let stall_s = Temperament::default().stall_s;
     // Stop pressed within `for_s` of the hand coming to `z` moving at `v`?
     let stop_pressed = |z: f64, v: DVec3, for_s: f64| {

@@ -663,13 +663,28 @@ fn a_trial_that_stood_at_the_object_for_the_fingers_is_not_a_pick_on_the_move() 
 fn a_grasp_that_shut_over_the_object_was_early() {
     let standing = Some(SimWorld::STATE_UPRIGHT);
     let step = Temperament::default().close_lead_step_s;
-    // At the object along the table, but above its top: the hand had yet to come down.
-    let mut p = person();
-    let lead = p.plan.close_lead_s;
-    p.this_round.object_ahead_at_closing = Some(0.0);
-    p.this_round.closed_over_object = true;
-    p.judge(standing, (3.0, 1.0), Some(&closed_hand()));
-    assert!((p.plan.close_lead_s - (lead - step)).abs() < 1e-12);
+    // At the object along the table, but above its top, as the person saw the fingers shut
+    // past its width: the hand had yet to come down. At its height: late.
+    let shut_at = |height: f64| {
+        let mut p = person();
+        p.stage = Stage::Execute { since_us: 0 };
+        let (w, o) = (world(SimWorld::STATE_UPRIGHT), scene().object);
+        let at = robot(DVec3::new(o.x - 0.01, o.y, height), DVec3::X * 0.1);
+        for (k, width) in [0.078, 0.07, 0.06].into_iter().enumerate() {
+            let fingers = GripperState {
+                width,
+                moving: true,
+                ..open_hand()
+            };
+            step_seeing(&mut p, 1_000_000 + k as i64 * 10_000, &at, &w, &fingers);
+        }
+        let lead = p.plan.close_lead_s;
+        p.judge(standing, (3.0, 1.0), Some(&closed_hand()));
+        p.plan.close_lead_s - lead
+    };
+    let top = scene().object.z + scene().object_height;
+    assert!((shut_at(top + 0.05) + step).abs() < 1e-12, "over it: early");
+    assert!((shut_at(0.10) - step).abs() < 1e-12, "at its height: late");
 }
 
 #[test]
@@ -715,7 +730,7 @@ fn a_round_that_passed_high_over_the_object_steers_the_next_approach_down() {
     );
     assert!(higher < high && high < 0.0, "{higher} {high}");
     assert_eq!(push_z(&mut p, grasp_z + 0.04, -0.2), 0.0);
-    // A grasp that held ends it.
+    // A grasp that held ends it, in a round slow enough to correct the next ...
     p.this_round.grasped_seen = true;
     p.judge(
         Some(SimWorld::STATE_PLACED),
@@ -723,4 +738,14 @@ fn a_round_that_passed_high_over_the_object_steers_the_next_approach_down() {
         Some(&closed_hand()),
     );
     assert!(!p.plan.steer_down);
+    // ... and in one fast enough to earn a hands-off trial.
+    let mut q = person();
+    q.plan.steer_down = true;
+    q.this_round.grasped_seen = true;
+    q.judge(
+        Some(SimWorld::STATE_PLACED),
+        (2.0, 1.0),
+        Some(&closed_hand()),
+    );
+    assert!(q.plan.trial && !q.plan.steer_down);
 }
