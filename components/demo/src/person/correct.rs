@@ -14,7 +14,7 @@ impl Person {
         teleop: &mut Teleop,
     ) {
         let object = object.unwrap_or(self.scene.object);
-        let grasp_point = self.legs[self.leg_of(Arrival::Close)].to;
+        let grasp_point = self.grasp_point();
         // How near the object is, along the table (braking, hurrying).
         let to_object = (grasp_point - p).with_z(0.0);
         let touching = self.at_the_object(p, object);
@@ -151,9 +151,7 @@ impl Person {
         {
             let (_, side) = self.ahead_and_beside(p, object);
             if side.length() > 1e-3 {
-                let strength = (side.length() / self.temper.steer_full_m).min(1.0);
-                let push =
-                    side.normalize() * strength * self.temper.push_strength * self.plan.steer_gain;
+                let push = self.steer_push(side.normalize(), side.length()) * self.plan.steer_gain;
                 let c = DVec3::from_array(teleop.attractor_correction) + push;
                 teleop.attractor_correction = c.to_array();
             }
@@ -161,20 +159,20 @@ impl Person {
         // Coming in after a round that passed high over the object: steer the hand down to
         // the height the demonstration held it at, while it heads in (full strength from
         // `steer_full_m` too high).
-        let heading_in = v
-            .truncate()
-            .dot((object - p).truncate().normalize_or_zero())
-            > self.temper.min_closing_speed;
+        let heading_in = || {
+            v.truncate()
+                .dot((object - p).truncate().normalize_or_zero())
+                > self.temper.min_closing_speed
+        };
         if self.plan.steer_down
-            && heading_in
             && !self.this_round.grasped_seen
             && (object - p).truncate().length() < self.temper.approach_steer_radius
+            && heading_in()
         {
             let high = p.z - grasp_point.z;
             if high > 1e-3 {
-                let strength = (high / self.temper.steer_full_m).min(1.0);
                 let c = DVec3::from_array(teleop.attractor_correction)
-                    - DVec3::Z * strength * self.temper.push_strength;
+                    + self.steer_push(DVec3::NEG_Z, high);
                 teleop.attractor_correction = c.to_array();
             }
         }
@@ -185,9 +183,8 @@ impl Person {
             if (object - near).truncate().length() < self.temper.steer_radius
                 && miss.length() > 1e-3
             {
-                let strength = (miss.length() / self.temper.steer_full_m).min(1.0);
                 teleop.attractor_correction =
-                    (miss.normalize() * strength * self.temper.push_strength).to_array();
+                    self.steer_push(miss.normalize(), miss.length()).to_array();
             }
         }
         // Still holding the object when it is down at the shelf: let go there. (Heavy objects
@@ -283,6 +280,12 @@ impl Person {
             0.0
         };
         DVec3::new(-ox, -oy, dz)
+    }
+
+    /// The stick push that steers along `dir` (a unit vector) by what is `off_m` off: full
+    /// `push_strength` from `steer_full_m` off, less when nearer (every steering correction).
+    fn steer_push(&self, dir: DVec3, off_m: f64) -> DVec3 {
+        dir * (off_m / self.temper.steer_full_m).min(1.0) * self.temper.push_strength
     }
 
     /// How long (s) before the hand at `p`, moving at `v`, takes the object (base at

@@ -168,7 +168,7 @@ impl Person {
         // close, so the closed samples lie just past the open ones.
         let drift = ((now_us - since_us) as f64 * 1e-6 / self.temper.grasp_wait_s).min(1.0)
             * self.temper.grasp_drift;
-        let touch = self.legs[self.leg_of(Arrival::Close)].to;
+        let touch = self.grasp_point();
         let hand = self.demonstrating_hand(
             now_us,
             touch + self.approach_direction() * drift,
@@ -220,6 +220,12 @@ impl Person {
             self.stage = Stage::AwaitTraining;
         }
         hand
+    }
+
+    /// Where the demonstration's hand stopped at the object for the fingers to close: the
+    /// grasp point.
+    pub(super) fn grasp_point(&self) -> DVec3 {
+        self.legs[self.leg_of(Arrival::Close)].to
     }
 
     pub(super) fn leg_of(&self, arrival: Arrival) -> usize {

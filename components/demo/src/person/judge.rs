@@ -188,7 +188,7 @@ impl Person {
         // A grasp that failed with the hand passing over or beside the object too high to
         // carry it into the fingers: steer the next approach down as it comes in (until a
         // grasp holds, above).
-        let grasp_z = self.legs[self.leg_of(Arrival::Close)].to.z;
+        let grasp_z = self.grasp_point().z;
         let came_high = self
             .this_round
             .lowest_over_object

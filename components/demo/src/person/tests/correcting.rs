@@ -93,7 +93,7 @@ fn the_hand_is_hurried_in_until_near_the_object_and_braked_from_farther_out() {
     // does the person press γ? (Contact speed 0.25 m/s; gentle within 5 cm, braking within 8.)
     let gamma_of = |mut p: Person, from: f64, speed: f64| {
         p.plan.speed_up = true;
-        let grasp_point = p.legs[p.leg_of(Arrival::Close)].to;
+        let grasp_point = p.grasp_point();
         let mut teleop = p.teleop(1_000_000, true);
         let hand = grasp_point - DVec3::X * from;
         p.correct(1_000_000, hand, DVec3::X * speed, None, &mut teleop);
@@ -157,7 +157,7 @@ fn an_object_pushed_far_along_is_still_the_object_not_the_transfer() {
     // 12 cm past where it was taught (a heavy bottle slides), it is still the object: no γ+.
     let mut p = person();
     p.plan.speed_up = true;
-    let grasp_point = p.legs[p.leg_of(Arrival::Close)].to;
+    let grasp_point = p.grasp_point();
     let object = scene().object + DVec3::X * 0.12;
     let hand = grasp_point + DVec3::X * 0.12;
     let mut teleop = p.teleop(1_000_000, true);
@@ -219,7 +219,7 @@ fn pushing_the_object_along_the_person_keeps_the_push_slow() {
 #[test]
 fn a_robot_at_rest_short_of_the_object_is_nudged_on() {
     let mut p = person();
-    let grasp_point = p.legs[p.leg_of(Arrival::Close)].to;
+    let grasp_point = p.grasp_point();
     // The stick the person gives at `at`, moving at `v`.
     let stick = |p: &mut Person, t_s: i64, at: DVec3, v: DVec3| {
         let mut teleop = p.teleop(t_s * 1_000_000, true);
@@ -396,7 +396,7 @@ fn where_gamma_does_nothing_the_stick_hurries_only_a_motion_heading_where_it_sho
     // Heading at the object (+x, coming down): pushed on toward where the fingers take it.
     let on = hurry(DVec3::new(0.2, 0.0, -0.1));
     let p = person();
-    let toward = (p.legs[p.leg_of(Arrival::Close)].to - hand).normalize();
+    let toward = (p.grasp_point() - hand).normalize();
     assert!(
         on.length() > 0.0 && on.normalize().dot(toward) > 0.999,
         "{on}"
@@ -511,7 +511,7 @@ fn a_shaky_hand_shakes_only_the_stick_it_pushes() {
 fn a_hand_high_over_the_object_is_neither_at_it_nor_about_to_take_it() {
     let p = person();
     let o = scene().object;
-    let grasp_point = p.legs[p.leg_of(Arrival::Close)].to;
+    let grasp_point = p.grasp_point();
     // Beside it, the fingertips below its top: at it. The same spot 5 cm over its top: not.
     assert!(p.at_the_object(grasp_point, o));
     assert!(!p.at_the_object(grasp_point.with_z(o.z + 0.25), o));

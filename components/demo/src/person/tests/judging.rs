@@ -196,7 +196,7 @@ fn an_object_knocked_over_on_the_way_in_teaches_a_gentler_approach() {
         p.plan.speed_up = true;
         p.plan.slow_down_near_object = false;
         p.last_gamma_press_us = 0;
-        let grasp_point = p.legs[p.leg_of(Arrival::Close)].to;
+        let grasp_point = p.grasp_point();
         let mut teleop = p.teleop(1_000_000, true);
         let hand = grasp_point - DVec3::X * 0.05;
         let v = DVec3::X * speed;
@@ -709,7 +709,7 @@ fn a_round_that_passed_high_over_the_object_steers_the_next_approach_down() {
         );
     };
     let mut p = person();
-    let grasp_z = p.legs[p.leg_of(Arrival::Close)].to.z;
+    let grasp_z = p.grasp_point().z;
     // A few centimetres off the height shown: the fingers take it there, no steering.
     pass_over(&mut p, grasp_z + 0.5 * margin);
     assert!(!p.plan.steer_down);
