@@ -42,10 +42,11 @@ impl Person {
             outcome = outcome.name(),
             "teacher: round judged"
         );
-        // A grasp that held: steering the approach down is in the policy now (whatever the
-        // round goes on to say).
+        // A grasp that held: steering the approach down or across is in the policy now
+        // (whatever the round goes on to say).
         if self.this_round.grasped_seen {
             self.plan.steer_down = false;
+            self.plan.steer_approach = None;
         }
         if let Some(left) = self.autonomous_left.as_mut() {
             *left = left.saturating_sub(1);
@@ -165,8 +166,8 @@ impl Person {
             }
             _ => self.plan.steer_near,
         };
-        // A grasp that closed beside the object: steer the next approach over by as much. Once
-        // a grasp holds, the correction is in the policy and the steering ends.
+        // A grasp that closed beside the object: steer the next approach over by as much (until
+        // a grasp holds, above).
         // Beside on the other side from last time: the steering overshot, steer more gently.
         let beside = self
             .this_round
@@ -182,7 +183,6 @@ impl Person {
             Outcome::Missed | Outcome::Stopped if !self.this_round.grasped_seen => {
                 beside.or(self.plan.steer_approach)
             }
-            _ if self.this_round.grasped_seen => None,
             _ => self.plan.steer_approach,
         };
         // A grasp that failed with the hand passing over or beside the object too high to

@@ -533,10 +533,17 @@ fn a_grasp_that_closed_beside_the_object_steers_the_next_approach_over() {
         &open_hand(),
     );
     assert_eq!(in_line.teleop.unwrap().attractor_correction[1], 0.0);
-    // A grasp that held ends the steering; one a little off centre starts none.
+    // A grasp that held ends the steering, in a round slow enough to correct the next and in
+    // one fast enough to earn a hands-off trial; one a little off centre starts none.
     p.this_round.grasped_seen = true;
     p.judge(Some(SimWorld::STATE_PLACED), (3.0, 1.0), Some(&closed));
     assert_eq!(p.plan.steer_approach, None);
+    let mut fast = person();
+    fast.plan.steer_approach = Some(side);
+    fast.this_round.grasped_seen = true;
+    fast.judge(Some(SimWorld::STATE_PLACED), (2.0, 1.0), Some(&closed));
+    assert!(fast.plan.trial);
+    assert_eq!(fast.plan.steer_approach, None);
     let mut q = person();
     q.this_round.object_beside_at_closing = Some(DVec3::new(0.0, 0.01, 0.0));
     q.judge(Some(SimWorld::STATE_UPRIGHT), (3.0, 1.0), Some(&closed));
