@@ -253,6 +253,16 @@ fn secs_us(s: f64) -> i64 {
     (s * 1e6) as i64
 }
 
+/// Keeps `since` as when a condition began to hold without a break: set at the first step it
+/// `holds`, cleared at the first it does not.
+fn holding_since(since: &mut Option<i64>, holds: bool, now_us: i64) {
+    if holds {
+        since.get_or_insert(now_us);
+    } else {
+        *since = None;
+    }
+}
+
 /// How long the person waits to see the world reset before asking again, µs.
 const RESET_REPEAT_US: i64 = 200_000;
 /// How long a press, or letting go with the hand, is repeated, µs: as the pad teacher's

@@ -152,8 +152,7 @@ impl Person {
             let (_, side) = self.ahead_and_beside(p, object);
             if side.length() > 1e-3 {
                 let push = self.steer_push(side.normalize(), side.length()) * self.plan.steer_gain;
-                let c = DVec3::from_array(teleop.attractor_correction) + push;
-                teleop.attractor_correction = c.to_array();
+                add_to_stick(teleop, push);
             }
         }
         // Coming in after a round that passed high over the object: steer the hand down to
@@ -171,9 +170,7 @@ impl Person {
         {
             let high = p.z - grasp_point.z;
             if high > 1e-3 {
-                let c = DVec3::from_array(teleop.attractor_correction)
-                    + self.steer_push(DVec3::NEG_Z, high);
-                teleop.attractor_correction = c.to_array();
+                add_to_stick(teleop, self.steer_push(DVec3::NEG_Z, high));
             }
         }
         // Carrying it in where the last round let it go off the board: steer it over, by what
@@ -358,4 +355,10 @@ impl Person {
         };
         (self.legs[close].to - from).normalize_or_zero()
     }
+}
+
+/// Adds `push` to what the stick is already pushed with this step (steering on top of it).
+fn add_to_stick(teleop: &mut Teleop, push: DVec3) {
+    let c = DVec3::from_array(teleop.attractor_correction) + push;
+    teleop.attractor_correction = c.to_array();
 }

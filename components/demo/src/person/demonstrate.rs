@@ -132,11 +132,7 @@ impl Person {
         // Arrived when the robot is there, or has come to rest under the hand: a heavy
         // object sags the compliant arm below the hand's aim, and a person accepts that.
         let resting = ee.is_some_and(|(_, v)| v.length() < self.temper.leg_rest_speed);
-        if s < 1.0 || !resting {
-            self.leg_rest_since_us = None;
-        } else if self.leg_rest_since_us.is_none() {
-            self.leg_rest_since_us = Some(now_us);
-        }
+        holding_since(&mut self.leg_rest_since_us, s >= 1.0 && resting, now_us);
         let rested_for = self.leg_rest_since_us.map_or(0, |t| now_us - t);
         let arrived = resting
             && s >= 1.0

@@ -91,11 +91,11 @@ impl Person {
         // brush against it on the way in is not that).
         let on_the_table =
             ee.is_some_and(|(p, _)| p.z < self.scene.object.z + self.temper.table_margin);
-        if !on_the_table {
-            self.this_round.on_the_table_since_us = None;
-        } else if self.this_round.on_the_table_since_us.is_none() {
-            self.this_round.on_the_table_since_us = Some(now_us);
-        }
+        holding_since(
+            &mut self.this_round.on_the_table_since_us,
+            on_the_table,
+            now_us,
+        );
         let held_down = self
             .this_round
             .on_the_table_since_us

@@ -179,12 +179,11 @@ impl Person {
             }
             self.plan.last_beside = Some(b);
         }
-        self.plan.steer_approach = match outcome {
-            Outcome::Missed | Outcome::Stopped if !self.this_round.grasped_seen => {
-                beside.or(self.plan.steer_approach)
-            }
-            _ => self.plan.steer_approach,
-        };
+        let grasp_failed =
+            !self.this_round.grasped_seen && matches!(outcome, Outcome::Missed | Outcome::Stopped);
+        if grasp_failed && beside.is_some() {
+            self.plan.steer_approach = beside;
+        }
         // A grasp that failed with the hand passing over or beside the object too high to
         // carry it into the fingers: steer the next approach down as it comes in (until a
         // grasp holds, above).
@@ -193,10 +192,7 @@ impl Person {
             .this_round
             .lowest_over_object
             .is_some_and(|z| z - grasp_z >= self.temper.above_margin);
-        if !self.this_round.grasped_seen
-            && matches!(outcome, Outcome::Missed | Outcome::Stopped)
-            && came_high
-        {
+        if grasp_failed && came_high {
             self.plan.steer_down = true;
         }
         // A round that failed says nothing of the speed (it ended early, or slow): the person
